@@ -1,0 +1,125 @@
+"""On-disk cache of derived dynamics, keyed by a hash of the device.
+
+Symbolic derivation is the slow part of the pipeline; the derived exact
+polynomials are stored as JSON (exponent tuples and rational coefficients)
+under ``$HAPTICGEN_CACHE_DIR`` (default ``~/.cache/hapticgen``).  The key
+is the device fingerprint plus the derivation version, so a changed device
+or a changed derivation never reads stale data.  ``HAPTICGEN_NO_CACHE=1``
+disables the cache.  Writes are atomic (temporary file + rename).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+
+import sympy as sp
+from sympy import QQ
+
+
+def cache_dir() -> str:
+    return os.environ.get("HAPTICGEN_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "hapticgen")
+
+
+def enabled() -> bool:
+    return os.environ.get("HAPTICGEN_NO_CACHE", "") not in ("1", "true", "yes")
+
+
+def _key(device, kind: str) -> str:
+    from .dynamics import DERIVATION_VERSION
+
+    return f"{kind}-{device.name}-{device.fingerprint()[:24]}-v{DERIVATION_VERSION}.json"
+
+
+def _enc(x):
+    if isinstance(x, list):
+        return [_enc(y) for y in x]
+    return [[list(m), str(c.numerator), str(c.denominator)] for m, c in x.terms()]
+
+
+def _is_poly_enc(x) -> bool:
+    return isinstance(x, list) and (x == [] or (isinstance(x[0], list) and len(x[0]) == 3 and isinstance(x[0][0], list)
+                                                and (not x[0][0] or isinstance(x[0][0][0], int))))
+
+
+def _decode(R, x):
+    if _is_poly_enc(x):
+        return R.from_dict({tuple(m): QQ(int(a), int(b)) for m, a, b in x}) if x else R.zero
+    return [_decode(R, y) for y in x]
+
+
+def _enc_quantity(q):
+    return {"power": q.power, "terms": [[None if s is None else s.name, _enc(X)] for s, X in q.terms.items()]}
+
+
+def _dec_quantity(R, d):
+    from .dynamics import Quantity
+
+    terms = {}
+    for name, X in d["terms"]:
+        terms[None if name is None else sp.Symbol(name, real=True)] = _decode(R, X)
+    return Quantity(terms, d["power"])
+
+
+def store_dynamics(dyn) -> None:
+    """Write the derived polynomials of ``dyn`` to the cache (atomically)."""
+    if not enabled():
+        return
+    data = {
+        "theta": [s.name for s in dyn.theta],
+        "nominal": [dyn.theta_nominal[s] for s in dyn.theta],
+        "delta": _enc(dyn.delta),
+        "M": _enc_quantity(dyn.M),
+        "dM": [_enc_quantity(q) for q in dyn.dM],
+        "G": _enc_quantity(dyn.G),
+        "F": _enc_quantity(dyn.F),
+        "J": None if dyn.J is None else _enc_quantity(dyn.J),
+        "x": None if dyn.x is None else _enc_quantity(dyn.x),
+        "dJ": [_enc_quantity(q) for q in dyn.dJ],
+        "timings": dyn.timings,
+    }
+    path = os.path.join(cache_dir(), _key(dyn.device, "dynamics"))
+    try:
+        os.makedirs(cache_dir(), exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=cache_dir(), suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a read-only or full cache directory must never break a derivation
+
+
+def load_dynamics(device):
+    """The cached Dynamics of ``device``, or None."""
+    if not enabled():
+        return None
+    path = os.path.join(cache_dir(), _key(device, "dynamics"))
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    from .dynamics import Dynamics
+    from .kinematics import derive_kinematics
+
+    kin = derive_kinematics(device)
+    R = kin.ring.R
+    theta = tuple(sp.Symbol(n, real=True) for n in data["theta"])
+    return Dynamics(
+        device=device,
+        kinematics=kin,
+        q=kin.independent,
+        qd=tuple(sp.Symbol(f"{q.name}_d", real=True) for q in kin.independent),
+        theta=theta,
+        theta_nominal=dict(zip(theta, data["nominal"])),
+        delta=_decode(R, data["delta"]),
+        M=_dec_quantity(R, data["M"]),
+        dM=tuple(_dec_quantity(R, q) for q in data["dM"]),
+        G=_dec_quantity(R, data["G"]),
+        F=_dec_quantity(R, data["F"]),
+        J=None if data["J"] is None else _dec_quantity(R, data["J"]),
+        x=None if data["x"] is None else _dec_quantity(R, data["x"]),
+        dJ=tuple(_dec_quantity(R, q) for q in data["dJ"]),
+        timings=dict(data["timings"], cached=True),
+    )

@@ -1,0 +1,185 @@
+"""Validate loose device parts and assemble them into a :class:`Device`.
+
+Both loaders (URDF and YAML) produce bodies, joints and metadata and then
+call :func:`assemble`, so that every structural check lives in one place
+and every problem found is reported together in one :class:`DeviceError`.
+"""
+
+from __future__ import annotations
+
+from ..errors import DeviceError
+from .model import Device, HandModel, Joint, TaskSpace, Workspace
+from .values import check_inertial
+
+AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
+
+
+def tree_order(root: str, joints: list) -> list:
+    """Joints sorted so that every parent body is reached before its child."""
+    children: dict = {}
+    for j in joints:
+        children.setdefault(j.parent, []).append(j)
+    order, stack = [], [root]
+    while stack:
+        body = stack.pop(0)
+        for j in children.get(body, []):
+            order.append(j)
+            stack.append(j.child)
+    return order
+
+
+def assemble(
+    *,
+    name: str,
+    source: str,
+    bodies: list,
+    joints: list,
+    problems: list,
+    loops: tuple = (),
+    independent: tuple | None = None,
+    gravity: tuple = (0.0, 0.0, -9.81),
+    task: TaskSpace | None = None,
+    hand: HandModel | None = None,
+    workspace: Workspace | None = None,
+    parameters: tuple = (),
+    assembly: tuple = (),
+    description: str = "",
+) -> Device:
+    """Check structure and physics, then build the device.
+
+    Raises
+    ------
+    DeviceError
+        Listing every problem found (including those the loader collected
+        in ``problems``).
+    """
+    problems = list(problems)
+    body_names = [b.name for b in bodies]
+    seen = set()
+    for b in body_names:
+        if b in seen:
+            problems.append(f"link '{b}': defined more than once")
+        seen.add(b)
+    nominal = {p.symbol: p.nominal for p in parameters}
+    for b in bodies:
+        if b.inertial is not None:
+            check_inertial(b.inertial, f"link '{b.name}'", problems, nominal)
+
+    joint_names = set()
+    child_of: dict = {}
+    for j in joints:
+        if j.name in joint_names:
+            problems.append(f"joint '{j.name}': defined more than once")
+        joint_names.add(j.name)
+        for role in ("parent", "child"):
+            link = getattr(j, role)
+            if link not in seen:
+                problems.append(f"joint '{j.name}': {role} link '{link}' is not defined")
+        if j.child in child_of:
+            problems.append(
+                f"joint '{j.name}': link '{j.child}' already has parent joint '{child_of[j.child]}' "
+                "(a kinematic tree gives each link one parent; close loops with 'loops:')"
+            )
+        child_of.setdefault(j.child, j.name)
+
+    roots = [b for b in body_names if b not in child_of]
+    root = roots[0] if len(roots) == 1 else None
+    if not body_names:
+        problems.append("no links defined")
+    elif len(roots) != 1:
+        problems.append(
+            f"expected exactly one root link (a link that is no joint's child), found {len(roots)}: "
+            f"{', '.join(roots) or 'none (the joints form a cycle)'}"
+        )
+    ordered = tree_order(root, joints) if root else list(joints)
+    if root and len(ordered) != len(joints):
+        lost = sorted({j.name for j in joints} - {j.name for j in ordered})
+        problems.append(f"joint(s) {', '.join(lost)} are not connected to the root link '{root}'")
+        ordered += [j for j in joints if j.name in lost]
+
+    movable = [j.name for j in ordered if j.movable]
+    if not movable:
+        problems.append("the device has no movable joint")
+    for lp in loops:
+        for b in (lp.body_a, lp.body_b):
+            if b not in seen:
+                problems.append(f"loop '{lp.name}': link '{b}' is not defined")
+    if independent is None:
+        independent = tuple(movable)
+    else:
+        for q in independent:
+            if q not in movable:
+                problems.append(
+                    f"actuated: '{q}' is not a movable joint (movable joints: {', '.join(movable)})"
+                )
+        ncons = sum(len(lp.axes) for lp in loops)
+        npassive = len(movable) - len(independent)
+        if ncons != npassive:
+            problems.append(
+                f"loops: {ncons} closure equation(s) for {npassive} passive joint(s); the loops must "
+                f"determine the passive joints ({', '.join(q for q in movable if q not in independent)}) exactly"
+            )
+    if task is not None:
+        if task.body not in seen:
+            problems.append(f"task: link '{task.body}' is not defined")
+        if len(task.axes) != len(independent):
+            problems.append(
+                f"task: {len(task.axes)} task axes for {len(independent)} independent coordinates; "
+                "the task Jacobian must be square (drop 'task:' for a joint-space device)"
+            )
+    if hand is not None:
+        ntask = len(task.axes) if task is not None else len(independent)
+        for key in ("mass", "damping", "stiffness"):
+            vals = getattr(hand, key)
+            if len(vals) != ntask:
+                problems.append(f"hand.{key}: expected {ntask} values (one per task axis), found {len(vals)}")
+            elif any(v < 0 for v in vals):
+                problems.append(f"hand.{key}: values must be non-negative, found {list(vals)}")
+    if workspace is not None:
+        names = (
+            [("xyz"[a]) for a in task.axes] if (workspace.space == "task" and task is not None) else list(independent)
+        )
+        got = [r[0] for r in workspace.ranges]
+        if workspace.space == "task" and task is None:
+            problems.append("workspace: task-space ranges given but no 'task:' declared")
+        elif sorted(got) != sorted(names):
+            problems.append(f"workspace: expected ranges for {', '.join(names)}, found {', '.join(got) or 'none'}")
+        for nm, lo, hi in workspace.ranges:
+            if not lo < hi:
+                problems.append(f"workspace.{nm}: expected lower < upper, found [{lo}, {hi}]")
+    if len(gravity) != 3:
+        problems.append(f"gravity: expected 3 numbers, found {gravity!r}")
+
+    if problems:
+        raise DeviceError(source, problems)
+    return Device(
+        name=name,
+        source=source,
+        root=root,
+        bodies=tuple(bodies),
+        joints=tuple(ordered),
+        loops=tuple(loops),
+        independent=tuple(independent),
+        gravity=tuple(float(g) for g in gravity),
+        task=task,
+        hand=hand,
+        workspace=workspace,
+        parameters=tuple(parameters),
+        assembly=tuple(assembly),
+        description=description,
+    )
+
+
+def check_joint_type(name: str, jtype: str, problems: list) -> str:
+    """Map URDF joint types; report unsupported ones."""
+    if jtype == "continuous":
+        return "revolute"
+    if jtype in ("revolute", "prismatic", "fixed"):
+        return jtype
+    problems.append(
+        f"joint '{name}': unknown joint type '{jtype}' (expected revolute, continuous, prismatic or fixed)"
+    )
+    return "fixed"
+
+
+__all__ = ["assemble", "check_joint_type", "tree_order", "AXIS_NAMES", "Joint"]

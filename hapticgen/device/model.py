@@ -1,0 +1,276 @@
+"""The device model: small frozen dataclasses every loader produces.
+
+A device is a kinematic tree of rigid bodies connected by one-DOF joints
+(revolute or prismatic) or fixed joints, rooted at a fixed base body, plus
+optional loop-closure constraints that turn the tree into closed chains.
+All geometric and inertial numbers are exact sympy numbers (decimal strings
+become exact rationals) or polynomial expressions in declared symbolic
+parameters, so that the symbolic derivation is exact.
+
+Frames follow URDF: the child frame of a joint is
+``parent * T_origin * Motion(q) * T_post`` where ``Motion`` is a rotation
+about (or translation along) ``axis`` expressed in the frame after
+``T_origin``.  ``T_post`` is the identity for URDF joints and carries the
+remaining part of a DH row for DH tables.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+JOINT_TYPES = ("revolute", "prismatic", "fixed")
+
+
+@dataclass(frozen=True)
+class Transform:
+    """A rigid transform with exact entries.
+
+    Attributes
+    ----------
+    R : tuple of 9 sympy.Expr
+        Rotation matrix, row-major.
+    p : tuple of 3 sympy.Expr
+        Translation.
+    """
+
+    R: tuple = (1, 0, 0, 0, 1, 0, 0, 0, 1)
+    p: tuple = (0, 0, 0)
+
+    def matrix(self) -> sp.Matrix:
+        """Rotation as a 3x3 sympy matrix."""
+        return sp.Matrix(3, 3, list(self.R))
+
+    def is_identity(self) -> bool:
+        return tuple(self.R) == (1, 0, 0, 0, 1, 0, 0, 0, 1) and tuple(self.p) == (0, 0, 0)
+
+
+IDENTITY = Transform()
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """Rigid-body inertia as a user states it (URDF convention).
+
+    Attributes
+    ----------
+    mass : sympy.Expr
+        Mass in kg.
+    com : Transform
+        Pose of the centre-of-mass frame in the body frame.
+    inertia : tuple of 6 sympy.Expr
+        ``(ixx, ixy, ixz, iyy, iyz, izz)`` about the centre of mass, in the
+        centre-of-mass frame, kg m^2.
+    """
+
+    mass: sp.Expr
+    com: Transform
+    inertia: tuple
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body (URDF link); ``inertial`` is None for a massless body."""
+
+    name: str
+    inertial: Inertial | None = None
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A joint connecting ``parent`` to ``child``.
+
+    Attributes
+    ----------
+    name, type, parent, child : str
+        ``type`` is one of ``revolute``, ``prismatic``, ``fixed``
+        (URDF ``continuous`` is loaded as ``revolute`` without limits).
+    origin, post : Transform
+        Fixed transforms before and after the joint motion.
+    axis : tuple of 3 sympy.Expr
+        Unit axis in the frame after ``origin``.
+    damping, friction : float
+        Nominal viscous (N m s/rad or N s/m) and Coulomb friction.
+    limits : tuple of 2 float or None
+        Position limits, if declared.
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: Transform = IDENTITY
+    axis: tuple = (0, 0, 1)
+    post: Transform = IDENTITY
+    damping: float = 0.0
+    friction: float = 0.0
+    limits: tuple | None = None
+
+    @property
+    def movable(self) -> bool:
+        return self.type != "fixed"
+
+
+@dataclass(frozen=True)
+class LoopClosure:
+    """Two body-fixed points that must coincide along ``axes`` of the base.
+
+    Attributes
+    ----------
+    name : str
+    body_a, body_b : str
+    point_a, point_b : tuple of 3 sympy.Expr
+        Points in the respective body frames.
+    axes : tuple of int
+        Base-frame axes (0 = x, 1 = y, 2 = z) on which the points coincide.
+    """
+
+    name: str
+    body_a: str
+    point_a: tuple
+    body_b: str
+    point_b: tuple
+    axes: tuple = (0, 1, 2)
+
+
+@dataclass(frozen=True)
+class TaskSpace:
+    """The task point and task axes in which the controller works.
+
+    Attributes
+    ----------
+    body : str
+        Body carrying the task point.
+    point : tuple of 3 sympy.Expr
+        Task point in that body's frame.
+    axes : tuple of int
+        Base-frame axes that form the task coordinates x.
+    """
+
+    body: str
+    point: tuple
+    axes: tuple
+
+
+@dataclass(frozen=True)
+class HandModel:
+    """Nominal hand impedance of eq. (2), diagonal per task axis."""
+
+    mass: tuple
+    damping: tuple
+    stiffness: tuple
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A symbolic physical parameter with nominal value and plausible bounds."""
+
+    name: str
+    nominal: float
+    lower: float
+    upper: float
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name, real=True)
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """A box over which bounds (m1, m2, eta) are reported.
+
+    Attributes
+    ----------
+    space : str
+        ``"task"`` (box in task coordinates) or ``"joint"`` (box in the
+        independent joint coordinates).
+    ranges : tuple of (name, lower, upper)
+    """
+
+    space: str
+    ranges: tuple
+
+
+@dataclass(frozen=True)
+class Device:
+    """A complete device description.
+
+    Attributes
+    ----------
+    name : str
+    source : str
+        File path or ``builtin:<name>``; used in error messages.
+    root : str
+        Name of the fixed base body.
+    bodies : tuple of Body
+    joints : tuple of Joint
+        In tree order (every parent appears before its children).
+    loops : tuple of LoopClosure
+    independent : tuple of str
+        Names of the generalized (independent, actuated) coordinates.  For
+        a serial chain these are all movable joints in chain order.
+    gravity : tuple of 3 float
+    task : TaskSpace or None
+    hand : HandModel or None
+    workspace : Workspace or None
+    parameters : tuple of Parameter
+    assembly : tuple of (joint name, float)
+        Initial guess of every coordinate for closing the loops.
+    description : str
+    """
+
+    name: str
+    source: str
+    root: str
+    bodies: tuple
+    joints: tuple
+    loops: tuple = ()
+    independent: tuple = ()
+    gravity: tuple = (0.0, 0.0, -9.81)
+    task: TaskSpace | None = None
+    hand: HandModel | None = None
+    workspace: Workspace | None = None
+    parameters: tuple = ()
+    assembly: tuple = ()
+    description: str = ""
+    _extra: dict = field(default_factory=dict, compare=False, repr=False)
+
+    # -- convenience -----------------------------------------------------------
+    @property
+    def movable_joints(self) -> tuple:
+        """Movable joints in tree order (the tree coordinates)."""
+        return tuple(j for j in self.joints if j.movable)
+
+    @property
+    def dependent(self) -> tuple:
+        """Names of the passive tree coordinates eliminated by the loops."""
+        return tuple(j.name for j in self.movable_joints if j.name not in self.independent)
+
+    @property
+    def is_closed_chain(self) -> bool:
+        return bool(self.loops)
+
+    @property
+    def n(self) -> int:
+        """Number of independent coordinates."""
+        return len(self.independent)
+
+    def body(self, name: str) -> Body:
+        for b in self.bodies:
+            if b.name == name:
+                return b
+        raise KeyError(name)
+
+    def parameter_values(self) -> dict:
+        """Nominal values of the declared symbolic parameters, by symbol."""
+        return {p.symbol: p.nominal for p in self.parameters}
+
+    def fingerprint(self) -> str:
+        """Hash of everything that determines the derivation (cache key)."""
+        parts = [self.root, repr(self.gravity), repr(self.independent), repr(self.assembly)]
+        for seq in (self.bodies, self.joints, self.loops, self.parameters):
+            parts += [sp.srepr(x) if isinstance(x, sp.Basic) else repr(x) for x in seq]
+        parts += [repr(self.task), repr(self.hand)]
+        return hashlib.sha256("\n".join(parts).encode()).hexdigest()

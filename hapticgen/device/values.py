@@ -1,0 +1,175 @@
+"""Exact numbers, rotations and physical checks shared by the loaders."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import sympy as sp
+
+from .model import Inertial, Transform
+
+_SNAP = 1e-15
+
+
+def exact(value, symbols: dict, where: str, problems: list) -> sp.Expr:
+    """Convert a number or expression to an exact sympy expression.
+
+    Parameters
+    ----------
+    value : int, float or str
+        A float becomes the exact decimal of its shortest repr (``0.1`` is
+        ``1/10``); a string is parsed by sympy and may use ``pi`` and the
+        declared parameter names.
+    symbols : dict
+        Declared parameter names to sympy symbols.
+    where : str
+        Element description for error messages.
+    problems : list of str
+        Problems are appended here instead of raising.
+    """
+    if isinstance(value, bool) or value is None:
+        problems.append(f"{where}: expected a number, found {value!r}")
+        return sp.Integer(0)
+    if isinstance(value, int):
+        return sp.Integer(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            problems.append(f"{where}: expected a finite number, found {value!r}")
+            return sp.Integer(0)
+        return sp.Rational(repr(value))
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            return sp.Rational(text)
+        except (TypeError, ValueError):
+            pass
+        local = dict(symbols)
+        local["pi"] = sp.pi
+        try:
+            expr = sp.sympify(text, locals=local, rational=True)
+        except (sp.SympifyError, SyntaxError, TypeError) as exc:
+            problems.append(f"{where}: cannot parse {value!r} as a number or expression ({exc})")
+            return sp.Integer(0)
+        unknown = sorted(str(s) for s in expr.free_symbols if s not in set(symbols.values()))
+        if unknown:
+            problems.append(
+                f"{where}: {value!r} uses undeclared name(s) {', '.join(unknown)}; "
+                f"declared parameters: {', '.join(sorted(symbols)) or 'none'}"
+            )
+            return sp.Integer(0)
+        return expr
+    problems.append(f"{where}: expected a number, found {type(value).__name__} {value!r}")
+    return sp.Integer(0)
+
+
+def exact_vector(values, n: int, symbols: dict, where: str, problems: list) -> tuple:
+    """A list of ``n`` exact expressions (see :func:`exact`)."""
+    if isinstance(values, str):
+        values = values.split()
+    if not isinstance(values, (list, tuple)) or len(values) != n:
+        problems.append(f"{where}: expected {n} numbers, found {values!r}")
+        return tuple(sp.Integer(0) for _ in range(n))
+    return tuple(exact(v, symbols, f"{where}[{i}]", problems) for i, v in enumerate(values))
+
+
+def _exact_trig(angle: sp.Expr) -> tuple:
+    """(cos, sin) of a numeric angle, exact where sympy knows it."""
+    c, s = sp.cos(angle), sp.sin(angle)
+    if c.is_Rational and s.is_Rational:
+        return c, s
+    cf, sf = float(c), float(s)
+    out = []
+    for v in (cf, sf):
+        if abs(v) < _SNAP:
+            out.append(sp.Integer(0))
+        elif abs(abs(v) - 1.0) < _SNAP:
+            out.append(sp.Integer(int(np.sign(v))))
+        else:
+            out.append(sp.Rational(v))
+    return tuple(out)
+
+
+def rot_axis(k: int, angle: sp.Expr) -> sp.Matrix:
+    """Rotation about base axis ``k`` (0, 1, 2) by a numeric angle."""
+    c, s = _exact_trig(angle)
+    if k == 0:
+        return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
+    if k == 1:
+        return sp.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def rpy_matrix(rpy, where: str, problems: list) -> sp.Matrix:
+    """URDF roll-pitch-yaw: ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    for i, a in enumerate(rpy):
+        if a.free_symbols:
+            problems.append(f"{where}[{i}]: rotation angles must be numbers, found {a}")
+            return sp.eye(3)
+    return rot_axis(2, rpy[2]) * rot_axis(1, rpy[1]) * rot_axis(0, rpy[0])
+
+
+def transform(xyz, R: sp.Matrix) -> Transform:
+    return Transform(R=tuple(R), p=tuple(xyz))
+
+
+def unit_axis(axis: tuple, where: str, problems: list) -> tuple:
+    """Normalize a joint axis; exact if its norm is rational."""
+    if any(a.free_symbols for a in axis):
+        problems.append(f"{where}: joint axis must be numeric, found {axis}")
+        return (0, 0, 1)
+    n2 = sum(a * a for a in axis)
+    if n2 == 0:
+        problems.append(f"{where}: joint axis must be non-zero, found {tuple(axis)}")
+        return (0, 0, 1)
+    norm = sp.sqrt(n2)
+    if norm.is_Rational:
+        return tuple(a / norm for a in axis)
+    return tuple(sp.Rational(float(a) / float(norm)) for a in axis)
+
+
+def check_inertial(inertial: Inertial, where: str, problems: list, nominal: dict) -> None:
+    """Mass positive; inertia symmetric positive semi-definite satisfying
+    the triangle inequality of its principal moments (at nominal values)."""
+    try:
+        m = float(inertial.mass.subs(nominal))
+    except TypeError:
+        problems.append(f"{where}: mass {inertial.mass} does not evaluate to a number")
+        return
+    if not m > 0:
+        problems.append(f"{where}: mass must be positive, found {m:g}")
+    try:
+        ixx, ixy, ixz, iyy, iyz, izz = (float(sp.sympify(v).subs(nominal)) for v in inertial.inertia)
+    except TypeError:
+        problems.append(f"{where}: inertia does not evaluate to numbers")
+        return
+    J = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    ev = np.linalg.eigvalsh(J)
+    scale = max(1e-12, float(np.max(np.abs(ev))))
+    tol = 1e-9 * scale
+    if ev[0] < -tol:
+        problems.append(
+            f"{where}: inertia tensor must be positive semi-definite, principal moments {ev.round(12).tolist()}"
+        )
+    else:
+        a, b, c = ev
+        if a + b < c - tol:
+            problems.append(
+                f"{where}: inertia tensor violates the triangle inequality: principal moments "
+                f"{a:.6g} + {b:.6g} < {c:.6g} (no rigid body has these)"
+            )
+
+
+def compose(a: Transform, b: Transform) -> Transform:
+    """``a * b`` of two transforms."""
+    Ra, Rb = a.matrix(), b.matrix()
+    p = sp.Matrix(a.p) + Ra * sp.Matrix(b.p)
+    return Transform(R=tuple(sp.expand(x) for x in Ra * Rb), p=tuple(sp.expand(x) for x in p))
+
+
+def rot_transform(k: int, angle) -> Transform:
+    return Transform(R=tuple(rot_axis(k, angle)), p=(0, 0, 0))
+
+
+def trans_transform(p) -> Transform:
+    return Transform(p=tuple(p))

@@ -1,0 +1,402 @@
+r"""Dynamics stage: M, C, G and friction, exact and linear in the parameters.
+
+The rigid-body parameters of every body are the *barycentric* set
+``theta_b = (m, MX, MY, MZ, XX, XY, XZ, YY, YZ, ZZ)``: mass, first moments
+``m c`` and the inertia tensor about the body-frame origin, all in the
+body frame.  The kinetic energy of body b,
+
+.. math::
+
+    T_b = \tfrac12 m v^T v + (mc)\cdot(v\times\omega) + \tfrac12 \omega^T I_o \omega,
+
+is linear in them, so every quantity is stored as ``sum_k theta_k X_k(q)``
+with one exact polynomial matrix ``X_k`` per parameter.  Joint viscous
+friction adds one parameter ``fv_j`` per tree joint.
+
+Closed chains are reduced by implicit differentiation: passive coordinates
+q_p stay symbols, the loop closure ``Phi(q) = 0`` gives
+``qd_p = -Phi_p^{-1} Phi_a qd_a`` and hence ``qd_tree = S qd_a`` with
+``S = S_num / delta``, ``delta = det Phi_p``.  Reduced quantities are
+stored as numerators over a power of ``delta`` (``M_ind = S^T M_tree S``,
+``G_ind = S^T G_tree``), and derivatives with respect to ``q_a`` are total
+derivatives along the constraint manifold.
+
+C is built from the Christoffel symbols of the first kind,
+
+.. math::
+
+    C_{ij} = \sum_k \tfrac12 (\partial_k M_{ij} + \partial_j M_{ik} - \partial_i M_{jk}) \dot q_k,
+
+from the n matrices ``dM_k = dM/dq_k`` computed once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from .device.model import Device
+from .kinematics import Kinematics, derive_kinematics
+from .symbolic import TrigRing, det_adj, mat_mul, mat_T
+
+INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
+
+#: Bump when the derivation changes: it is part of the cache key.
+DERIVATION_VERSION = "2"
+
+
+def barycentric_nominal(inertial, values: dict) -> np.ndarray:
+    """Nominal barycentric parameters ``(m, m c, I_o)`` of one body.
+
+    ``I_o = R_c I_c R_c^T + m (c^T c 1 - c c^T)`` (parallel-axis theorem).
+    """
+    f = (lambda x: float(sp.sympify(x).subs(values)))  # noqa: E731
+    m = f(inertial.mass)
+    c = np.array([f(x) for x in inertial.com.p])
+    Rc = np.array([f(x) for x in inertial.com.R]).reshape(3, 3)
+    ixx, ixy, ixz, iyy, iyz, izz = (f(x) for x in inertial.inertia)
+    Ic = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    Io = Rc @ Ic @ Rc.T + m * (c @ c * np.eye(3) - np.outer(c, c))
+    mc = m * c
+    return np.array([m, *mc, Io[0, 0], Io[0, 1], Io[0, 2], Io[1, 1], Io[1, 2], Io[2, 2]])
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """Polynomial numerators of a parameter-linear quantity over ``delta**power``.
+
+    Attributes
+    ----------
+    terms : dict
+        Parameter symbol -> nested list (vector or matrix) of ring elements.
+    power : int
+        Denominator power of ``delta`` (0 for serial chains).
+    """
+
+    terms: dict
+    power: int = 0
+
+
+class _Reducer:
+    """Total derivatives along the loop-closure manifold (identity for serial chains)."""
+
+    def __init__(self, kin: Kinematics):
+        self.kin = kin
+        ring = kin.ring
+        self.ring = ring
+        self.closed = bool(kin.dependent)
+        ind, dep = kin.independent, kin.dependent
+        if not self.closed:
+            self.delta = ring.one
+            self.S = None
+            return
+        red = ring.reduce
+        Phi_a = [[red(ring.diff(f, q)) for q in ind] for f in kin.closure]
+        Phi_p = [[red(ring.diff(f, q)) for q in dep] for f in kin.closure]
+        d, adj = det_adj(ring, Phi_p)
+        self.delta = red(d)
+        if self.delta == 0:
+            from .errors import DerivationError
+
+            raise DerivationError("loop closure Jacobian w.r.t. the passive joints is identically singular")
+        dep_rows = [[red(-x) for x in row] for row in mat_mul(adj, Phi_a)]
+        rows = {}
+        for i, q in enumerate(ind):
+            rows[q] = [self.delta if k == i else ring.zero for k in range(len(ind))]
+        for i, q in enumerate(dep):
+            rows[q] = dep_rows[i]
+        self.S = [rows[q] for q in kin.tree]  # n_tree x n, numerator of S
+        self._Ndelta = [self._N(self.delta, k) for k in range(len(ind))]
+
+    def _N(self, f, k):
+        """delta * (total derivative of polynomial f along q_a[k])."""
+        ring, kin = self.ring, self.kin
+        acc = self.delta * ring.diff(f, kin.independent[k])
+        for t, q in enumerate(kin.tree):
+            if q in kin.dependent:
+                acc = acc + ring.diff(f, q) * self.S[t][k]
+        return ring.reduce(acc)
+
+    def D(self, f, power: int, k: int):
+        """Total derivative of ``f / delta**power`` along ``q_a[k]``.
+
+        Returns the numerator over ``delta**new_power``: serial chains keep
+        the power, closed chains raise it by 2.
+        """
+        ring = self.ring
+        if not self.closed:
+            return ring.reduce(ring.diff(f, self.kin.independent[k])), power
+        num = self._N(f, k) * self.delta - power * f * self._Ndelta[k]
+        return ring.reduce(num), power + 2
+
+    def congruence(self, A):
+        """``S_num^T A S_num`` (tree matrix to independent coordinates)."""
+        if not self.closed:
+            return A
+        return [[self.ring.reduce(x) for x in row] for row in mat_mul(mat_T(self.S), mat_mul(A, self.S))]
+
+    def project(self, v):
+        """``S_num^T v`` (tree force vector to independent coordinates)."""
+        if not self.closed:
+            return v
+        n = len(self.kin.independent)
+        return [self.ring.reduce(sum((self.S[t][k] * v[t] for t in range(len(v))), self.ring.zero))
+                for k in range(n)]
+
+
+def _body_mass_terms(ring: TrigRing, Jw, Jv):
+    """Coefficient matrices of the 10 barycentric parameters in M_b."""
+    n = len(Jw[0])
+    red = ring.reduce
+    out = {}
+
+    def outer(a, b):
+        return [[red(a[i] * b[j]) for j in range(n)] for i in range(n)]
+
+    def dot_rows(A, B):
+        return [[red(sum((A[r][i] * B[r][j] for r in range(3)), ring.zero)) for j in range(n)] for i in range(n)]
+
+    out["m"] = dot_rows(Jv, Jv)
+    for e, name in enumerate(("MX", "MY", "MZ")):
+        # A_e = Jw^T (e x Jv),  M_e = A_e + A_e^T
+        ex = [[ring.zero] * n for _ in range(3)]
+        a1, a2 = (e + 1) % 3, (e + 2) % 3
+        for k in range(n):
+            ex[a1][k] = -Jv[a2][k]
+            ex[a2][k] = Jv[a1][k]
+        A = dot_rows(Jw, ex)
+        out[name] = [[red(A[i][j] + A[j][i]) for j in range(n)] for i in range(n)]
+    for name, (a, b) in zip(("XX", "XY", "XZ", "YY", "YZ", "ZZ"),
+                            ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        P = outer(Jw[a], Jw[b])
+        if a != b:
+            P = [[red(P[i][j] + P[j][i]) for j in range(n)] for i in range(n)]
+        out[name] = P
+    return out
+
+
+def _is_zero(x) -> bool:
+    if isinstance(x, list):
+        return all(_is_zero(y) for y in x)
+    return x == 0
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    r"""Exact dynamics of a device in its independent (joint) coordinates.
+
+    ``M(q) qdd + C(q, qd) qd + F qd + G(q) = tau`` with every term linear in
+    the parameters ``theta``.
+
+    Attributes
+    ----------
+    device : Device
+    kinematics : Kinematics
+    q, qd : tuple of sympy.Symbol, shape (n,)
+        Independent coordinates and their velocities.
+    theta : tuple of sympy.Symbol
+        Rigid-body (barycentric) and viscous friction parameters.
+    theta_nominal : dict
+        Symbol -> nominal float value.
+    delta : ring element
+        Common denominator base (1 for serial chains).
+    M, G, F : Quantity
+        Inertia matrix (n x n), gravity vector (n), friction matrix (n x n).
+    dM : tuple of Quantity
+        ``dM[k] = dM/dq_k`` (total derivative), n x n each.
+    J, x : Quantity or None
+        Task Jacobian (n x n) and task coordinates (n), if declared.
+    dJ : tuple of Quantity
+        ``dJ[k] = dJ/dq_k`` (total derivative); empty without a task space.
+    timings : dict
+        Seconds per stage.
+    """
+
+    device: Device
+    kinematics: Kinematics
+    q: tuple
+    qd: tuple
+    theta: tuple
+    theta_nominal: dict
+    delta: object
+    M: Quantity
+    dM: tuple
+    G: Quantity
+    F: Quantity
+    J: Quantity | None
+    dJ: tuple
+    x: Quantity | None
+    timings: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def ring(self) -> TrigRing:
+        return self.kinematics.ring
+
+    @property
+    def n(self) -> int:
+        return len(self.q)
+
+    @cached_property
+    def joint(self):
+        """Joint-space sympy matrices and numeric callables (:class:`~hapticgen.spaces.JointSpace`)."""
+        from .spaces import JointSpace
+
+        return JointSpace(self)
+
+    @cached_property
+    def task(self):
+        """Task-space dynamics (:class:`~hapticgen.spaces.TaskSpaceDynamics`), or None."""
+        if self.J is None:
+            return None
+        from .spaces import TaskSpaceDynamics
+
+        return TaskSpaceDynamics(self)
+
+
+def derive(device, progress=None, cache: bool = True) -> Dynamics:
+    """Derive the exact dynamics of a device.
+
+    Parameters
+    ----------
+    device : Device or str or os.PathLike
+        A device, or anything :func:`hapticgen.load_device` accepts.
+    progress : callable, optional
+        ``progress(stage: str, seconds: float)`` called after each stage.
+    cache : bool
+        Read and write the on-disk cache (see :mod:`hapticgen.cache`).
+
+    Returns
+    -------
+    Dynamics
+    """
+    from . import cache as _cache
+    from .device import load_device
+
+    device = load_device(device)
+    if cache:
+        hit = _cache.load_dynamics(device)
+        if hit is not None:
+            if progress:
+                progress("loaded from cache", 0.0)
+            return hit
+    dyn = _derive(device, progress)
+    if cache:
+        _cache.store_dynamics(dyn)
+    return dyn
+
+
+def _derive(device: Device, progress=None) -> Dynamics:
+    timings = {}
+    t0 = time.perf_counter()
+
+    def tick(stage):
+        nonlocal t0
+        t = time.perf_counter()
+        timings[stage] = t - t0
+        if progress:
+            progress(stage, t - t0)
+        t0 = t
+
+    kin = derive_kinematics(device)
+    tick("kinematics")
+    ring = kin.ring
+    red = ring.reduce
+    ntree = len(kin.tree)
+    values = device.parameter_values()
+    g = [ring.const(x) for x in device.gravity]
+
+    theta, nominal = [], {}
+    Mtree, Gtree = {}, {}
+    for body in device.bodies:
+        if body.inertial is None or body.name == device.root:
+            continue
+        syms = [sp.Symbol(f"{nm}_{body.name}", real=True) for nm in INERTIAL_NAMES]
+        vals = barycentric_nominal(body.inertial, values)
+        mass_terms = _body_mass_terms(ring, kin.Jw[body.name], kin.Jv[body.name])
+        # potential U = -g . (m p + R mc): gradient per parameter
+        pot = {"m": sum((-g[a] * kin.p[body.name][a] for a in range(3)), ring.zero)}
+        for e, name in enumerate(("MX", "MY", "MZ")):
+            pot[name] = sum((-g[a] * kin.R[body.name][a][e] for a in range(3)), ring.zero)
+        for sym, val, name in zip(syms, vals, INERTIAL_NAMES):
+            Mk = mass_terms[name]
+            Gk = [red(ring.diff(pot[name], q)) for q in kin.tree] if name in pot else [ring.zero] * ntree
+            if _is_zero(Mk) and _is_zero(Gk):
+                continue  # this parameter does not enter the dynamics at all
+            theta.append(sym)
+            nominal[sym] = float(val)
+            Mtree[sym], Gtree[sym] = Mk, Gk
+    tick("tree inertia and gravity")
+
+    reducer = _Reducer(kin)
+    tick("loop closure")
+    Mind = {k: reducer.congruence(v) for k, v in Mtree.items()}
+    Gind = {k: reducer.project(v) for k, v in Gtree.items()}
+    pM = 2 if reducer.closed else 0
+    pG = 1 if reducer.closed else 0
+    Ftree = {}
+    for t, j in enumerate(device.movable_joints):
+        sym = sp.Symbol(f"fv_{j.name}", real=True)
+        E = [[ring.one if (a == t and b == t) else ring.zero for b in range(ntree)] for a in range(ntree)]
+        theta.append(sym)
+        nominal[sym] = float(j.damping)
+        Ftree[sym] = reducer.congruence(E)
+    n = len(kin.independent)
+    dM = []
+    for k in range(n):
+        terms, power = {}, pM
+        for sym, Mk in Mind.items():
+            out = []
+            for row in Mk:
+                r = []
+                for x in row:
+                    v, power = reducer.D(x, pM, k)
+                    r.append(v)
+                out.append(r)
+            terms[sym] = out
+        dM.append(Quantity(terms, power if Mind else pM))
+    tick("reduced M and dM/dq")
+
+    J = x = None
+    dJ = []
+    if kin.task is not None:
+        x = Quantity({None: list(kin.task)}, 0)
+        Jrows, pJ = [], 0
+        for xi in kin.task:
+            row = []
+            for k in range(n):
+                v, pJ = reducer.D(xi, 0, k)
+                row.append(v)
+            Jrows.append(row)
+        J = Quantity({None: Jrows}, pJ)
+        for k in range(n):
+            rows, pdJ = [], pJ
+            for row in Jrows:
+                r = []
+                for v in row:
+                    d, pdJ = reducer.D(v, pJ, k)
+                    r.append(d)
+                rows.append(r)
+            dJ.append(Quantity({None: rows}, pdJ))
+    tick("task Jacobian")
+
+    return Dynamics(
+        device=device,
+        kinematics=kin,
+        q=kin.independent,
+        qd=tuple(sp.Symbol(f"{q.name}_d", real=True) for q in kin.independent),
+        theta=tuple(theta),
+        theta_nominal=nominal,
+        delta=reducer.delta,
+        M=Quantity(Mind, pM),
+        dM=tuple(dM),
+        G=Quantity(Gind, pG),
+        F=Quantity(Ftree, pM),
+        J=J,
+        dJ=tuple(dJ),
+        x=x,
+        timings=timings,
+    )

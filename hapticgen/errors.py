@@ -1,0 +1,40 @@
+"""Exceptions raised by hapticgen.
+
+Every exception subclasses a built-in, so callers can catch either the
+specific hapticgen class or the usual Python one (the python-control
+convention).
+"""
+
+from __future__ import annotations
+
+
+class HapticgenError(Exception):
+    """Base class of all hapticgen errors."""
+
+
+class DeviceError(HapticgenError, ValueError):
+    """A device description is malformed or physically inconsistent.
+
+    Parameters
+    ----------
+    source : str
+        The file (or built-in name) the description came from.
+    problems : list of str
+        Every problem found, each naming the element it concerns
+        (link, joint, key) with what was expected and what was found.
+    """
+
+    def __init__(self, source: str, problems: list[str]):
+        self.source = str(source)
+        self.problems = list(problems)
+        lines = [f"{self.source}: invalid device description ({len(self.problems)} problem(s))"]
+        lines += [f"  - {p}" for p in self.problems]
+        super().__init__("\n".join(lines))
+
+
+class DerivationError(HapticgenError, ArithmeticError):
+    """The symbolic derivation cannot proceed (e.g. a singular loop closure)."""
+
+
+class PropertyError(HapticgenError, AssertionError):
+    """A property the controller relies on does not hold."""

@@ -1,0 +1,389 @@
+r"""Properties stage: prove and bound what the adaptive controller relies on.
+
+Property I (symmetry, positive definiteness, bounds m1, m2), Property II
+(skew-symmetry of ``dM/dt - 2C``), Property IV (``||C(q, qd)|| <= eta ||qd||``)
+and the task Jacobian's conditioning over the declared workspace
+(SPEC section 2).  Property III belongs to the parameterization stage.
+
+Proofs are exact: entries are reduced to the normal form of
+:mod:`hapticgen.symbolic`, where zero means identically zero.  Bounds are
+sampled estimates over the workspace (dense grid for n <= 3, random points
+plus corners otherwise); they are lower bounds of the true extrema over the
+continuum and the report says so.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import sympy as sp
+
+from .spaces import christoffel_C
+from .symbolic import TrigRing
+
+#: Condition number of the task Jacobian above which a sample counts as near-singular.
+COND_LIMIT = 1e4
+
+
+@dataclass(frozen=True)
+class SkewProof:
+    """Result of a symbolic skew-symmetry check of ``N = dM/dt - 2C``.
+
+    Attributes
+    ----------
+    holds : bool
+        Every entry of ``N + N^T`` reduced to exactly zero.
+    method : str
+        How it was proved.
+    failing : tuple of (i, j)
+        Entries of ``N + N^T`` that did not reduce to zero.
+    """
+
+    holds: bool
+    method: str
+    failing: tuple = ()
+
+
+def prove_skew_structural(dyn) -> SkewProof:
+    """Exact check of the Christoffel C of ``dyn`` (joint space, any chain).
+
+    For each velocity component ``qd_k`` and parameter ``theta``, the
+    coefficient of ``N + N^T`` is ``2 dM_k[i][j] - 2 (Gamma_ijk + Gamma_jik)``
+    with the same Christoffel symbols that build C; each is reduced to the
+    normal form modulo ``s^2 + c^2 - 1`` (numerators over a common power of
+    delta for closed chains) and must be zero.
+    """
+    n = dyn.n
+    ring = dyn.ring
+    failing = set()
+    for sym in dyn.M.terms:
+        D = [dyn.dM[k].terms[sym] for k in range(n)]
+        for k in range(n):
+            for i in range(n):
+                for j in range(i, n):
+                    g_ijk = D[k][i][j] + D[j][i][k] - D[i][j][k]  # 2 Gamma_ijk
+                    g_jik = D[k][j][i] + D[i][j][k] - D[j][i][k]  # 2 Gamma_jik
+                    val = ring.reduce(2 * D[k][i][j] - g_ijk - g_jik)
+                    if val != 0:
+                        failing.add((i, j))
+    sym_fail = set()
+    for X in dyn.M.terms.values():
+        for i in range(n):
+            for j in range(i + 1, n):
+                if ring.reduce(X[i][j] - X[j][i]) != 0:
+                    sym_fail.add((i, j))
+    how = (
+        "exact: C from Christoffel symbols of dM/dq_k; every entry of N + N^T, per parameter and velocity "
+        "component, reduced to 0 in Q[s, c]/(s^2 + c^2 - 1)"
+    )
+    if dyn.kinematics.dependent:
+        how += (f" (numerators over delta^{dyn.dM[0].power}; passive joints as symbols, total derivatives via "
+                "S = -Phi_p^-1 Phi_a)")
+    failing |= sym_fail
+    return SkewProof(holds=not failing, method=how, failing=tuple(sorted(failing)))
+
+
+def prove_symmetric(dyn) -> bool:
+    """Exact check that ``M - M^T`` reduces to zero."""
+    ring = dyn.ring
+    n = dyn.n
+    return all(
+        ring.reduce(X[i][j] - X[j][i]) == 0 for X in dyn.M.terms.values() for i in range(n) for j in range(i + 1, n)
+    )
+
+
+def prove_skew(M: sp.Matrix, C: sp.Matrix, q, qd) -> SkewProof:
+    """Exact skew-symmetry check of ``dM/dt - 2C`` for sympy matrices of a serial chain.
+
+    Parameters
+    ----------
+    M : sympy.Matrix, shape (n, n)
+        Polynomial in ``sin(q_i)``, ``cos(q_i)`` and other symbols.
+    C : sympy.Matrix, shape (n, n)
+        Any candidate Coriolis matrix, polynomial in the same and ``qd``.
+    q, qd : sequence of sympy.Symbol, shape (n,)
+        Coordinates (all treated as revolute) and velocities.
+
+    Returns
+    -------
+    SkewProof
+    """
+    q, qd = list(q), list(qd)
+    free = set().union(*(e.free_symbols for e in list(M) + list(C))) - set(q)
+    extra = sorted(free, key=lambda s: s.name)
+    ring = TrigRing(revolute=q, parameters=extra)
+    n = len(q)
+    Mr = [[ring.from_sympy(M[i, j]) for j in range(n)] for i in range(n)]
+    Cr = [[ring.from_sympy(C[i, j]) for j in range(n)] for i in range(n)]
+    qdr = [ring.gen(s) for s in qd]
+    Md = [[sum((ring.diff(Mr[i][j], q[k]) * qdr[k] for k in range(n)), ring.zero) for j in range(n)]
+          for i in range(n)]
+    failing = []
+    for i in range(n):
+        for j in range(i, n):
+            v = ring.reduce(2 * Md[i][j] - 2 * Cr[i][j] - 2 * Cr[j][i])
+            if v != 0:
+                failing.append((i, j))
+    return SkewProof(not failing, "exact: N + N^T reduced to 0 in Q[s, c, qd]/(s^2 + c^2 - 1)", tuple(failing))
+
+
+def skew_numeric(M, C, q0, v, rng, h: float = 1e-5, trials: int = 4) -> float:
+    """Largest relative ``|z^T (dM/dt - 2C) z|`` along the path ``q = q0 + t v``.
+
+    ``dM/dt`` by central finite differences; relative to ``||dM/dt|| ||z||^2``.
+
+    Parameters
+    ----------
+    M : callable q -> (n, n)
+    C : callable (q, qd) -> (n, n)
+    """
+    Md = (M(q0 + h * v) - M(q0 - h * v)) / (2 * h)
+    N = Md - 2 * C(q0, v)
+    scale = max(np.linalg.norm(Md), np.linalg.norm(C(q0, v)), 1e-300)
+    worst = 0.0
+    for _ in range(trials):
+        z = rng.normal(size=len(q0))
+        worst = max(worst, abs(z @ N @ z) / (scale * (z @ z)))
+    return worst
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Sampled bounds over the workspace."""
+
+    m1: float
+    m2: float
+    eta: float
+    samples: int
+
+
+@dataclass(frozen=True)
+class PropertyReport:
+    """Everything ``hapticgen verify`` prints.
+
+    Attributes
+    ----------
+    symmetric, skew : bool
+    skew_method : str
+    skew_numeric : float
+        Largest relative ``|z^T N z|`` found numerically along random paths.
+    joint, task, task_with_hand : Bounds or None
+    cond_max, det_min : float or None
+        Task Jacobian conditioning over the samples.
+    singular : tuple
+        Near-singular sample configurations (cond > COND_LIMIT or sign change of det J).
+    closure_det_min : float or None
+        Smallest |det Phi_p| (closed chains).
+    timings : dict
+    """
+
+    device: str
+    n: int
+    symmetric: bool
+    skew: bool
+    skew_method: str
+    skew_numeric: float
+    joint: Bounds
+    task: Bounds | None
+    task_with_hand: Bounds | None
+    cond_max: float | None
+    det_min: float | None
+    det_sign_change: bool
+    singular: tuple
+    closure_det_min: float | None
+    workspace: str
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when every property holds over the workspace."""
+        bad = not (self.symmetric and self.skew and self.joint.m1 > 0 and self.skew_numeric < 1e-5)
+        if self.task is not None:
+            bad = bad or not self.task.m1 > 0 or self.det_sign_change or (self.cond_max or 0) > 1e8
+        return not bad
+
+    def format(self) -> str:
+        """Human-readable report."""
+        ok = lambda b: "PASS" if b else "FAIL"  # noqa: E731
+        L = [f"device {self.device}: n = {self.n}, workspace {self.workspace}"]
+        L.append(f"  [{ok(self.symmetric)}] M symmetric: exact (M - M^T reduced to 0)")
+        L.append(f"  [{ok(self.joint.m1 > 0)}] M positive definite (joint space): m1 = {self.joint.m1:.6g}, "
+                 f"m2 = {self.joint.m2:.6g} [sampled, {self.joint.samples} configurations]")
+        if self.task is not None:
+            L.append(f"  [{ok(self.task.m1 > 0)}] M_x positive definite (task space): m1 = {self.task.m1:.6g}, "
+                     f"m2 = {self.task.m2:.6g}")
+        if self.task_with_hand is not None:
+            L.append(f"         with the nominal hand M_x + M_H: m1 = {self.task_with_hand.m1:.6g}, "
+                     f"m2 = {self.task_with_hand.m2:.6g}")
+        L.append(f"  [{ok(self.skew)}] dM/dt - 2C skew-symmetric: {self.skew_method}")
+        L.append(f"         numerically along random paths (dM/dt by finite differences): "
+                 f"max |z^T N z| / (|dM/dt| |z|^2) = {self.skew_numeric:.1e}")
+        if self.task is not None:
+            L.append("         task space: dM_x/dt - 2C_x = J^-T (dM/dt - 2C) J^-1 + W - W^T with "
+                     "W = J^-T M J^-1 dJ/dt J^-1, hence skew (congruence)")
+        L.append(f"  [PASS] ||C(q, qd)|| <= eta ||qd||: eta = {self.joint.eta:.6g} (joint space, sampled)")
+        if self.task is not None:
+            L.append(f"         task space: eta_x = {self.task.eta:.6g}")
+        if self.cond_max is not None:
+            sing = ok(not self.det_sign_change and self.cond_max <= 1e8)
+            L.append(f"  [{sing}] task Jacobian: max cond = {self.cond_max:.4g}, min |det J| = {self.det_min:.4g}"
+                     + ("; det J changes sign inside the workspace (singular surface)" if self.det_sign_change else ""))
+            for cfg in self.singular[:5]:
+                L.append(f"         near-singular at {cfg}")
+        if self.closure_det_min is not None:
+            L.append(f"         loop closure: min |det Phi_p| = {self.closure_det_min:.4g}")
+        L.append("  times: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.timings.items()))
+        L.append("result: " + ("all properties hold" if self.ok else "PROPERTY FAILURE"))
+        return "\n".join(L)
+
+
+def workspace_samples(dyn, f, rng, max_samples: int = 800) -> list:
+    """Independent-coordinate samples covering the declared workspace.
+
+    A grid (serpentine order, so Newton's method for the inverse kinematics
+    can warm-start from the previous point and stays on one branch) for
+    ``n <= 3``; random points plus the box corners otherwise.
+    """
+    dev = dyn.device
+    n = dyn.n
+    ws = dev.workspace
+    if ws is None:
+        lo = np.array([-np.pi] * n)
+        hi = np.array([np.pi] * n)
+        space = "joint"
+        names = [q.name for q in dyn.q]
+    else:
+        space = ws.space
+        rng_map = {r[0]: (r[1], r[2]) for r in ws.ranges}
+        names = ["xyz"[a] for a in dev.task.axes] if space == "task" else [q.name for q in dyn.q]
+        lo = np.array([rng_map[nm][0] for nm in names])
+        hi = np.array([rng_map[nm][1] for nm in names])
+    if n <= 3:
+        k = max(2, int(round(max_samples ** (1.0 / n))))
+        axes = [np.linspace(lo[i], hi[i], k) for i in range(n)]
+        pts = []
+        for idx in itertools.product(range(k), repeat=n):
+            # serpentine: reverse every other row for continuity
+            idx = list(idx)
+            for d in range(1, n):
+                if sum(idx[:d]) % 2:
+                    idx[d] = k - 1 - idx[d]
+            pts.append([axes[i][idx[i]] for i in range(n)])
+        pts = np.array(pts)
+    else:
+        corners = np.array(list(itertools.product(*[(lo[i], hi[i]) for i in range(n)])))
+        pts = np.vstack([corners[: max_samples // 4], lo + (hi - lo) * rng.random((max_samples, n))])
+    if space == "joint":
+        return [np.array(p) for p in pts]
+    out, q = [], None
+    for x in pts:
+        try:
+            q = f.ik(x, q0=q)
+        except (ValueError, np.linalg.LinAlgError):
+            try:
+                q = f.ik(x)
+            except (ValueError, np.linalg.LinAlgError):
+                q = None
+                continue
+        out.append(q)
+    return out
+
+
+def _eta_at(Cfun, q, n, rng, dirs: int = 8) -> float:
+    best = 0.0
+    cand = [np.eye(n)[k] for k in range(n)] + [v / np.linalg.norm(v) for v in rng.normal(size=(dirs, n))]
+    for v in cand:
+        best = max(best, np.linalg.norm(Cfun(q, v), 2))
+    return best
+
+
+def verify(dyn, samples: int = 800, seed: int = 0, progress=None) -> PropertyReport:
+    """Prove and bound Properties I, II and IV of a derived device.
+
+    Parameters
+    ----------
+    dyn : Dynamics
+    samples : int
+        Approximate number of workspace configurations.
+    seed : int
+        Seed of the random samples (the report is reproducible).
+    progress : callable, optional
+        ``progress(stage, seconds)``.
+    """
+    rng = np.random.default_rng(seed)
+    timings = {}
+    t0 = time.perf_counter()
+
+    def tick(stage):
+        nonlocal t0
+        t = time.perf_counter()
+        timings[stage] = t - t0
+        if progress:
+            progress(stage, t - t0)
+        t0 = t
+
+    symmetric = prove_symmetric(dyn)
+    proof = prove_skew_structural(dyn)
+    tick("proofs")
+    f = dyn.joint.numeric()
+    qs = workspace_samples(dyn, f, rng, samples)
+    if not qs:
+        raise ValueError(f"{dyn.device.source}: no workspace configuration could be reached")
+    tick("workspace samples")
+    n = dyn.n
+    skew_num = 0.0
+    for q in qs[:: max(1, len(qs) // 25)]:
+        skew_num = max(skew_num, skew_numeric(f.M, f.C, q, rng.normal(size=n), rng))
+    ev = np.array([np.linalg.eigvalsh(f.M(q))[[0, -1]] for q in qs])
+    eta_stride = max(1, len(qs) // 200)
+    eta = max(_eta_at(f.C, q, n, rng) for q in qs[::eta_stride])
+    joint = Bounds(float(ev[:, 0].min()), float(ev[:, 1].max()), float(eta), len(qs))
+    tick("joint bounds")
+    task = task_h = None
+    cond_max = det_min = None
+    sign_change = False
+    singular = []
+    closure_min = None
+    if dyn.J is not None:
+        tn = dyn.task.numeric()
+        dets, conds, evs, evh = [], [], [], []
+        MH = np.diag(dyn.device.hand.mass) if dyn.device.hand is not None else None
+        for q in qs:
+            J = f.J(q)
+            dets.append(np.linalg.det(J))
+            c = np.linalg.cond(J)
+            conds.append(c)
+            if c > COND_LIMIT:
+                singular.append(tuple(round(float(v), 4) for v in q))
+            Mx = tn.M(q)
+            evs.append(np.linalg.eigvalsh(Mx)[[0, -1]])
+            if MH is not None:
+                evh.append(np.linalg.eigvalsh(Mx + MH)[[0, -1]])
+        evs = np.array(evs)
+        etax = max(_eta_at(tn.C, q, n, rng) for q in qs[::eta_stride])
+        task = Bounds(float(evs[:, 0].min()), float(evs[:, 1].max()), float(etax), len(qs))
+        if evh:
+            evh = np.array(evh)
+            task_h = Bounds(float(evh[:, 0].min()), float(evh[:, 1].max()), float(etax), len(qs))
+        dets = np.array(dets)
+        cond_max, det_min = float(max(conds)), float(np.min(np.abs(dets)))
+        sign_change = bool(np.any(dets > 0) and np.any(dets < 0))
+        tick("task bounds")
+    if dyn.kinematics.dependent:
+        closure_min = float(min(abs(f.delta(q)) for q in qs))
+    ws = dyn.device.workspace
+    ws_text = "none declared (joint box [-pi, pi])" if ws is None else ws.space + " " + ", ".join(
+        f"{nm} in [{lo:g}, {hi:g}]" for nm, lo, hi in ws.ranges)
+    return PropertyReport(
+        device=dyn.device.name, n=n, symmetric=symmetric, skew=proof.holds, skew_method=proof.method,
+        skew_numeric=float(skew_num), joint=joint, task=task, task_with_hand=task_h, cond_max=cond_max,
+        det_min=det_min, det_sign_change=sign_change, singular=tuple(singular), closure_det_min=closure_min,
+        workspace=ws_text, timings=timings,
+    )
+
+
+__all__ = ["verify", "prove_skew", "prove_skew_structural", "prove_symmetric", "skew_numeric",
+           "PropertyReport", "SkewProof", "Bounds", "christoffel_C"]
