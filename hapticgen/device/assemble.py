@@ -15,16 +15,25 @@ AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
 
 
 def tree_order(root: str, joints: list) -> list:
-    """Joints sorted so that every parent body is reached before its child."""
+    """Joints in depth-first order from the root, children in declaration order.
+
+    Every parent is reached before its children and each subtree is
+    contiguous (the order Pinocchio and URDF parsers use).
+    """
     children: dict = {}
     for j in joints:
         children.setdefault(j.parent, []).append(j)
-    order, stack = [], [root]
-    while stack:
-        body = stack.pop(0)
+    order, seen = [], set()
+
+    def visit(body):
         for j in children.get(body, []):
+            if j.name in seen:
+                continue
+            seen.add(j.name)
             order.append(j)
-            stack.append(j.child)
+            visit(j.child)
+
+    visit(root)
     return order
 
 

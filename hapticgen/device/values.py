@@ -48,7 +48,7 @@ def exact(value, symbols: dict, where: str, problems: list) -> sp.Expr:
         local["pi"] = sp.pi
         try:
             expr = sp.sympify(text, locals=local, rational=True)
-        except (sp.SympifyError, SyntaxError, TypeError) as exc:
+        except Exception as exc:  # sympify raises many kinds on junk input
             problems.append(f"{where}: cannot parse {value!r} as a number or expression ({exc})")
             return sp.Integer(0)
         unknown = sorted(str(s) for s in expr.free_symbols if s not in set(symbols.values()))
