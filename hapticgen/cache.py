@@ -33,19 +33,15 @@ def _key(device, kind: str) -> str:
 
 
 def _enc(x):
+    """Nested lists of ring elements -> JSON; a polynomial is ``{"t": [[exponents, num, den], ...]}``."""
     if isinstance(x, list):
         return [_enc(y) for y in x]
-    return [[list(m), str(c.numerator), str(c.denominator)] for m, c in x.terms()]
-
-
-def _is_poly_enc(x) -> bool:
-    return isinstance(x, list) and (x == [] or (isinstance(x[0], list) and len(x[0]) == 3 and isinstance(x[0][0], list)
-                                                and (not x[0][0] or isinstance(x[0][0][0], int))))
+    return {"t": [[list(m), str(c.numerator), str(c.denominator)] for m, c in x.terms()]}
 
 
 def _decode(R, x):
-    if _is_poly_enc(x):
-        return R.from_dict({tuple(m): QQ(int(a), int(b)) for m, a, b in x}) if x else R.zero
+    if isinstance(x, dict):
+        return R.from_dict({tuple(m): QQ(int(a), int(b)) for m, a, b in x["t"]}) if x["t"] else R.zero
     return [_decode(R, y) for y in x]
 
 

@@ -46,7 +46,7 @@ from .symbolic import TrigRing, det_adj, mat_mul, mat_T
 INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
 
 #: Bump when the derivation changes: it is part of the cache key.
-DERIVATION_VERSION = "2"
+DERIVATION_VERSION = "3"
 
 
 def barycentric_nominal(inertial, values: dict) -> np.ndarray:

@@ -112,7 +112,7 @@ def prove_skew(M: sp.Matrix, C: sp.Matrix, q, qd) -> SkewProof:
     SkewProof
     """
     q, qd = list(q), list(qd)
-    free = set().union(*(e.free_symbols for e in list(M) + list(C))) - set(q)
+    free = (set().union(*(e.free_symbols for e in list(M) + list(C))) | set(qd)) - set(q)
     extra = sorted(free, key=lambda s: s.name)
     ring = TrigRing(revolute=q, parameters=extra)
     n = len(q)

@@ -103,7 +103,10 @@ def assemble(
     ordered = tree_order(root, joints) if root else list(joints)
     if root and len(ordered) != len(joints):
         lost = sorted({j.name for j in joints} - {j.name for j in ordered})
-        problems.append(f"joint(s) {', '.join(lost)} are not connected to the root link '{root}'")
+        # joints with an undefined link are reported above; report only genuinely detached ones
+        detached = [nm for nm in lost if all(j.parent in seen and j.child in seen for j in joints if j.name == nm)]
+        if detached:
+            problems.append(f"joint(s) {', '.join(detached)} are not connected to the root link '{root}'")
         ordered += [j for j in joints if j.name in lost]
 
     movable = [j.name for j in ordered if j.movable]
