@@ -17,8 +17,9 @@ def rpy_to_R(r, p, y):
     return Rz @ Ry @ Rx
 
 
-def random_urdf(rng, n: int, name: str = "chain", kinds=("revolute", "continuous", "prismatic"),
-                with_fixed: bool = True) -> str:
+def random_urdf(
+    rng, n: int, name: str = "chain", kinds=("revolute", "continuous", "prismatic"), with_fixed: bool = True
+) -> str:
     """A random serial chain: offsets, rotated inertials, arbitrary axes, full inertia tensors."""
     links, joints = ['<link name="base"/>'], []
     parent = "base"
@@ -77,7 +78,7 @@ def pin_config(model, q: np.ndarray) -> np.ndarray:
     out = pin.neutral(model)
     for k, jm in enumerate(model.joints[1:]):
         if jm.nq == 2:
-            out[jm.idx_q:jm.idx_q + 2] = [np.cos(q[k]), np.sin(q[k])]
+            out[jm.idx_q : jm.idx_q + 2] = [np.cos(q[k]), np.sin(q[k])]
         else:
             out[jm.idx_q] = q[k]
     return out
@@ -105,8 +106,11 @@ def pin_model_from_device(device):
         if j.type == "fixed":
             frame[j.child] = (pid, pplace * se3(j.origin) * se3(j.post))
         else:
-            jm = pin.JointModelRevoluteUnaligned(axis) if j.type == "revolute" else \
-                pin.JointModelPrismaticUnaligned(axis)
+            jm = (
+                pin.JointModelRevoluteUnaligned(axis)
+                if j.type == "revolute"
+                else pin.JointModelPrismaticUnaligned(axis)
+            )
             jid = model.addJoint(pid, jm, pplace * se3(j.origin), j.name)
             frame[j.child] = (jid, se3(j.post))
         body = device.body(j.child)

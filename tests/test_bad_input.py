@@ -5,8 +5,10 @@ import pytest
 import hapticgen
 from hapticgen import DeviceError
 
-GOOD_LINK = '<link name="{n}"><inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" ' \
-            'iyz="0" izz="0.01"/></inertial></link>'
+GOOD_LINK = (
+    '<link name="{n}"><inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" '
+    'iyz="0" izz="0.01"/></inertial></link>'
+)
 
 
 def urdf(tmp_path, body, name="dev.urdf"):
@@ -24,22 +26,30 @@ def error_of(path) -> str:
 
 
 def test_unknown_joint_type(tmp_path):
-    p = urdf(tmp_path, GOOD_LINK.format(n="l1") + '<joint name="j1" type="spherical"><parent link="base"/>'
-                                                  '<child link="l1"/></joint>')
+    p = urdf(
+        tmp_path,
+        GOOD_LINK.format(n="l1") + '<joint name="j1" type="spherical"><parent link="base"/><child link="l1"/></joint>',
+    )
     msg = error_of(p)
     assert "joint 'j1'" in msg and "unknown joint type 'spherical'" in msg and "revolute" in msg
 
 
 def test_missing_parent(tmp_path):
-    p = urdf(tmp_path, GOOD_LINK.format(n="l1") + '<joint name="j1" type="revolute"><parent link="nowhere"/>'
-                                                  '<child link="l1"/><axis xyz="0 0 1"/></joint>')
+    p = urdf(
+        tmp_path,
+        GOOD_LINK.format(n="l1") + '<joint name="j1" type="revolute"><parent link="nowhere"/>'
+        '<child link="l1"/><axis xyz="0 0 1"/></joint>',
+    )
     msg = error_of(p)
     assert "joint 'j1'" in msg and "parent link 'nowhere' is not defined" in msg
 
 
 def test_non_positive_mass(tmp_path):
-    p = urdf(tmp_path, GOOD_LINK.format(n="l1").replace('value="1.0"', 'value="-0.5"')
-             + '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/></joint>')
+    p = urdf(
+        tmp_path,
+        GOOD_LINK.format(n="l1").replace('value="1.0"', 'value="-0.5"')
+        + '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/></joint>',
+    )
     msg = error_of(p)
     assert "link 'l1'" in msg and "mass must be positive, found -0.5" in msg
 
@@ -52,10 +62,12 @@ def test_inertia_violating_the_triangle_inequality(tmp_path):
 
 
 def test_every_problem_is_listed_at_once(tmp_path):
-    body = (GOOD_LINK.format(n="l1").replace('value="1.0"', 'value="0"')
-            + '<joint name="j1" type="ball"><parent link="base"/><child link="l1"/></joint>'
-            + GOOD_LINK.format(n="l2")
-            + '<joint name="j2" type="revolute"><parent link="ghost"/><child link="l2"/></joint>')
+    body = (
+        GOOD_LINK.format(n="l1").replace('value="1.0"', 'value="0"')
+        + '<joint name="j1" type="ball"><parent link="base"/><child link="l1"/></joint>'
+        + GOOD_LINK.format(n="l2")
+        + '<joint name="j2" type="revolute"><parent link="ghost"/><child link="l2"/></joint>'
+    )
     msg = error_of(urdf(tmp_path, body))
     assert "3 problem(s)" in msg
     for part in ["mass must be positive", "unknown joint type 'ball'", "parent link 'ghost'"]:
@@ -82,8 +94,9 @@ def test_loop_count_must_match_passive_joints(tmp_path):
 
 def test_non_square_task_jacobian(tmp_path):
     spec = open(hapticgen.__path__[0] + "/devices/planar2r.yaml").read()
-    spec = spec.replace("axes: [x, y]}", "axes: [x, y, z]}").replace("hand: {mass: [0.1, 0.1], damping: [2.0, 2.0], "
-                                                                   "stiffness: [0.0, 0.0]}", "")
+    spec = spec.replace("axes: [x, y]}", "axes: [x, y, z]}").replace(
+        "hand: {mass: [0.1, 0.1], damping: [2.0, 2.0], stiffness: [0.0, 0.0]}", ""
+    )
     p = tmp_path / "p.yaml"
     p.write_text(spec)
     msg = error_of(p)
@@ -92,8 +105,10 @@ def test_non_square_task_jacobian(tmp_path):
 
 def test_yaml_unknown_keys_and_bad_values(tmp_path):
     p = tmp_path / "d.yaml"
-    p.write_text("name: d\ngravty: [0, 0, -9.81]\ndh:\n  - {joint: q1, a: l9, alpha: 0, mass: 1, inertia: [1, 0, 0, 1, 0, 1]"
-                 ", colour: red}\n")
+    p.write_text(
+        "name: d\ngravty: [0, 0, -9.81]\ndh:\n  - {joint: q1, a: l9, alpha: 0, mass: 1, inertia: [1, 0, 0, 1, 0, 1]"
+        ", colour: red}\n"
+    )
     msg = error_of(p)
     assert "unknown top-level key 'gravty'" in msg
     assert "dh[0]: unknown key 'colour'" in msg

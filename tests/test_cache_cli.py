@@ -36,14 +36,22 @@ def test_cache_key_changes_with_the_device(tmp_path):
 
 def test_import_is_cheap():
     """Importing hapticgen must not import sympy (derivation stays off import time)."""
-    out = subprocess.run([sys.executable, "-c", "import sys, hapticgen; print('sympy' in sys.modules)"],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", "import sys, hapticgen; print('sympy' in sys.modules)"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert out.stdout.strip() == "False"
 
 
 def run_cli(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "hapticgen.cli", *args], capture_output=True, text=True,
-                          env={**os.environ, **(env or {})})
+    return subprocess.run(
+        [sys.executable, "-m", "hapticgen.cli", *args],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def test_cli_devices_lists_the_library():
@@ -62,15 +70,19 @@ def test_cli_verify_passes_and_reports(tmp_path):
 
 def test_cli_verify_exits_nonzero_on_failure(tmp_path):
     spec = open(hapticgen.__path__[0] + "/devices/phantom3.yaml").read()
-    (tmp_path / "p.yaml").write_text(spec.replace("q2: [-0.4, 0.6], q3: [-0.2, 0.8]", "q2: [-0.5, 0.5], q3: [-0.6, 0.6]"))
+    (tmp_path / "p.yaml").write_text(
+        spec.replace("q2: [-0.4, 0.6], q3: [-0.2, 0.8]", "q2: [-0.5, 0.5], q3: [-0.6, 0.6]")
+    )
     out = run_cli("verify", str(tmp_path / "p.yaml"), "--samples", "300")
     assert out.returncode == 1
     assert "PROPERTY FAILURE" in out.stdout
 
 
 def test_cli_bad_device_is_one_clear_error(tmp_path):
-    (tmp_path / "bad.urdf").write_text('<robot name="r"><link name="a"/><joint name="j" type="ball">'
-                                       '<parent link="a"/><child link="b"/></joint></robot>')
+    (tmp_path / "bad.urdf").write_text(
+        '<robot name="r"><link name="a"/><joint name="j" type="ball">'
+        '<parent link="a"/><child link="b"/></joint></robot>'
+    )
     out = run_cli("verify", str(tmp_path / "bad.urdf"))
     assert out.returncode == 2
     assert "Traceback" not in out.stderr

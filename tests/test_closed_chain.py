@@ -81,7 +81,9 @@ def test_reduced_inertia_matches_tree_and_closure_jacobian(panto, rng):
     dyn, f, oracle = panto
     for q in workspace_points(f, rng):
         M_ref = oracle.M(q)
-        assert np.max(np.abs(f.M(q) - M_ref)) / np.max(np.abs(M_ref)) < 1e-9  # finite differences of Phi limit this oracle (seen: 1e-10)
+        assert (
+            np.max(np.abs(f.M(q) - M_ref)) / np.max(np.abs(M_ref)) < 1e-9
+        )  # finite differences of Phi limit this oracle (seen: 1e-10)
         assert np.allclose(f.tree(q), oracle.tree(q), atol=1e-12)
 
 

@@ -47,8 +47,7 @@ def test_random_urdf_chains_match_pinocchio(tmp_path, n, kinds):
     path = tmp_path / "chain.urdf"
     path.write_text(text)
     dev = hapticgen.load_device(path)
-    assert [j.type for j in dev.movable_joints] == [("revolute" if k == "continuous" else k) for k in
-                                                    (kinds * n)[:n]]
+    assert [j.type for j in dev.movable_joints] == [("revolute" if k == "continuous" else k) for k in (kinds * n)[:n]]
     assert any(j.type == "fixed" for j in dev.joints)
     f = hapticgen.derive(dev).joint.numeric()
     # the URDF goes to Pinocchio's own parser: no hapticgen code on the oracle side
@@ -110,8 +109,9 @@ def test_dh_yaml_and_urdf_of_the_same_arm_agree(tmp_path, rng):
     ]
     yaml_rows = "\n".join(
         f"  - {{joint: q{i + 1}, a: {a!r}, alpha: {'pi/2' if al > 0 else ('-pi/2' if al < 0 else 0)}, d: {d!r}, "
-        f"link: l{i + 1}, mass: {m!r}, com: {[float(x) for x in c]!r}, inertia: [{I[0]!r}, 0, 0, {I[1]!r}, 0, {I[2]!r}]}}"
-        for i, (a, al, d, m, c, I) in enumerate(rows)
+        f"link: l{i + 1}, mass: {m!r}, com: {[float(x) for x in c]!r}, "
+        f"inertia: [{J[0]!r}, 0, 0, {J[1]!r}, 0, {J[2]!r}]}}"
+        for i, (a, al, d, m, c, J) in enumerate(rows)
     )
     (tmp_path / "arm.yaml").write_text("name: arm\ndh:\n" + yaml_rows + "\n")
     (tmp_path / "arm.urdf").write_text(dh_rows_to_urdf(rows))
@@ -139,7 +139,8 @@ def test_mdh_table_matches_pinocchio(tmp_path, rng):
         # joint frame = Rx(al) Tx(a); link frame = joint frame * Rz(q) * Tz(d)
         joints.append(
             f'<joint name="q{i + 1}" type="revolute"><parent link="{"base" if i == 0 else f"l{i}"}"/>'
-            f'<child link="l{i + 1}"/><origin xyz="{a!r} 0 0" rpy="{al!r} 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+            f'<child link="l{i + 1}"/><origin xyz="{a!r} 0 0" rpy="{al!r} 0 0"/><axis xyz="0 0 1"/>'
+            '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
         )
         links.append(
             f'<link name="l{i + 1}"><inertial><origin xyz="0.1 0.02 {d!r}"/><mass value="{masses[i]!r}"/>'

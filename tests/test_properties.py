@@ -36,8 +36,13 @@ def _lagrange_factorization(M, q, qd):
     """A valid C(q, qd) qd that is NOT the Christoffel matrix:
     C'_ij = sum_k (dM_ij/dq_k - 1/2 dM_kj/dq_i) qd_k, so C' qd = dM/dt qd - 1/2 d/dq (qd^T M qd)."""
     n = len(q)
-    return sp.Matrix(n, n, lambda i, j: sum(sp.diff(M[i, j], q[k]) * qd[k] - sp.Rational(1, 2) * sp.diff(M[k, j], q[i])
-                                            * qd[k] for k in range(n)))
+    return sp.Matrix(
+        n,
+        n,
+        lambda i, j: sum(
+            sp.diff(M[i, j], q[k]) * qd[k] - sp.Rational(1, 2) * sp.diff(M[k, j], q[i]) * qd[k] for k in range(n)
+        ),
+    )
 
 
 @pytest.mark.parametrize("name", ["planar2r", "phantom3"])
@@ -61,8 +66,14 @@ def test_a_wrong_coriolis_matrix_is_reported(derived, name, rng):
     Cwf = sp.lambdify([args], Cw.subs(subs), "numpy")
     x = rng.uniform(-1, 1, dyn.n) + 0.5
     v = rng.normal(size=dyn.n)
-    bad = skew_numeric(lambda qq: np.array(Mf(qq), float), lambda qq, vv: np.array(Cwf(list(qq) + list(vv)), float),
-                       x, v, rng, trials=8)
+    bad = skew_numeric(
+        lambda qq: np.array(Mf(qq), float),
+        lambda qq, vv: np.array(Cwf(list(qq) + list(vv)), float),
+        x,
+        v,
+        rng,
+        trials=8,
+    )
     assert bad > 1e-3
 
 
