@@ -149,3 +149,24 @@ def test_mdh_table_matches_pinocchio(tmp_path, rng):
     (tmp_path / "m.yaml").write_text("name: m\nmdh:\n" + "\n".join(yaml_rows) + "\n")
     text = '<robot name="m">' + "".join(links) + "".join(joints) + "</robot>"
     compare(hapticgen.derive(tmp_path / "m.yaml").joint.numeric(), pin.buildModelFromXML(text), 3, rng)
+
+
+def test_yaml_wrapping_a_urdf_adds_haptic_metadata(tmp_path, rng):
+    text = random_urdf(np.random.default_rng(7), 3, kinds=("revolute",), with_fixed=False)
+    (tmp_path / "arm.urdf").write_text(text)
+    (tmp_path / "arm.yaml").write_text(
+        "name: wrapped\nurdf: arm.urdf\ngravity: [0, 0, -9.81]\n"
+        "task: {link: l3, point: [0.1, 0, 0], axes: [x, y, z]}\n"
+        "hand: {mass: [0.2, 0.2, 0.2], damping: [1, 1, 1], stiffness: [0, 0, 0]}\n"
+    )
+    dev = hapticgen.load_device(tmp_path / "arm.yaml")
+    assert dev.name == "wrapped" and dev.task is not None and dev.hand.mass == (0.2, 0.2, 0.2)
+    dyn = hapticgen.derive(dev)
+    compare(dyn.joint.numeric(), pin.buildModelFromXML(text), 3, rng)
+    # the task point against Pinocchio's frame placement
+    model = pin.buildModelFromXML(text)
+    data = model.createData()
+    q = rng.uniform(-1, 1, 3)
+    pin.forwardKinematics(model, data, q)
+    oMi = data.oMi[model.getJointId("j3")]
+    assert np.allclose(dyn.joint.numeric().x(q), oMi.act(np.array([0.1, 0.0, 0.0])), atol=1e-12)
