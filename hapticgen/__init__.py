@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 from .errors import DerivationError, DeviceError, HapticgenError, PropertyError
 
 __all__ = [
-    "load_device", "derive", "verify", "builtin_devices",
+    "load_device", "derive", "verify", "parameterize", "builtin_devices",
     "DeviceError", "DerivationError", "HapticgenError", "PropertyError", "__version__",
 ]
 
@@ -46,3 +46,10 @@ def verify(dyn, **kwargs):
     from .properties import verify as _verify
 
     return _verify(dyn, **kwargs)
+
+
+def parameterize(dyn, **kwargs):
+    """Linear parameterization ``Y_r theta`` and base parameters (see :func:`hapticgen.parameterization.parameterize`)."""
+    from .parameterization import parameterize as _p
+
+    return _p(dyn, **kwargs)

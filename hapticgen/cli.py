@@ -37,10 +37,26 @@ def cmd_verify(args) -> int:
     dyn = derive(dev, progress=progress, cache=not args.no_cache)
     t_derive = time.perf_counter() - t0
     report = verify(dyn, samples=args.samples, seed=args.seed, progress=progress)
-    print(report.format())
+    ok = report.ok
+    text = report.format().split("\n")
+    # Property III (parameterization stage), inserted before the timing lines
+    from .parameterization import format_property_iii, parameterize, property_iii_residual
+
+    t3 = time.perf_counter()
+    extra = []
+    variants = [dict(space="joint", hand=False, friction=False, model="device"), dict()]
+    for kw in variants:
+        par = parameterize(dyn, **kw)
+        res = property_iii_residual(par)
+        ok = ok and res < 1e-9 and not par.verification.startswith("EXACT CHECK FAILED")
+        extra.append(format_property_iii(par, res))
+    if progress:
+        progress("property III", time.perf_counter() - t3)
+    text = text[:-2] + extra + text[-2:-1] + ["result: " + ("all properties hold" if ok else "PROPERTY FAILURE")]
+    print("\n".join(text))
     print(f"derivation {t_derive:.2f} s" + (" (from cache)" if dyn.timings.get("cached") else "")
           + f", total {time.perf_counter() - t0:.2f} s")
-    return 0 if report.ok else 1
+    return 0 if ok else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
