@@ -49,7 +49,10 @@ def verify(dyn, **kwargs):
 
 
 def parameterize(dyn, **kwargs):
-    """Linear parameterization ``Y_r theta`` and base parameters (see :func:`hapticgen.parameterization.parameterize`)."""
+    """Linear parameterization ``Y_r theta`` and base parameters.
+
+    See :func:`hapticgen.parameterization.parameterize`.
+    """
     from .parameterization import parameterize as _p
 
     return _p(dyn, **kwargs)

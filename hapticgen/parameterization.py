@@ -684,8 +684,8 @@ def symbolic_regressor(par: Parameterization) -> sp.Matrix:
         if c.kind in ("rigid", "viscous"):
             M = dyn.M.terms.get(s)
             if M is not None:
-                Ms = sp.Matrix(n, n, lambda a, b: ring.to_sympy(M[a][b])) / den ** dyn.M.power
-                Ds = [sp.Matrix(n, n, lambda a, b, k=k: ring.to_sympy(dyn.dM[k].terms[s][a][b]))
+                Ms = sp.Matrix(n, n, lambda a, b, M=M: ring.to_sympy(M[a][b])) / den ** dyn.M.power
+                Ds = [sp.Matrix(n, n, lambda a, b, k=k, s=s: ring.to_sympy(dyn.dM[k].terms[s][a][b]))
                       / den ** dyn.dM[k].power for k in range(n)]
                 from .spaces import christoffel_C
 
@@ -694,7 +694,8 @@ def symbolic_regressor(par: Parameterization) -> sp.Matrix:
                 col += Ms * sp.Matrix(qddr) + Cs * sp.Matrix(qdr) + Gs
             F = dyn.F.terms.get(s)
             if F is not None:
-                col += sp.Matrix(n, n, lambda a, b: ring.to_sympy(F[a][b])) / den ** dyn.F.power * sp.Matrix(qdr)
+                Fs = sp.Matrix(n, n, lambda a, b, F=F: ring.to_sympy(F[a][b]))
+                col += Fs / den ** dyn.F.power * sp.Matrix(qdr)
         elif c.kind == "coulomb":
             col[c.axis] = sp.sign(qd[c.axis])
         elif c.kind == "exogenous" and dyn.J is None:

@@ -82,9 +82,12 @@ def test_regressor_terms_one_by_one_planar2r(derived, rng):
 
 def test_symbolic_geometry_regroups_exactly(tmp_path):
     (tmp_path / "s.yaml").write_text(
-        "name: sym2r\nparameters:\n  l1: {nominal: 0.3, min: 0.29, max: 0.31}\n  l2: {nominal: 0.25, min: 0.24, max: 0.26}\n"
-        "dh:\n  - {joint: q1, a: l1, link: link1, mass: 1.0, com: [-0.15, 0, 0], inertia: [0.0005, 0, 0, 0.0077, 0, 0.0077]}\n"
-        "  - {joint: q2, a: l2, link: link2, mass: 0.8, com: [-0.125, 0, 0], inertia: [0.0004, 0, 0, 0.0044, 0, 0.0044]}\n"
+        "name: sym2r\nparameters:\n  l1: {nominal: 0.3, min: 0.29, max: 0.31}\n"
+        "  l2: {nominal: 0.25, min: 0.24, max: 0.26}\n"
+        "dh:\n  - {joint: q1, a: l1, link: link1, mass: 1.0, com: [-0.15, 0, 0],"
+        " inertia: [0.0005, 0, 0, 0.0077, 0, 0.0077]}\n"
+        "  - {joint: q2, a: l2, link: link2, mass: 0.8, com: [-0.125, 0, 0],"
+        " inertia: [0.0004, 0, 0, 0.0044, 0, 0.0044]}\n"
     )
     dyn = hapticgen.derive(tmp_path / "s.yaml")
     par = hapticgen.parameterize(dyn, space="joint", hand=False, friction=False)
