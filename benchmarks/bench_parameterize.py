@@ -1,0 +1,51 @@
+"""parameterize() time and size of the base regressor Y_r after CSE, per built-in device.
+
+Usage: python benchmarks/bench_parameterize.py [--json results.json] [devices...]
+
+Reported per device (joint space, device model with viscous friction):
+p (base parameters), parameterize time (cache-warm derivation excluded),
+and operations after sympy CSE of the device columns of Y_r(q, qd, qd_r, qdd_r)
+and of Y(q, qd, qd, qdd) (qd_r = qd, comparable with an inverse-dynamics
+regressor).  Anchor from the issue, not measured here: SymPyBotics' PUMA 560
+base regressor Y(q, qd, qdd) compiles to about 1,300 operations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import hapticgen
+from hapticgen.expressions import cse_operation_count, regressor_columns, substitute_geometry
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--json")
+    ap.add_argument("devices", nargs="*", default=["hapkit", "planar2r", "phantom3", "pantograph", "puma560"])
+    args = ap.parse_args()
+    rows = {}
+    print(f"{'device':12s} {'p':>3s} {'param.':>7s} {'Y_r ops':>8s} {'tmps':>6s} {'Y(qd_r=qd) ops':>15s} {'cse':>6s}")
+    for name in args.devices:
+        dyn = hapticgen.derive(name)
+        t0 = time.perf_counter()
+        par = hapticgen.parameterize(dyn, space="joint", hand=False, model="device")
+        t_par = time.perf_counter() - t0
+        res = {"p": par.p, "parameterize_s": t_par}
+        t1 = time.perf_counter()
+        for same, key in ((False, "Yr"), (True, "Y_same")):
+            _, ex = regressor_columns(par, same_velocity=same)
+            ops, tmps = cse_operation_count(substitute_geometry(ex, dyn))
+            res[f"{key}_ops"], res[f"{key}_tmps"] = ops, tmps
+        res["cse_s"] = time.perf_counter() - t1
+        rows[name] = res
+        print(f"{name:12s} {par.p:3d} {t_par:6.2f}s {res['Yr_ops']:8d} {res['Yr_tmps']:6d} {res['Y_same_ops']:15d} "
+              f"{res['cse_s']:5.1f}s", flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,127 @@
+r"""Printable expressions of the regressor and the kinematics (input to code generation).
+
+Everything is built from the exact ring polynomials, in the generator
+symbols ``s_q = sin q``, ``c_q = cos q`` (computed once per sample in the
+generated code), the velocities and the geometric parameters, and collected
+by velocity monomials before common-subexpression elimination:
+
+    Y_q[i, k] = sum_j M_k[i][j] qdd_r_j + sum_{j,l} Gamma^k_{ijl} qd_l qd_r_j + sum_j F_k[i][j] qd_r_j + G_k[i]
+
+with ``Gamma^k_{ijl} = 1/2 (dM_l[i][j] + dM_j[i][l] - dM_i[j][l])`` reduced in
+the ring (so the Christoffel sum cancels exactly before printing).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy import QQ
+
+
+@dataclass(frozen=True)
+class Symbols:
+    """Input symbols of generated functions (all shape (n,) tuples)."""
+
+    qd: tuple
+    qd_r: tuple
+    qdd_r: tuple
+
+
+def symbols_for(dyn) -> Symbols:
+    n = dyn.n
+    return Symbols(
+        qd=tuple(sp.Symbol(f"qd{i}", real=True) for i in range(n)),
+        qd_r=tuple(sp.Symbol(f"qdr{i}", real=True) for i in range(n)),
+        qdd_r=tuple(sp.Symbol(f"qddr{i}", real=True) for i in range(n)),
+    )
+
+
+def _inv_delta(dyn):
+    return sp.Symbol("inv_delta", real=True)
+
+
+def regressor_columns(par, same_velocity: bool = False):
+    """Sympy entries of the joint-space device columns of the base regressor.
+
+    Parameters
+    ----------
+    par : Parameterization
+    same_velocity : bool
+        Print ``Y(q, qd, qd, qdd)`` (qd_r = qd), the inverse-dynamics regressor.
+
+    Returns
+    -------
+    cols : list of int
+        Indices (into ``par.base``) of device columns.
+    exprs : list of list of sympy.Expr
+        ``exprs[c][i]`` = entry i of device column c.
+    """
+    dyn = par.dyn
+    ring = dyn.ring
+    n = dyn.n
+    S = symbols_for(dyn)
+    qd = S.qd
+    qdr = S.qd if same_velocity else S.qd_r
+    half = QQ(1, 2)
+    invd = _inv_delta(dyn)
+    out_idx, out = [], []
+    for b, i_col in enumerate(par.base):
+        c = par.columns[i_col]
+        if c.kind not in ("rigid", "viscous"):
+            continue
+        s = c.symbol
+        entries = []
+        M = dyn.M.terms.get(s)
+        D = [dyn.dM[k].terms.get(s) for k in range(n)]
+        G = dyn.G.terms.get(s)
+        F = dyn.F.terms.get(s)
+        for i in range(n):
+            e = sp.Integer(0)
+            if M is not None:
+                for j in range(n):
+                    if M[i][j] != 0:
+                        e += ring.to_sympy(M[i][j], trig=False) * invd ** dyn.M.power * S.qdd_r[j]
+                # Christoffel terms, one polynomial per velocity monomial qd_l * qdr_j
+                terms = {}
+                for j in range(n):
+                    for l_ in range(n):
+                        g = ring.reduce((D[l_][i][j] + D[j][i][l_] - D[i][j][l_]) * half)
+                        if g == 0:
+                            continue
+                        key = (l_, j) if not same_velocity else tuple(sorted((l_, j)))
+                        terms[key] = terms.get(key, ring.zero) + g
+                for (l_, j), g in sorted(terms.items()):
+                    g = ring.reduce(g)
+                    if g != 0:
+                        e += ring.to_sympy(g, trig=False) * invd ** dyn.dM[0].power * qd[l_] * qdr[j]
+            if G is not None and G[i] != 0:
+                e += ring.to_sympy(G[i], trig=False) * invd ** dyn.G.power
+            if F is not None:
+                for j in range(n):
+                    if F[i][j] != 0:
+                        e += ring.to_sympy(F[i][j], trig=False) * invd ** dyn.F.power * qdr[j]
+            entries.append(e)
+        out_idx.append(b)
+        out.append(entries)
+    return out_idx, out
+
+
+def substitute_geometry(exprs, dyn):
+    """Replace geometric parameters by their nominal values (exact decimals)."""
+    vals = {p.symbol: sp.Rational(repr(p.nominal)) for p in dyn.device.parameters}
+    return [[e.xreplace(vals) for e in col] for col in exprs] if vals else exprs
+
+
+def cse_operation_count(exprs: list) -> tuple:
+    """Operations after sympy's CSE (``count_ops`` of temporaries and outputs).
+
+    Returns
+    -------
+    ops : int
+    temporaries : int
+    """
+    flat = [e for col in exprs for e in col]
+    repl, reduced = sp.cse(flat, optimizations="basic", order="none")
+    ops = sum(sp.count_ops(v) for _, v in repl) + sum(sp.count_ops(e) for e in reduced)
+    return int(ops), len(repl)
