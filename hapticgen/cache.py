@@ -73,6 +73,8 @@ def store_dynamics(dyn) -> None:
         "J": None if dyn.J is None else _enc_quantity(dyn.J),
         "x": None if dyn.x is None else _enc_quantity(dyn.x),
         "dJ": [_enc_quantity(q) for q in dyn.dJ],
+        "tree_M": _enc_quantity(dyn.tree_M),
+        "tree_G": _enc_quantity(dyn.tree_G),
         "timings": dyn.timings,
     }
     path = os.path.join(cache_dir(), _key(dyn.device, "dynamics"))
@@ -117,5 +119,7 @@ def load_dynamics(device):
         J=None if data["J"] is None else _dec_quantity(R, data["J"]),
         x=None if data["x"] is None else _dec_quantity(R, data["x"]),
         dJ=tuple(_dec_quantity(R, q) for q in data["dJ"]),
+        tree_M=_dec_quantity(R, data["tree_M"]),
+        tree_G=_dec_quantity(R, data["tree_G"]),
         timings=dict(data["timings"], cached=True),
     )

@@ -46,7 +46,7 @@ from .symbolic import TrigRing, det_adj, mat_mul, mat_T
 INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
 
 #: Bump when the derivation changes: it is part of the cache key.
-DERIVATION_VERSION = "3"
+DERIVATION_VERSION = "4"
 
 
 def barycentric_nominal(inertial, values: dict) -> np.ndarray:
@@ -212,6 +212,11 @@ class Dynamics:
         Task Jacobian (n x n) and task coordinates (n), if declared.
     dJ : tuple of Quantity
         ``dJ[k] = dJ/dq_k`` (total derivative); empty without a task space.
+    tree_M, tree_G : Quantity
+        Inertia matrix and gravity of the kinematic tree in tree coordinates
+        (the loop cut; identical to ``M``, ``G`` for serial chains).  Code
+        generation projects them with a numeric ``S`` instead of printing the
+        large reduced numerators.
     timings : dict
         Seconds per stage.
     """
@@ -230,6 +235,8 @@ class Dynamics:
     J: Quantity | None
     dJ: tuple
     x: Quantity | None
+    tree_M: Quantity
+    tree_G: Quantity
     timings: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -398,5 +405,7 @@ def _derive(device: Device, progress=None) -> Dynamics:
         J=J,
         dJ=tuple(dJ),
         x=x,
+        tree_M=Quantity(Mtree, 0),
+        tree_G=Quantity(Gtree, 0),
         timings=timings,
     )

@@ -18,7 +18,9 @@ def test_cache_round_trip_is_exact(tmp_path, monkeypatch):
         loaded = cache.load_dynamics(fresh.device)
         assert loaded is not None and loaded.timings.get("cached")
         assert loaded.theta == fresh.theta and loaded.theta_nominal == fresh.theta_nominal
-        for a, b in [(loaded.M, fresh.M), (loaded.G, fresh.G), (loaded.F, fresh.F), (loaded.J, fresh.J)]:
+        pairs = [(loaded.M, fresh.M), (loaded.G, fresh.G), (loaded.F, fresh.F), (loaded.J, fresh.J),
+                 (loaded.tree_M, fresh.tree_M), (loaded.tree_G, fresh.tree_G)]
+        for a, b in pairs:
             assert a.power == b.power and a.terms == b.terms
         assert all(a.terms == b.terms for a, b in zip(loaded.dM, fresh.dM))
         assert all(a.terms == b.terms for a, b in zip(loaded.dJ, fresh.dJ))

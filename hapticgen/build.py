@@ -1,0 +1,180 @@
+"""Build stage: write generated files atomically, compile them, load them with ctypes.
+
+This and the CLI are the only modules that touch the disk (besides the
+derivation cache).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import tempfile
+
+import numpy as np
+
+from .errors import HapticgenError
+
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror"]
+
+
+class BuildError(HapticgenError, RuntimeError):
+    """The C compiler failed; the message quotes the command and its output."""
+
+
+def write_files(files: dict, out_dir: str) -> list:
+    """Write ``files`` (name -> text) into ``out_dir`` atomically.
+
+    Everything is written into a temporary sibling directory first and moved
+    into place only when all files are written, so on any error ``out_dir``
+    is left as it was.
+    """
+    out_dir = os.path.abspath(out_dir)
+    parent = os.path.dirname(out_dir) or "."
+    os.makedirs(parent, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=".hapticgen-", dir=parent)
+    try:
+        for name, text in files.items():
+            with open(os.path.join(tmp, name), "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(text)
+        os.makedirs(out_dir, exist_ok=True)
+        written = []
+        for name in files:
+            os.replace(os.path.join(tmp, name), os.path.join(out_dir, name))
+            written.append(os.path.join(out_dir, name))
+        return written
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def compiler() -> str:
+    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or "cc"
+
+
+def compile_shared(sources: list, out: str, extra_flags: list | None = None, include: str | None = None) -> str:
+    """Compile C sources into a shared library; raise BuildError with the compiler output."""
+    cmd = [compiler(), *CFLAGS, "-fPIC", "-shared", *(extra_flags or [])]
+    if include:
+        cmd += ["-I", include]
+    cmd += [*sources, "-o", out, "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise BuildError(f"C compilation failed: {' '.join(cmd)}\n{res.stdout}{res.stderr}")
+    return out
+
+
+def _ctype(ctx):
+    return ctypes.c_float if ctx["scalar"] == "float" else ctypes.c_double
+
+
+def _struct(name: str, fields: list, real) -> type:
+    cf = []
+    for f in fields:
+        base = real if f["ctype"] == "hg_real" else ctypes.c_int
+        cf.append((f["name"], base * f["length"] if f["length"] else base))
+    return type(name, (ctypes.Structure,), {"_fields_": cf})
+
+
+class Controller:
+    """A compiled controller, loaded with ctypes (for tests and the simulator).
+
+    Attributes
+    ----------
+    params, state : ctypes.Structure
+        Live structs passed to every call (edit ``params`` fields directly).
+    """
+
+    def __init__(self, lib_path: str, ctx: dict, workdir: str | None = None):
+        self.ctx = ctx
+        self.workdir = workdir
+        self.lib = ctypes.CDLL(lib_path)
+        self.real = _ctype(ctx)
+        self.np_real = np.float32 if ctx["scalar"] == "float" else np.float64
+        self.Params = _struct("Params", ctx["params"], self.real)
+        self.State = _struct("State", ctx["state"], self.real)
+        p = ctx["prefix"]
+        self._fn = {k: getattr(self.lib, f"{p}_{k}") for k in
+                    ("default_params", "init", "step", "control", "kinematics", "regressor", "forward_dynamics")}
+        for k in ("step", "control", "kinematics", "regressor", "forward_dynamics"):
+            self._fn[k].restype = ctypes.c_int
+        self.params = self.Params()
+        self._fn["default_params"](ctypes.byref(self.params))
+        self.state = self.State()
+        self.init()
+        self.nq, self.nx, self.np = ctx["nq"], ctx["nx"], ctx["np"]
+        self._qp = (self.real * max(ctx["nd"], 1))()
+        if ctx["closed"]:
+            dep = ctx["dep_index"]
+            asm = [float(a.rstrip("f")) for a in ctx["assembly"]]
+            for i, t in enumerate(dep):
+                self._qp[i] = asm[t]
+
+    def _arr(self, v, n):
+        a = np.ascontiguousarray(np.asarray(v, dtype=self.np_real).reshape(n))
+        return a, a.ctypes.data_as(ctypes.POINTER(self.real))
+
+    def _out(self, n):
+        a = np.zeros(n, dtype=self.np_real)
+        return a, a.ctypes.data_as(ctypes.POINTER(self.real))
+
+    def init(self):
+        self._fn["init"](ctypes.byref(self.state), ctypes.byref(self.params))
+
+    def step(self, q, qd, fh):
+        """One step with the built-in VE: returns (rc, tau)."""
+        _, pq = self._arr(q, self.nq)
+        _, pqd = self._arr(qd, self.nq)
+        _, pf = self._arr(fh, self.nx)
+        tau, pt = self._out(self.nq)
+        rc = self._fn["step"](ctypes.byref(self.state), ctypes.byref(self.params), pq, pqd, pf, pt)
+        return rc, tau.astype(float)
+
+    def control(self, q, qd, fh, ve):
+        """Controller only (ve: admittance [x_e, xd_e, xdd_e], impedance/coupler f_e)."""
+        _, pq = self._arr(q, self.nq)
+        _, pqd = self._arr(qd, self.nq)
+        _, pf = self._arr(fh, self.nx)
+        vv = np.asarray(ve, dtype=float).ravel()
+        _, pv = self._arr(vv, vv.size)
+        tau, pt = self._out(self.nq)
+        rc = self._fn["control"](ctypes.byref(self.state), ctypes.byref(self.params), pq, pqd, pf, pv, pt)
+        return rc, tau.astype(float)
+
+    def kinematics(self, q):
+        _, pq = self._arr(q, self.nq)
+        x, px = self._out(self.nx)
+        J, pJ = self._out(self.nx * self.nq)
+        rc = self._fn["kinematics"](pq, self._qp, px, pJ)
+        return rc, x.astype(float), J.reshape(self.nx, self.nq).astype(float)
+
+    def regressor(self, q, qd, xdr, xddr):
+        _, pq = self._arr(q, self.nq)
+        _, pqd = self._arr(qd, self.nq)
+        _, p1 = self._arr(xdr, self.nx)
+        _, p2 = self._arr(xddr, self.nx)
+        Y, pY = self._out(self.nx * self.np)
+        rc = self._fn["regressor"](pq, pqd, p1, p2, self._qp, pY)
+        return rc, Y.reshape(self.nx, self.np).astype(float)
+
+    def forward_dynamics(self, q, qd, tau, fext):
+        _, pq = self._arr(q, self.nq)
+        _, pqd = self._arr(qd, self.nq)
+        _, pt = self._arr(tau, self.nq)
+        _, pf = self._arr(fext, self.nx)
+        qdd, pa = self._out(self.nq)
+        rc = self._fn["forward_dynamics"](pq, pqd, pt, pf, self._qp, pa)
+        return rc, qdd.astype(float)
+
+    def get(self, struct, name):
+        v = getattr(struct, name)
+        return np.array(v[:], dtype=float) if hasattr(v, "__len__") else v
+
+
+def build(files: dict, ctx: dict, out_dir: str | None = None, extra_flags: list | None = None) -> Controller:
+    """Write (to ``out_dir`` or a temporary directory), compile and load a generated controller."""
+    workdir = out_dir or tempfile.mkdtemp(prefix="hapticgen-build-")
+    write_files(files, workdir)
+    src = os.path.join(workdir, f"{ctx['prefix']}.c")
+    lib = compile_shared([src], os.path.join(workdir, f"lib{ctx['prefix']}.so"), extra_flags, include=workdir)
+    return Controller(lib, ctx, workdir)

@@ -1,0 +1,474 @@
+r"""Code generation stage: device functions printed as C99 with CSE, and the template context.
+
+Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
+``c[i] = cos q_i`` computed once per sample):
+
+* ``task``: task coordinates ``x`` and the tree task Jacobian ``J_t = dx/dq_t``;
+* ``task_dot``: ``(d/dt J_t) v = sum_{k,l} d^2x/dq_k dq_l qd_k v_l``;
+* ``closure``, ``closure_dot`` (closed chains): loop residual ``Phi``, ``Phi_q``
+  and ``(d/dt Phi_q) v``;
+* ``regressor``: the tree regressor ``Y_t(q, qd_t, qd_r_t, qdd_r_t)`` of the base
+  device columns, with the Christoffel sum reduced exactly in the ring;
+* ``plant``: ``M_t`` and ``b_t = C_t qd_t + F_t qd_t + G_t`` at the nominal
+  parameters (for the plant simulator).
+
+The controller (template) projects with ``S = [I; -Phi_p^{-1} Phi_a]``
+numerically: ``Y_q = S^T Y_t`` with ``qd_t = S qd`` and
+``qdd_r_t = S qdd_r + Sdot qd_r``.  For a serial chain ``S = I``.  This keeps
+the closed-chain code small (the reduced numerators over ``det(Phi_p)^4``
+are ~10k operations for the pantograph).
+
+The template context is a plain dict of strings, numbers and lists: the
+templates only substitute and loop.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+from sympy import QQ
+from sympy.printing.c import C99CodePrinter
+
+CONTROLLERS = ("admittance", "impedance", "coupler")
+MODELS = ("full", "lumped", "device")
+SCALARS = ("double", "float")
+
+
+class HgPrinter(C99CodePrinter):
+    """C99 printer: symbols mapped to array elements, integer powers as products,
+    constants as ``HG_R(literal)`` (exact decimal of the double, cast to hg_real)."""
+
+    def __init__(self, symbol_map: dict):
+        super().__init__()
+        self.symbol_map = symbol_map
+
+    def _print_Symbol(self, expr):
+        return self.symbol_map.get(expr, expr.name)
+
+    def _print_Pow(self, expr):
+        b, e = expr.as_base_exp()
+        if e.is_Integer and 1 <= int(e) <= 8:
+            base = self._print(b)
+            if not (b.is_Symbol or b.is_Number):
+                base = f"({base})"
+            return "*".join([base] * int(e))
+        if e.is_Integer and -8 <= int(e) <= -1:
+            return f"(HG_R(1.0)/({self._print(b ** (-e))}))"
+        raise ValueError(f"non-polynomial power in generated code: {expr}")
+
+    def _print_Rational(self, expr):
+        return f"HG_R({float(expr)!r})"
+
+    def _print_Integer(self, expr):
+        return f"HG_R({float(expr)!r})"
+
+    def _print_Float(self, expr):
+        return f"HG_R({float(expr)!r})"
+
+    def _print_Half(self, expr):
+        return "HG_R(0.5)"
+
+    def _print_One(self, expr):
+        return "HG_R(1.0)"
+
+    def _print_NegativeOne(self, expr):
+        return "HG_R(-1.0)"
+
+    def _print_Zero(self, expr):
+        return "HG_R(0.0)"
+
+
+def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
+    """CSE over all outputs of one function, printed as C statements.
+
+    Parameters
+    ----------
+    outputs : list of (str, sympy.Expr)
+        C lvalue and expression.
+    symbol_map : dict
+        Input symbol -> C expression.
+
+    Returns
+    -------
+    lines : list of str
+    ops : int
+        Operations after CSE (sympy ``count_ops``).
+    """
+    exprs = [e for _, e in outputs]
+    syms = sp.numbered_symbols(prefix)
+    repl, reduced = sp.cse(exprs, symbols=syms, optimizations="basic", order="canonical")
+    smap = dict(symbol_map)
+    for s, _ in repl:
+        smap[s] = s.name
+    pr = HgPrinter(smap)
+    lines = [f"const hg_real {s.name} = {pr.doprint(v)};" for s, v in repl]
+    lines += [f"{lv} = {pr.doprint(e)};" for (lv, _), e in zip(outputs, reduced)]
+    ops = sum(sp.count_ops(v) for _, v in repl) + sum(sp.count_ops(e) for e in reduced)
+    return lines, int(ops)
+
+
+@dataclass(frozen=True)
+class Field:
+    """One struct field: C name, C type (``real`` or ``int``), length (0 = scalar), unit, doc, default."""
+
+    name: str
+    ctype: str
+    length: int
+    unit: str
+    doc: str
+    default: object
+
+
+def _tree_symbol_map(dyn) -> dict:
+    """Ring generator symbols -> C array elements (s[i], c[i], qt[i]); geometry -> nominal value."""
+    ring = dyn.ring
+    kin = dyn.kinematics
+    idx = {q: i for i, q in enumerate(kin.tree)}
+    m = {}
+    for q in ring.revolute:
+        m[ring.sin[q]] = f"s[{idx[q]}]"
+        m[ring.cos[q]] = f"c[{idx[q]}]"
+    for q in ring.prismatic:
+        m[q] = f"qt[{idx[q]}]"
+    return m
+
+
+def _geometry(dyn) -> dict:
+    return {p.symbol: sp.Rational(repr(p.nominal)) for p in dyn.device.parameters}
+
+
+def _expr(ring, p, geo):
+    e = ring.to_sympy(p, trig=False)
+    return e.xreplace(geo) if geo else e
+
+
+def _second_derivative_terms(dyn, f, qd_syms, v_syms):
+    """sum_{k,l} d^2 f / dq_k dq_l qd_k v_l as a sympy expression (tree coordinates)."""
+    ring = dyn.ring
+    tree = dyn.kinematics.tree
+    geo = _geometry(dyn)
+    out = sp.Integer(0)
+    for k, qk in enumerate(tree):
+        dk = ring.diff(f, qk)
+        if dk == 0:
+            continue
+        for l_, ql in enumerate(tree):
+            h = ring.reduce(ring.diff(dk, ql))
+            if h != 0:
+                out += _expr(ring, h, geo) * qd_syms[k] * v_syms[l_]
+    return out
+
+
+def device_functions(dyn, par) -> dict:
+    """C bodies of the device functions (see module docstring) and their operation counts."""
+    ring = dyn.ring
+    kin = dyn.kinematics
+    nt = len(kin.tree)
+    geo = _geometry(dyn)
+    smap = _tree_symbol_map(dyn)
+    qd = [sp.Symbol(f"_qd{i}") for i in range(nt)]
+    v = [sp.Symbol(f"_v{i}") for i in range(nt)]
+    qdr = [sp.Symbol(f"_qdr{i}") for i in range(nt)]
+    qddr = [sp.Symbol(f"_qddr{i}") for i in range(nt)]
+    for i in range(nt):
+        smap[qd[i]] = f"qd[{i}]"
+        smap[v[i]] = f"v[{i}]"
+        smap[qdr[i]] = f"qdr[{i}]"
+        smap[qddr[i]] = f"qddr[{i}]"
+    funcs, ops = {}, {}
+
+    # task kinematics (identity for joint-space devices)
+    if kin.task is not None:
+        x = list(kin.task)
+        outs = [(f"x[{a}]", _expr(ring, xa, geo)) for a, xa in enumerate(x)]
+        outs += [(f"Jt[{a * nt + k}]", _expr(ring, ring.reduce(ring.diff(xa, q)), geo))
+                 for a, xa in enumerate(x) for k, q in enumerate(kin.tree)]
+        funcs["task"], ops["task"] = c_block(outs, smap, "tk")
+        outs = [(f"out[{a}]", _second_derivative_terms(dyn, xa, qd, v)) for a, xa in enumerate(x)]
+        funcs["task_dot"], ops["task_dot"] = c_block(outs, smap, "td")
+    if kin.dependent:
+        outs = [(f"phi[{i}]", _expr(ring, f, geo)) for i, f in enumerate(kin.closure)]
+        outs += [(f"phi_q[{i * nt + k}]", _expr(ring, ring.reduce(ring.diff(f, q)), geo))
+                 for i, f in enumerate(kin.closure) for k, q in enumerate(kin.tree)]
+        funcs["closure"], ops["closure"] = c_block(outs, smap, "cl")
+        outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
+        funcs["closure_dot"], ops["closure_dot"] = c_block(outs, smap, "cd")
+
+    # tree regressor of the base device columns
+    dev_cols = [i for i in par.base if par.columns[i].kind in ("rigid", "viscous")]
+    outs = []
+    half = QQ(1, 2)
+    dM = {}
+    for b, i_col in enumerate(dev_cols):
+        c = par.columns[i_col]
+        s = c.symbol
+        Mt = dyn.tree_M.terms.get(s)
+        Gt = dyn.tree_G.terms.get(s)
+        if s not in dM and Mt is not None:
+            dM[s] = [[[ring.reduce(ring.diff(Mt[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
+        for i in range(nt):
+            e = sp.Integer(0)
+            if c.kind == "viscous":
+                if c.axis == i:
+                    e = qdr[i]
+            else:
+                D = dM[s]
+                for j in range(nt):
+                    if Mt[i][j] != 0:
+                        e += _expr(ring, Mt[i][j], geo) * qddr[j]
+                for j in range(nt):
+                    for l_ in range(nt):
+                        g = ring.reduce((D[l_][i][j] + D[j][i][l_] - D[i][j][l_]) * half)
+                        if g != 0:
+                            e += _expr(ring, g, geo) * qd[l_] * qdr[j]
+                if Gt is not None and Gt[i] != 0:
+                    e += _expr(ring, Gt[i], geo)
+            outs.append((f"Y[{i * len(dev_cols) + b}]", e))
+    funcs["regressor"], ops["regressor"] = c_block(outs, smap, "y") if outs else ([], 0)
+
+    # plant: M_t and b_t at the nominal parameters
+    nom = dyn.theta_nominal
+
+    def combine(terms):
+        acc = None
+        for s, X in terms.items():
+            w = QQ.convert(sp.Rational(repr(float(nom[s]))))
+            if w == 0:
+                continue
+            Xs = [[x * w for x in row] for row in X] if isinstance(X[0], list) else [x * w for x in X]
+            acc = Xs if acc is None else ([[a + b for a, b in zip(r1, r2)] for r1, r2 in zip(acc, Xs)]
+                                          if isinstance(Xs[0], list) else [a + b for a, b in zip(acc, Xs)])
+        return acc
+
+    Mn = combine(dyn.tree_M.terms) or [[ring.zero] * nt for _ in range(nt)]
+    Gn = combine(dyn.tree_G.terms) or [ring.zero] * nt
+    Dn = [[[ring.reduce(ring.diff(Mn[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
+    outs = [(f"M[{i * nt + j}]", _expr(ring, ring.reduce(Mn[i][j]), geo)) for i in range(nt) for j in range(nt)]
+    fv = {j.name: float(j.damping) for j in dyn.device.movable_joints}
+    for i in range(nt):
+        e = _expr(ring, ring.reduce(Gn[i]), geo) + sp.Rational(repr(fv[kin.tree[i].name])) * qd[i]
+        for j in range(nt):
+            for l_ in range(nt):
+                g = ring.reduce((Dn[l_][i][j] + Dn[j][i][l_] - Dn[i][j][l_]) * half)
+                if g != 0:
+                    e += _expr(ring, g, geo) * qd[l_] * qd[j]
+        outs.append((f"b[{i}]", e))
+    funcs["plant"], ops["plant"] = c_block(outs, smap, "p")
+    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols}
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def params_fields(dyn, par, controller: str) -> list:
+    """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies)."""
+    dev = dyn.device
+    nx = dyn.n
+    ws = dev.workspace
+    if ws is not None and ws.space == "task":
+        rng_ = {r[0]: (r[1], r[2]) for r in ws.ranges}
+        names = ["xyz"[a] for a in dev.task.axes]
+        xmin = [rng_[n][0] for n in names]
+        xmax = [rng_[n][1] for n in names]
+    elif ws is not None:
+        rng_ = {r[0]: (r[1], r[2]) for r in ws.ranges}
+        names = [q.name for q in dyn.q]
+        xmin = [rng_[n][0] for n in names] if dev.task is None else [-1e3] * nx
+        xmax = [rng_[n][1] for n in names] if dev.task is None else [1e3] * nx
+    else:
+        xmin, xmax = [-1e3] * nx, [1e3] * nx
+    center = [(a + b) / 2 for a, b in zip(xmin, xmax)] if ws is not None and (ws.space == "task" or
+                                                                              dev.task is None) else [0.0] * nx
+    wall = {"admittance": (10000.0, 300.0), "impedance": (1000.0, 20.0), "coupler": (4000.0, 40.0)}[controller]
+    normal = [1.0] + [0.0] * (nx - 1)
+    margin = 0.1 * (xmax[0] - xmin[0]) if ws is not None else 0.0
+    F = Field
+    return [
+        F("T", "real", 0, "s", "sample period", 1.0 / 2048.0),
+        F("Kd", "real", nx, "N s/m", "feedback gain K_d per task axis (eq. 8)", [10.0] * nx),
+        F("Lambda", "real", nx, "1/s", "reference gain Lambda per task axis (eq. 11)", [100.0] * nx),
+        F("Gamma", "real", par.p, "-", "adaptation gains (diagonal of Gamma, eq. 19)", list(par.gamma)),
+        F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
+        F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
+        F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
+        F("m_tool", "real", 0, "kg", "virtual tool mass (admittance VE)", 0.35),
+        F("b_tool", "real", 0, "N s/m", "virtual tool damping (admittance VE)", 0.0),
+        F("A", "real", 0, "m/(N s)", "impedance-VE reference gain A (eq. 13)", 0.01),
+        F("C", "real", 0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)", 400.0),
+        F("beta", "real", 0, "-", "impedance-VE velocity weight beta (eq. 13; not legible in the paper, "
+                                  "chosen: damping A^-1 beta = 5 N s/m)", 0.05),
+        F("k_wall", "real", 0, "N/m", "wall stiffness", wall[0]),
+        F("b_wall", "real", 0, "N s/m", "wall damping", wall[1]),
+        F("wall_normal", "real", nx, "-", "unit wall normal; contact where dot(wall_normal, x) > wall_offset",
+          normal),
+        F("wall_offset", "real", 0, "m", "wall position along the normal (0.02 m from the workspace centre)",
+          float(np.dot(normal, center) + 0.02)),
+        F("tau_max", "real", dyn.n, "N m or N", "actuator saturation per joint", [5.0] * dyn.n),
+        F("acc_max", "real", 0, "m/s^2", "saturation of the VE acceleration xdd_e", 100.0),
+        F("x_min", "real", nx, "m", "workspace box (out of box: fault)", [a - margin for a in xmin]),
+        F("x_max", "real", nx, "m", "workspace box (out of box: fault)", [b + margin for b in xmax]),
+        F("ve_mode", "int", 0, "-", "admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, "
+                                    "3 double mass-spring-damper", 1),
+        F("stop_samples", "int", 0, "-", "samples to stop the tool at a constraint wall / plastic impact", 10),
+        F("M1", "real", 0, "kg", "double mass-spring-damper: first mass", 0.5),
+        F("M2", "real", 0, "kg", "double mass-spring-damper: second mass", 0.5),
+        F("k1", "real", 0, "N/m", "double mass: spring M1-M2", 1000.0),
+        F("k2", "real", 0, "N/m", "double mass: spring M2-ground", 1000.0),
+        F("b1", "real", 0, "N s/m", "double mass: damper M1-M2", 3.0),
+        F("b2", "real", 0, "N s/m", "double mass: damper M2-ground", 3.0),
+        F("det_min", "real", 0, "-", "|det J| (and |det Phi_p|) below which the step faults", 1e-6),
+        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method", 1e-10),
+        F("newton_iter", "int", 0, "-", "maximum Newton iterations per sample", 8),
+    ]
+
+
+def state_fields(dyn, par) -> list:
+    nx, nd = dyn.n, len(dyn.kinematics.dependent)
+    F = Field
+    out = [
+        F("theta_hat", "real", par.p, "-", "adapted parameters", None),
+        F("xe", "real", nx, "m", "VE tool position", None),
+        F("xde", "real", nx, "m/s", "VE tool velocity", None),
+        F("xdde", "real", nx, "m/s^2", "VE tool acceleration (saturated)", None),
+        F("x0", "real", nx, "m", "tool stop position at a constraint wall", None),
+        F("fh_bar", "real", nx, "N", "filtered hand force (impedance VE)", None),
+        F("fe_bar", "real", nx, "N", "filtered environment force (impedance VE)", None),
+        F("xd_bar", "real", nx, "m/s", "filtered velocity (impedance VE)", None),
+        F("x", "real", nx, "m", "last task position", None),
+        F("s", "real", nx, "m/s", "last sliding variable s = xd - xd_r", None),
+        F("f_ff", "real", nx, "N", "last feedforward force Y_r theta_hat (task space)", None),
+        F("f_fb", "real", nx, "N", "last feedback force -K_d s", None),
+        F("f_e", "real", nx, "N", "last environment force", None),
+        F("m1x", "real", 0, "m", "double mass: M1 displacement along the normal", None),
+        F("m1v", "real", 0, "m/s", "double mass: M1 velocity", None),
+        F("m2x", "real", 0, "m", "double mass: M2 displacement", None),
+        F("m2v", "real", 0, "m/s", "double mass: M2 velocity", None),
+        F("vc", "real", 0, "m/s", "plastic impact: common target velocity", None),
+        F("contact", "int", 0, "-", "contact phase: 0 free, 1 stopping, 2 held / coupled", None),
+        F("stop_left", "int", 0, "-", "samples left in the stopping phase", None),
+        F("initialized", "int", 0, "-", "1 after the first successful step", None),
+        F("faults", "int", 0, "-", "number of faulted steps", None),
+    ]
+    if nd:
+        out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
+    return out
+
+
+def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None) -> dict:
+    """The plain template context (strings, numbers, lists) for one device and controller."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, found {controller!r}")
+    if scalar not in SCALARS:
+        raise ValueError(f"scalar must be 'double' or 'float', found {scalar!r}")
+    dev = dyn.device
+    prefix = prefix or dev.name
+    if not prefix.isidentifier():
+        raise ValueError(f"prefix must be a C identifier, found {prefix!r}")
+    kin = dyn.kinematics
+    gen = device_functions(dyn, par)
+    nt = len(kin.tree)
+    ind = [kin.tree.index(q) for q in kin.independent]
+    dep = [kin.tree.index(q) for q in kin.dependent]
+    revolute = [1 if q in dyn.ring.revolute else 0 for q in kin.tree]
+    assembly = dict(dev.assembly)
+    lit = (lambda v: f"{float(v)!r}f") if scalar == "float" else (lambda v: repr(float(v)))
+
+    def with_defaults(fields):
+        out = []
+        for f in fields:
+            d = f.default
+            if f.length:
+                vals = [lit(x) if f.ctype == "real" else str(int(x)) for x in d] if d is not None else []
+            else:
+                vals = [lit(d) if f.ctype == "real" else str(int(d))] if d is not None else []
+            out.append({"name": f.name, "ctype": "hg_real" if f.ctype == "real" else "int", "length": f.length,
+                        "unit": f.unit, "doc": f.doc, "defaults": vals})
+        return out
+
+    base_kinds = [par.columns[i].kind for i in par.base]
+    hand_cols = []
+    for b, i in enumerate(par.base):
+        c = par.columns[i]
+        code = {"hand_mass": 0, "hand_damping": 1, "hand_stiffness": 2, "exogenous": 3, "lumped_mass": 0,
+                "lumped_damping": 1}.get(c.kind)
+        if code is not None:
+            hand_cols.append({"index": b, "kind": code, "axis": c.axis})
+    dev_index = [par.base.index(i) for i in gen["dev_cols"]]
+    fingerprint = hashlib.sha256(repr((dev.fingerprint(), controller, par.model, scalar, prefix,
+                                       [s.name for s in par.theta])).encode()).hexdigest()[:16]
+    ctx = {
+        "prefix": prefix,
+        "PREFIX": prefix.upper(),
+        "device": dev.name,
+        "source": dev.source,
+        "description": dev.description.strip().splitlines()[0] if dev.description else "",
+        "controller": controller,
+        "model": par.model,
+        "space": par.space,
+        "scalar": scalar,
+        "nq": dyn.n,
+        "nx": dyn.n,
+        "np": par.p,
+        "nt": nt,
+        "nd": len(dep),
+        "npd": len(gen["dev_cols"]),
+        "ind_index": ind,
+        "dep_index": dep or [0],
+        "revolute": revolute,
+        "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
+        "has_task": kin.task is not None,
+        "closed": bool(dep),
+        "funcs": gen["funcs"],
+        "ops": gen["ops"],
+        "ops_total": sum(gen["ops"].values()),
+        "dev_index": dev_index or [0],
+        "hand_cols": hand_cols,
+        "n_hand": len(hand_cols),
+        "theta_names": [s.name for s in par.theta],
+        "theta_kinds": base_kinds,
+        "params": with_defaults(params_fields(dyn, par, controller)),
+        "state": with_defaults(state_fields(dyn, par)),
+        "joint_names": [q.name for q in kin.independent],
+        "task_axes": ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in kin.independent],
+        "fingerprint": fingerprint,
+        "version": "0.1.0",
+    }
+    return ctx
+
+
+def render(ctx: dict) -> dict:
+    """Render the templates: file name -> text (no disk I/O)."""
+    import os
+
+    import jinja2
+
+    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "templates")
+    if not os.path.isdir(here):  # installed package: templates shipped inside it
+        here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "templates")
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(here), undefined=jinja2.StrictUndefined,
+                             keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    p = ctx["prefix"]
+    return {
+        f"{p}.h": env.get_template("header.h.j2").render(**ctx),
+        f"{p}.c": env.get_template("source.c.j2").render(**ctx),
+        "CMakeLists.txt": env.get_template("CMakeLists.txt.j2").render(**ctx),
+        "README.md": env.get_template("README.md.j2").render(**ctx),
+    }
+
+
+def generate(device, controller: str = "admittance", model: str = "full", scalar: str = "double",
+             prefix: str | None = None, **par_kwargs):
+    """Device (or Dynamics) -> (files dict, context dict).  Validates, derives, parameterizes, renders."""
+    from .dynamics import Dynamics, derive
+    from .parameterization import parameterize
+
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, found {model!r}")
+    dyn = device if isinstance(device, Dynamics) else derive(device)
+    par = parameterize(dyn, model=model, **par_kwargs)
+    ctx = context(dyn, par, controller, scalar, prefix)
+    return render(ctx), ctx, par
