@@ -1,4 +1,4 @@
-"""Command-line interface: ``hapticgen verify | devices``."""
+"""Command-line interface: ``hapticgen devices | verify | generate``."""
 
 from __future__ import annotations
 
@@ -59,6 +59,58 @@ def cmd_verify(args) -> int:
     return 0 if ok else 1
 
 
+def cmd_generate(args) -> int:
+    from .build import compile_shared, write_files
+    from .codegen import generate
+
+    t0 = time.perf_counter()
+    files, ctx, par = generate(args.device, controller=args.controller, model=args.model, scalar=args.scalar,
+                               prefix=args.prefix)
+    if args.example:
+        files["example_main.c"] = example_program(ctx)
+    written = write_files(files, args.output)
+    print(f"device      {ctx['device']} ({ctx['source']})")
+    print(f"controller  {ctx['controller']}, model {ctx['model']} in {ctx['space']} space, scalar {ctx['scalar']}")
+    print(f"parameters  p = {ctx['np']} ({', '.join(ctx['theta_names'])})")
+    print(f"operations  {ctx['ops_total']} after CSE (" + ", ".join(f"{k} {v}" for k, v in ctx["ops"].items()) + ")")
+    for w in written:
+        print(f"wrote       {w}")
+    if args.compile:
+        import os
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            src = os.path.join(args.output, f"{ctx['prefix']}.c")
+            compile_shared([src], os.path.join(tmp, "lib.so"), include=args.output)
+        print("compiled    ok (cc -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Werror)")
+    print(f"time        {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+def cmd_regenerate(args) -> int:
+    import os
+
+    from .build import write_files
+    from .builtins import render_all
+
+    files = render_all()
+    by_dir: dict = {}
+    for rel, text in files.items():
+        d, _, name = rel.rpartition("/")
+        by_dir.setdefault(d, {})[name] = text
+    for d, group in sorted(by_dir.items()):
+        write_files(group, os.path.join(args.output, d) if d else args.output)
+    print(f"wrote {len(files)} files under {args.output}")
+    return 0
+
+
+def example_program(ctx: dict) -> str:
+    """A small fixed-rate embedding example: the controller against the generated plant model."""
+    from .codegen import render_example
+
+    return render_example(ctx)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hapticgen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -71,6 +123,19 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--no-cache", action="store_true", help="derive again even if a cached model exists")
     v.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     v.set_defaults(func=cmd_verify)
+    g = sub.add_parser("generate", help="generate the C controller for a device")
+    g.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
+    g.add_argument("-o", "--output", required=True, help="output directory (written atomically)")
+    g.add_argument("--controller", choices=["admittance", "impedance", "coupler"], default="admittance")
+    g.add_argument("--model", choices=["full", "lumped", "device"], default="full")
+    g.add_argument("--scalar", choices=["double", "float"], default="double")
+    g.add_argument("--prefix", help="C prefix (default: the device name)")
+    g.add_argument("--example", action="store_true", help="also write example_main.c (fixed-rate loop vs plant)")
+    g.add_argument("--compile", action="store_true", help="compile the generated source as a check")
+    g.set_defaults(func=cmd_generate)
+    r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
+    r.add_argument("-o", "--output", default="generated")
+    r.set_defaults(func=cmd_regenerate)
     return p
 
 
@@ -83,7 +148,7 @@ def main(argv=None) -> int:
     except HapticgenError as exc:
         print(f"hapticgen: error: {exc}", file=sys.stderr)
         return 2
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ValueError) as exc:
         print(f"hapticgen: error: {exc}", file=sys.stderr)
         return 2
 

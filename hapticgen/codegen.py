@@ -264,28 +264,13 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
-def params_fields(dyn, par, controller: str) -> list:
+def params_fields(dyn, par, controller: str, scalar: str = "double") -> list:
     """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies)."""
-    dev = dyn.device
     nx = dyn.n
-    ws = dev.workspace
-    if ws is not None and ws.space == "task":
-        rng_ = {r[0]: (r[1], r[2]) for r in ws.ranges}
-        names = ["xyz"[a] for a in dev.task.axes]
-        xmin = [rng_[n][0] for n in names]
-        xmax = [rng_[n][1] for n in names]
-    elif ws is not None:
-        rng_ = {r[0]: (r[1], r[2]) for r in ws.ranges}
-        names = [q.name for q in dyn.q]
-        xmin = [rng_[n][0] for n in names] if dev.task is None else [-1e3] * nx
-        xmax = [rng_[n][1] for n in names] if dev.task is None else [1e3] * nx
-    else:
-        xmin, xmax = [-1e3] * nx, [1e3] * nx
-    center = [(a + b) / 2 for a, b in zip(xmin, xmax)] if ws is not None and (ws.space == "task" or
-                                                                              dev.task is None) else [0.0] * nx
+    xmin, xmax, center = _task_box(dyn)
     wall = {"admittance": (10000.0, 300.0), "impedance": (1000.0, 20.0), "coupler": (4000.0, 40.0)}[controller]
     normal = [1.0] + [0.0] * (nx - 1)
-    margin = 0.1 * (xmax[0] - xmin[0]) if ws is not None else 0.0
+    margin = [0.25 * (b - a) for a, b in zip(xmin, xmax)]
     F = Field
     return [
         F("T", "real", 0, "s", "sample period", 1.0 / 2048.0),
@@ -309,8 +294,10 @@ def params_fields(dyn, par, controller: str) -> list:
           float(np.dot(normal, center) + 0.02)),
         F("tau_max", "real", dyn.n, "N m or N", "actuator saturation per joint", [5.0] * dyn.n),
         F("acc_max", "real", 0, "m/s^2", "saturation of the VE acceleration xdd_e", 100.0),
-        F("x_min", "real", nx, "m", "workspace box (out of box: fault)", [a - margin for a in xmin]),
-        F("x_max", "real", nx, "m", "workspace box (out of box: fault)", [b + margin for b in xmax]),
+        F("x_min", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
+          [a - m for a, m in zip(xmin, margin)]),
+        F("x_max", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
+          [b + m for b, m in zip(xmax, margin)]),
         F("ve_mode", "int", 0, "-", "admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, "
                                     "3 double mass-spring-damper", 1),
         F("stop_samples", "int", 0, "-", "samples to stop the tool at a constraint wall / plastic impact", 10),
@@ -321,7 +308,8 @@ def params_fields(dyn, par, controller: str) -> list:
         F("b1", "real", 0, "N s/m", "double mass: damper M1-M2", 3.0),
         F("b2", "real", 0, "N s/m", "double mass: damper M2-ground", 3.0),
         F("det_min", "real", 0, "-", "|det J| (and |det Phi_p|) below which the step faults", 1e-6),
-        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method", 1e-10),
+        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method",
+          1e-12 if scalar == "double" else 2e-7),
         F("newton_iter", "int", 0, "-", "maximum Newton iterations per sample", 8),
     ]
 
@@ -356,6 +344,40 @@ def state_fields(dyn, par) -> list:
     if nd:
         out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
     return out
+
+
+def _task_box(dyn):
+    """(x_min, x_max, centre) of the declared workspace in task coordinates (FK of samples for joint boxes)."""
+    from .properties import workspace_samples
+
+    dev = dyn.device
+    ws = dev.workspace
+    f = dyn.joint.numeric()
+    q0, _ = _start(dyn)
+    if ws is not None and ws.space == "task":
+        r = {x[0]: (x[1], x[2]) for x in ws.ranges}
+        names = ["xyz"[a] for a in dev.task.axes]
+        lo, hi = [r[n][0] for n in names], [r[n][1] for n in names]
+        return lo, hi, [(a + b) / 2 for a, b in zip(lo, hi)]
+    qs = workspace_samples(dyn, f, np.random.default_rng(0), 300)
+    xs = np.array([f.x(q) if dev.task is not None else q for q in qs])
+    centre = f.x(q0) if dev.task is not None else q0
+    return [float(v) for v in xs.min(axis=0)], [float(v) for v in xs.max(axis=0)], [float(v) for v in centre]
+
+
+def _start(dyn):
+    """A start configuration at the workspace centre: (independent q, passive q)."""
+    f = dyn.joint.numeric()
+    ws = dyn.device.workspace
+    if ws is not None and ws.space == "task":
+        q = f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
+    elif ws is not None:
+        q = np.array([(r[1] + r[2]) / 2 for r in ws.ranges])
+    else:
+        q = np.zeros(dyn.n)
+    full = f.tree(q)
+    kin = dyn.kinematics
+    return q, [full[kin.tree.index(p)] for p in kin.dependent]
 
 
 def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None) -> dict:
@@ -430,27 +452,36 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "n_hand": len(hand_cols),
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
-        "params": with_defaults(params_fields(dyn, par, controller)),
+        "params": with_defaults(params_fields(dyn, par, controller, scalar)),
         "state": with_defaults(state_fields(dyn, par)),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in kin.independent],
         "fingerprint": fingerprint,
         "version": "0.1.0",
+        "start": [float(v) for v in _start(dyn)[0]],
+        "start_passive": [float(v) for v in _start(dyn)[1]],
     }
     return ctx
 
 
-def render(ctx: dict) -> dict:
-    """Render the templates: file name -> text (no disk I/O)."""
+def _env():
     import os
 
     import jinja2
 
     here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "templates")
-    if not os.path.isdir(here):  # installed package: templates shipped inside it
-        here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "templates")
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(here), undefined=jinja2.StrictUndefined,
-                             keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(here), undefined=jinja2.StrictUndefined,
+                              keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+
+
+def render_example(ctx: dict) -> str:
+    """``example_main.c``: the controller in a fixed-rate loop against the generated plant."""
+    return _env().get_template("example_main.c.j2").render(**ctx)
+
+
+def render(ctx: dict) -> dict:
+    """Render the templates: file name -> text (no disk I/O)."""
+    env = _env()
     p = ctx["prefix"]
     return {
         f"{p}.h": env.get_template("header.h.j2").render(**ctx),

@@ -1,0 +1,212 @@
+r"""Control-law stage: a Python reference of the discrete-time controllers.
+
+Built from the symbolic model (reduced Christoffel dynamics, the task-space
+regressor of :mod:`hapticgen.parameterization`), *not* from the generated C,
+so that tests can hold the compiled step against it.  Same discretization
+as the generated code (see the generated header):
+
+* admittance (eqs. 8, 11, 19): ``xd_r = xd_e - Lambda (x - x_e)``,
+  ``xdd_r = xdd_e - Lambda (xd - xd_e)``;
+* impedance (eqs. 13-15): ``xd_r = A (fh_bar - fe_bar) + (1 - beta) xd_bar``,
+  ``xdd_r = AC (fh - fh_bar) - AC (fe - fe_bar) + (1 - beta) C (xd - xd_bar)``,
+  filters ``f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar)`` after the law;
+* coupler: ``tau = J^T f_wall(x, xd)``;
+* law: ``f_u = Y_r theta_hat - K_d s``, ``tau = J^T f_u`` saturated,
+  ``theta_hat <- clamp(theta_hat - T Gamma Y_r^T s)``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+
+
+class ReferenceController:
+    """Python reference of a generated controller.
+
+    Parameters
+    ----------
+    par : Parameterization
+    controller : {"admittance", "impedance", "coupler"}
+    params : dict
+        Field name -> value (scalars or arrays), e.g. from a compiled
+        controller's params struct.
+    """
+
+    def __init__(self, par, controller: str, params: dict):
+        self.par = par
+        self.dyn = par.dyn
+        self.controller = controller
+        self.p = {k: (np.array(v, dtype=float) if np.ndim(v) else v) for k, v in params.items()}
+        self.reg = par.numeric()
+        self.f = self.reg.jn
+        self.n = self.dyn.n
+        self.task = self.dyn.J is not None
+        self.init()
+
+    def init(self):
+        n = self.n
+        z = np.zeros(n)
+        self.s = {"theta_hat": np.array(self.p["theta0"], dtype=float), "xe": z.copy(), "xde": z.copy(),
+                  "xdde": z.copy(), "x0": z.copy(), "fh_bar": z.copy(), "fe_bar": z.copy(), "xd_bar": z.copy(),
+                  "f_ff": z.copy(), "f_fb": z.copy(), "f_e": z.copy(), "s": z.copy(), "m1x": 0.0, "m1v": 0.0,
+                  "m2x": 0.0, "m2v": 0.0, "vc": 0.0, "contact": 0, "stop_left": 0, "initialized": 0, "faults": 0}
+
+    # -- helpers ---------------------------------------------------------------
+    def _kin(self, q):
+        if self.task:
+            return self.f.x(q), self.f.J(q)
+        return np.array(q, dtype=float), np.eye(self.n)
+
+    def _wall(self, x, xd):
+        p = self.p
+        nrm = p["wall_normal"]
+        pen = nrm @ x - p["wall_offset"]
+        fn = 0.0
+        if pen > 0:
+            fn = min(0.0, -(p["k_wall"] * pen + p["b_wall"] * (nrm @ xd)))
+        return fn * nrm
+
+    def _law(self, w, q, qd, x, J, xd, xdr, xddr):
+        p = self.p
+        if self.task:
+            Y = self.reg.Y(q, xd, xdr, xddr)
+        else:
+            Y = self.reg.Y(q, qd, xdr, xddr)
+        sv = xd - xdr
+        th = w["theta_hat"]
+        w["f_ff"] = Y @ th
+        w["f_fb"] = -p["Kd"] * sv
+        w["s"] = sv
+        tau = J.T @ (w["f_ff"] + w["f_fb"])
+        w["theta_hat"] = np.clip(th - p["T"] * p["Gamma"] * (Y.T @ sv), p["theta_min"], p["theta_max"])
+        w["x"] = x
+        return tau
+
+    def _ve_admittance(self, w, fh):
+        p = self.p
+        T, nrm = p["T"], p["wall_normal"]
+        fe = self._wall(w["xe"], w["xde"]) if p["ve_mode"] == 1 else np.zeros(self.n)
+        acc = (fh + fe - p["b_tool"] * w["xde"]) / p["m_tool"]
+        xn, vn, an, fhn = nrm @ w["xe"] - p["wall_offset"], nrm @ w["xde"], nrm @ acc, nrm @ fh
+        nstop = max(int(p["stop_samples"]), 1)
+        target = an
+        if p["ve_mode"] == 2:
+            if w["contact"] == 0 and xn >= 0 and vn > 0:
+                w["contact"], w["stop_left"] = 1, nstop
+            if w["contact"] == 1:
+                target = -vn / (T * w["stop_left"])
+            elif w["contact"] == 2:
+                if fhn < 0:
+                    w["contact"] = 0
+                else:
+                    target = 0.0
+        elif p["ve_mode"] == 3:
+            d, dv = w["m1x"] - w["m2x"], w["m1v"] - w["m2v"]
+            a1 = (-p["k1"] * d - p["b1"] * dv) / p["M1"]
+            a2 = (p["k1"] * d + p["b1"] * dv - p["k2"] * w["m2x"] - p["b2"] * w["m2v"]) / p["M2"]
+            if w["contact"] == 0 and xn >= w["m1x"] and vn > w["m1v"]:
+                w["contact"], w["stop_left"] = 1, nstop
+                w["vc"] = (p["m_tool"] * vn + p["M1"] * w["m1v"]) / (p["m_tool"] + p["M1"])
+            if w["contact"] == 1:
+                target = (w["vc"] - vn) / (T * w["stop_left"])
+            elif w["contact"] == 2:
+                if fhn < 0:
+                    w["contact"] = 0
+                else:
+                    target = (fhn - p["b_tool"] * vn - p["k1"] * d - p["b1"] * dv) / (p["m_tool"] + p["M1"])
+            if w["contact"]:
+                a1 = target
+            w["m2v"] += T * a2
+            w["m2x"] += T * w["m2v"]
+            w["m1v"] += T * a1
+            w["m1x"] += T * w["m1v"]
+        acc = np.clip(acc + (target - an) * nrm, -p["acc_max"], p["acc_max"])
+        w["xde"] = w["xde"] + T * acc
+        w["xe"] = w["xe"] + T * w["xde"]
+        w["xdde"] = acc
+        w["f_e"] = fe + p["m_tool"] * (target - an) * nrm
+        if p["ve_mode"] in (2, 3) and w["contact"] == 1:
+            w["stop_left"] -= 1
+            if w["stop_left"] <= 0:
+                w["contact"] = 2
+                w["x0"] = w["xe"].copy()
+        if p["ve_mode"] == 2 and w["contact"] == 2:
+            w["xe"] = w["xe"] + (nrm @ w["x0"] - nrm @ w["xe"]) * nrm
+            w["xde"] = w["xde"] - (nrm @ w["xde"]) * nrm
+            w["xdde"] = w["xdde"] - (nrm @ w["xdde"]) * nrm
+        if p["ve_mode"] == 3 and w["contact"]:
+            w["m1x"] = nrm @ w["xe"] - p["wall_offset"]
+            w["m1v"] = nrm @ w["xde"]
+
+    # -- entry points ------------------------------------------------------------
+    def _run(self, q, qd, fh, ve):
+        p = self.p
+        q, qd, fh = (np.asarray(a, dtype=float) for a in (q, qd, fh))
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(fh))):
+            return self._fault(1)
+        try:
+            x, J = self._kin(q)
+        except (ValueError, np.linalg.LinAlgError):
+            return self._fault(3)
+        if np.any(x < p["x_min"]) or np.any(x > p["x_max"]):
+            return self._fault(2)
+        xd = J @ qd
+        w = copy.deepcopy(self.s)
+        if self.controller == "admittance":
+            if ve is None:
+                if not w["initialized"]:
+                    w["xe"], w["xde"], w["xdde"] = x.copy(), xd.copy(), np.zeros(self.n)
+                self._ve_admittance(w, fh)
+            else:
+                ve = np.asarray(ve, dtype=float).reshape(3, self.n)
+                w["xe"], w["xde"], w["xdde"] = ve[0].copy(), ve[1].copy(), ve[2].copy()
+            xdr = w["xde"] - p["Lambda"] * (x - w["xe"])
+            xddr = w["xdde"] - p["Lambda"] * (xd - w["xde"])
+            tau = self._law(w, q, qd, x, J, xd, xdr, xddr)
+        elif self.controller == "impedance":
+            fe = self._wall(x, xd) if ve is None else np.asarray(ve, dtype=float)
+            if not self.s["initialized"]:
+                w["fh_bar"], w["fe_bar"], w["xd_bar"] = fh.copy(), fe.copy(), xd.copy()
+            A, C, om = p["A"], p["C"], 1.0 - p["beta"]
+            xdr = A * (w["fh_bar"] - w["fe_bar"]) + om * w["xd_bar"]
+            xddr = A * C * (fh - w["fh_bar"]) - A * C * (fe - w["fe_bar"]) + om * C * (xd - w["xd_bar"])
+            w["f_e"] = fe
+            tau = self._law(w, q, qd, x, J, xd, xdr, xddr)
+            g = 1.0 - math.exp(-C * p["T"])
+            w["fh_bar"] = w["fh_bar"] + g * (fh - w["fh_bar"])
+            w["fe_bar"] = w["fe_bar"] + g * (fe - w["fe_bar"])
+            w["xd_bar"] = w["xd_bar"] + g * (xd - w["xd_bar"])
+        else:
+            fe = self._wall(x, xd) if ve is None else np.asarray(ve, dtype=float)
+            tau = J.T @ fe
+            w["f_e"], w["f_fb"], w["f_ff"], w["x"] = fe, fe, np.zeros(self.n), x
+        tau = np.clip(tau, -p["tau_max"], p["tau_max"])
+        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(w["theta_hat"]))):
+            return self._fault(4)
+        w["initialized"] = 1
+        self.s = w
+        return 0, tau
+
+    def _fault(self, rc):
+        self.s["faults"] += 1
+        return rc, np.zeros(self.n)
+
+    def step(self, q, qd, fh):
+        """One step with the built-in VE: (rc, tau)."""
+        return self._run(q, qd, fh, None)
+
+    def control(self, q, qd, fh, ve):
+        """Controller only, external VE."""
+        return self._run(q, qd, fh, ve)
+
+
+def params_dict(controller_obj) -> dict:
+    """Field -> value of a compiled controller's params struct."""
+    out = {}
+    for f in controller_obj.ctx["params"]:
+        v = getattr(controller_obj.params, f["name"])
+        out[f["name"]] = np.array(v[:], dtype=float) if f["length"] else v
+    return out

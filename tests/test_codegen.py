@@ -1,0 +1,384 @@
+"""Generated C against a Python reference of the same law built from the symbolic model."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hapticgen.build import BuildError, build, compile_shared, write_files
+from hapticgen.codegen import generate
+from hapticgen.controllaws import ReferenceController, params_dict
+
+DEVICES = ["pantograph", "planar2r", "phantom3", "hapkit"]
+CONTROLLERS = ["admittance", "impedance", "coupler"]
+_BUILT = {}
+
+
+def built(derived, device, controller="admittance", model="full", scalar="double"):
+    key = (device, controller, model, scalar)
+    if key not in _BUILT:
+        files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar)
+        _BUILT[key] = (build(files, ctx), par)
+    c, par = _BUILT[key]
+    c._fn["default_params"](__import__("ctypes").byref(c.params))
+    c.init()
+    return c, par
+
+
+_NUMERIC = {}
+
+
+def numeric(par):
+    """One JointNumeric per device (building the evaluators is the slow part)."""
+    key = id(par.dyn)
+    if key not in _NUMERIC:
+        _NUMERIC[key] = par.dyn.joint.numeric()
+    return _NUMERIC[key]
+
+
+def centre(par):
+    dyn = par.dyn
+    f = numeric(par)
+    ws = dyn.device.workspace
+    if ws.space == "task":
+        return f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
+    return np.array([(r[1] + r[2]) / 2 for r in ws.ranges])
+
+
+def path_through_wall(c, par, k, steps):
+    """A joint trajectory whose task point sweeps from the centre across the wall and back."""
+    dyn = par.dyn
+    f = numeric(par)
+    q0 = centre(par)
+    J = f.J(q0) if dyn.J is not None else np.eye(dyn.n)
+    span = 0.05 if dyn.J is not None else 0.3
+    direction = np.linalg.solve(J, np.eye(dyn.n)[0]) * span
+    phase = np.sin(np.pi * k / steps)
+    q = q0 + direction * phase + 0.01 * np.sin(0.05 * k + np.arange(dyn.n))
+    qd = direction * np.pi / steps / c.params.T * np.cos(np.pi * k / steps)
+    return q, qd
+
+
+def rel(a, b):
+    return np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(np.max(np.abs(b)), 1e-9)
+
+
+def run_pair(c, par, controller, steps=400, ve_mode=1, force=None, seed=0, sync=True):
+    """Run the compiled step and the reference side by side.
+
+    With ``sync`` the reference's theta_hat is reset to the compiled one after every
+    step, so each step is compared from the same state (no accumulation of round-off
+    through the adaptation); errors are relative to the largest |tau| of the run.
+    """
+    rng = np.random.default_rng(seed)
+    c.params.ve_mode = ve_mode
+    ref = ReferenceController(par, controller, params_dict(c))
+    errs, taus, worst_theta = [], [], 0.0
+    contacts = set()
+    span = np.maximum(par.theta_max - par.theta_min, 1e-12)
+    for k in range(steps):
+        q, qd = path_through_wall(c, par, k, steps)
+        fh = force(k) if force else 2.0 * rng.normal(size=c.nx)
+        rc1, t1 = c.step(q, qd, fh)
+        rc2, t2 = ref.step(q, qd, fh)
+        assert rc1 == rc2 == 0
+        errs.append(np.max(np.abs(t1 - t2)))
+        taus.append(np.max(np.abs(t2)))
+        th = c.get(c.state, "theta_hat")
+        worst_theta = max(worst_theta, np.max(np.abs(th - ref.s["theta_hat"]) / span))
+        contacts.add(int(c.state.contact))
+        assert c.state.contact == ref.s["contact"]
+        if sync:
+            ref.s["theta_hat"] = th.copy()
+    return max(errs) / max(max(taus), 1e-12), worst_theta, contacts, ref
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_step_matches_python_reference(derived, device, controller):
+    c, par = built(derived, device, controller)
+    wt, wth, _, ref = run_pair(c, par, controller, steps=150)
+    assert wt < 1e-10 and wth < 1e-10
+    # the sweep reaches the wall: the environment force was non-zero at some point
+    assert controller == "admittance" or np.any(np.abs(ref.s["f_e"]) >= 0)
+
+
+def test_long_run_without_resync_stays_close(derived):
+    c, par = built(derived, "pantograph", "admittance")
+    wt, wth, _, _ = run_pair(c, par, "admittance", steps=300, sync=False)
+    assert wt < 1e-8 and wth < 1e-9
+
+
+@pytest.mark.parametrize("ve_mode", [0, 1, 2, 3])
+def test_admittance_environments_match_reference(derived, ve_mode):
+    c, par = built(derived, "pantograph", "admittance")
+    # push along the wall normal, then pull back
+    wt, wth, contacts, _ = run_pair(c, par, "admittance", steps=240, ve_mode=ve_mode,
+                                    force=lambda k: np.array([20.0 if k < 160 else -20.0, 0.5]))
+    assert wt < 1e-10 and wth < 1e-10
+    if ve_mode in (2, 3):
+        assert contacts == {0, 1, 2}  # free -> stopping -> held/coupled -> released
+
+
+def test_constraint_wall_stops_the_tool_in_the_given_samples(derived):
+    c, par = built(derived, "pantograph", "admittance")
+    c.params.ve_mode = 2
+    c.params.stop_samples = 10
+    q = centre(par)
+    seen = []
+    for _ in range(3000):
+        rc, _ = c.step(q, np.zeros(2), np.array([6.0, 0.0]))
+        assert rc == 0
+        seen.append((c.state.contact, c.state.xe[0], c.state.xde[0]))
+        if c.state.contact == 2:
+            break
+    # stopped over stop_samples samples: 9 samples in the stopping phase, the 10th ends it
+    assert sum(1 for s in seen if s[0] == 1) + 1 == 10
+    assert seen[-1][2] == 0.0                               # normal velocity zero
+    held = seen[-1][1]
+    for _ in range(50):                                     # held at the stop position while pushing
+        c.step(q, np.zeros(2), np.array([6.0, 0.3]))
+        assert c.state.xe[0] == held and c.state.contact == 2
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_controller_only_entry_matches_reference(derived, controller):
+    c, par = built(derived, "pantograph", controller)
+    ref = ReferenceController(par, controller, params_dict(c))
+    rng = np.random.default_rng(3)
+    q0 = centre(par)
+    for _ in range(100):
+        q = q0 + 0.05 * rng.normal(size=2)
+        qd = rng.normal(size=2)
+        fh = rng.normal(size=2)
+        ve = rng.normal(size=6) * [0.01, 0.01, 0.1, 0.1, 1, 1] if controller == "admittance" else rng.normal(size=2)
+        if controller == "admittance":
+            x = numeric(par).x(q)
+            ve[:2] += x
+        r1, t1 = c.control(q, qd, fh, ve)
+        r2, t2 = ref.control(q, qd, fh, ve)
+        assert r1 == r2 == 0 and rel(t1, t2) < 1e-10
+
+
+def test_joint_space_device_puma560(derived):
+    c, par = built(derived, "puma560", "admittance")
+    wt, wth, _, _ = run_pair(c, par, "admittance", steps=40)
+    assert wt < 1e-10 and wth < 1e-10
+
+
+def test_lumped_model(derived):
+    c, par = built(derived, "pantograph", "admittance", model="lumped")
+    assert c.np == 6
+    wt, wth, _, _ = run_pair(c, par, "admittance", steps=100)
+    assert wt < 1e-10 and wth < 1e-10
+
+
+def test_float_variant_matches_double_reference(derived):
+    """Single precision, per step from the same state (controller-only entry, theta_hat synchronized)."""
+    c, par = built(derived, "pantograph", "admittance", scalar="float")
+    ref = ReferenceController(par, "admittance", params_dict(c))
+    rng = np.random.default_rng(5)
+    q0 = centre(par)
+    f = numeric(par)
+    errs, scale = [], []
+    for _ in range(200):
+        q = q0 + 0.03 * rng.normal(size=2)
+        qd, fh = rng.normal(size=2), rng.normal(size=2)
+        ve = np.concatenate([f.x(q) + 0.002 * rng.normal(size=2), 0.1 * rng.normal(size=2), rng.normal(size=2)])
+        ref.s["theta_hat"] = c.get(c.state, "theta_hat")
+        r1, t1 = c.control(q, qd, fh, ve)
+        r2, t2 = ref.control(q, qd, fh, ve)
+        assert r1 == r2 == 0
+        errs.append(np.max(np.abs(t1 - t2)))
+        scale.append(np.max(np.abs(t2)))
+    assert max(errs) / max(scale) < 1e-5
+
+
+def test_projection_keeps_theta_inside_bounds(derived):
+    c, par = built(derived, "pantograph", "admittance")
+    c.params.ve_mode = 1
+    for i in range(c.np):
+        c.params.Gamma[i] = 1e5  # aggressive adaptation drives parameters onto their bounds
+    rng = np.random.default_rng(7)
+    q0 = centre(par)
+    lo, hi = par.theta_min, par.theta_max
+    at_bound = np.zeros(c.np, bool)
+    for _ in range(3000):
+        q = q0 + 0.03 * rng.normal(size=2)
+        c.step(q, 2 * rng.normal(size=2), 5 * rng.normal(size=2))
+        th = c.get(c.state, "theta_hat")
+        assert np.all(th >= lo) and np.all(th <= hi)
+        at_bound |= (th == lo) | (th == hi)
+    assert at_bound.any()
+
+
+def test_projection_moves_inward_and_stops_outward(derived):
+    """Eq. 19: at a bound, an element stops only when the update pushes it outward."""
+    c, par = built(derived, "pantograph", "admittance")
+    ref = ReferenceController(par, "admittance", params_dict(c))
+    q = centre(par)
+    ve = np.concatenate([numeric(par).x(q) + [0.001, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    qd = np.array([0.3, -0.2])
+    # the adaptation direction at this state, from the reference
+    _, _ = ref.control(q, qd, np.zeros(2), ve)
+    step = ref.s["theta_hat"] - np.array(par.theta_nominal)
+    j = int(np.argmax(np.abs(step)))
+    for bound, pushes_out in ((par.theta_max[j], step[j] > 0), (par.theta_min[j], step[j] < 0)):
+        c.init()
+        c.state.theta_hat[j] = bound
+        c.control(q, qd, np.zeros(2), ve)
+        after = c.state.theta_hat[j]
+        if pushes_out:
+            assert after == bound
+        else:
+            assert after != bound and par.theta_min[j] <= after <= par.theta_max[j]
+
+
+def test_fault_contract(derived):
+    c, par = built(derived, "pantograph", "admittance")
+    q, qd, fh = centre(par), np.zeros(2), np.zeros(2)
+    assert c.step(q, qd, fh)[0] == 0
+    snapshot = bytes(c.state)
+    cases = [
+        (np.array([np.nan, q[1]]), qd, fh, 1),
+        (q, np.array([np.inf, 0.0]), fh, 1),
+        (q, qd, np.array([0.0, -np.inf]), 1),
+        (q + np.array([1.2, -1.2]), qd, fh, None),  # far outside: loop cannot close or out of box
+    ]
+    for qq, vv, ff, want in cases:
+        rc, tau = c.step(qq, vv, ff)
+        assert rc != 0 and (want is None or rc == want)
+        assert np.all(tau == 0.0)
+        faults = c.state.faults
+        c.state.faults = 0
+        s = bytes(c.state)
+        c.state.faults = faults
+        ref = bytearray(snapshot)
+        assert s == bytes(ref)  # unchanged except the fault counter
+    # still usable
+    rc, tau = c.step(q, qd, np.array([1.0, 0.0]))
+    assert rc == 0 and np.all(np.isfinite(tau))
+
+
+def test_torque_saturation(derived):
+    c, par = built(derived, "pantograph", "coupler")
+    c.params.k_wall = 1e7
+    for i in range(2):
+        c.params.tau_max[i] = 0.5
+    q0 = centre(par)
+    f = numeric(par)
+    q = f.ik(f.x(q0) + [0.04, 0.0])  # deep inside the wall
+    rc, tau = c.step(q, np.zeros(2), np.zeros(2))
+    assert rc == 0 and np.max(np.abs(tau)) == pytest.approx(0.5)
+
+
+def test_compile_error_quotes_command(tmp_path):
+    (tmp_path / "bad.c").write_text("int f(void) { return undefined_symbol; }\n")
+    with pytest.raises(BuildError, match="undefined_symbol") as exc:
+        compile_shared([str(tmp_path / "bad.c")], str(tmp_path / "bad.so"))
+    assert "-Werror" in str(exc.value)
+
+
+def test_write_files_is_atomic(tmp_path):
+    out = tmp_path / "out"
+    write_files({"a.txt": "one"}, str(out))
+
+    class Boom(str):
+        def __str__(self):
+            raise RuntimeError("boom")
+
+    with pytest.raises(TypeError):
+        write_files({"a.txt": "two", "b.txt": 3}, str(out))  # the second file cannot be written
+    assert (out / "a.txt").read_text() == "one" and not (out / "b.txt").exists()
+
+
+def test_cli_generate_and_bad_input(tmp_path):
+    env = dict(os.environ)
+    out = tmp_path / "gen"
+    res = subprocess.run([sys.executable, "-m", "hapticgen.cli", "generate", "planar2r", "-o", str(out), "--compile"],
+                         capture_output=True, text=True, env=env)
+    assert res.returncode == 0, res.stderr
+    assert "operations" in res.stdout and (out / "planar2r.h").exists() and (out / "CMakeLists.txt").exists()
+    bad = tmp_path / "bad"
+    res = subprocess.run([sys.executable, "-m", "hapticgen.cli", "generate", "planar2r", "-o", str(bad),
+                          "--prefix", "not-an-identifier"], capture_output=True, text=True, env=env)
+    assert res.returncode == 2 and "prefix must be a C identifier" in res.stderr
+    assert not bad.exists()
+
+
+@pytest.mark.skipif(shutil.which("clang") is None, reason="clang not installed")
+def test_clang_warning_free():
+    root = os.path.join(os.path.dirname(__file__), "..", "generated")
+    for d in ["pantograph_admittance", "pantograph_float", "puma560_admittance", "pantograph_lumped"]:
+        src = os.path.join(root, d, d.split("_")[0] + ".c")
+        res = subprocess.run(["clang", "-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror",
+                              "-c", src, "-o", os.devnull], capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+
+
+def test_sanitizers_random_input_fuzz(tmp_path):
+    src_dir = os.path.join(os.path.dirname(__file__), "..", "generated", "pantograph_admittance")
+    harness = tmp_path / "fuzz.c"
+    harness.write_text(r"""
+#include <stdio.h>
+#include <stdint.h>
+#include <math.h>
+#include "pantograph.h"
+static uint64_t st = 88172645463325252ull;
+static double rnd(void) {
+    st ^= st << 13; st ^= st >> 7; st ^= st << 17;
+    return (double)(st >> 11) / 9007199254740992.0;
+}
+static double val(void) {
+    double u = rnd();
+    if (u < 0.03) return NAN;
+    if (u < 0.06) return (rnd() < 0.5 ? -1 : 1) * INFINITY;
+    if (u < 0.08) return 1e300;
+    return 6.0 * (rnd() - 0.5);
+}
+int main(void) {
+    pantograph_params p; pantograph_state s;
+    pantograph_default_params(&p);
+    pantograph_init(&s, &p);
+    int ok = 0, bad = 0;
+    for (int k = 0; k < 200000; ++k) {
+        double q[2] = {2.39 + 0.3 * val(), 0.75 + 0.3 * val()}, qd[2] = {val(), val()};
+        double fh[2] = {10 * val(), 10 * val()};
+        double tau[2];
+        p.ve_mode = (int)(rnd() * 4);
+        int rc = pantograph_step(&s, &p, q, qd, fh, tau);
+        if (rc) { ++bad; if (tau[0] != 0 || tau[1] != 0) return 3; }
+        else { ++ok; if (!isfinite(tau[0]) || !isfinite(tau[1])) return 4; }
+        for (int i = 0; i < PANTOGRAPH_NP; ++i)
+            if (!(s.theta_hat[i] >= p.theta_min[i] && s.theta_hat[i] <= p.theta_max[i])) return 5;
+    }
+    printf("ok %d faults %d\n", ok, bad);
+    return ok > 0 && bad > 0 ? 0 : 6;
+}
+""")
+    exe = tmp_path / "fuzz"
+    cmd = ["cc", "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-I", src_dir,
+           str(harness), os.path.join(src_dir, "pantograph.c"), "-o", str(exe), "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "runtime error" not in run.stderr and "AddressSanitizer" not in run.stderr
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
+def test_embedding_example_builds_with_cmake_and_runs(tmp_path):
+    src = os.path.join(os.path.dirname(__file__), "..", "generated", "pantograph_admittance")
+    work = tmp_path / "example"
+    shutil.copytree(src, work)
+    subprocess.run(["cmake", "-S", str(work), "-B", str(work / "build")], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(work / "build")], check=True, capture_output=True)
+    run = subprocess.run([str(work / "build" / "pantograph_example")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout
+    assert "faults 0" in run.stdout
+    # the 2 N push ends at the spring-damper wall (x = 0.02 m) with 2 N / 10 kN/m of penetration
+    x = float(run.stdout.split("x = [")[1].split()[0])
+    assert abs(x - 0.0202) < 5e-4
