@@ -27,7 +27,7 @@ import sys
 import tempfile
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-CFLAGS = ["-std=c99", "-O2"]
+CFLAGS = ["-std=c99"] + (__import__("os").environ.get("HG_BENCH_CFLAGS", "-O2").split())
 
 STEP_HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L

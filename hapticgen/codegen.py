@@ -309,7 +309,7 @@ def params_fields(dyn, par, controller: str, scalar: str = "double") -> list:
         F("b2", "real", 0, "N s/m", "double mass: damper M2-ground", 3.0),
         F("det_min", "real", 0, "-", "|det J| (and |det Phi_p|) below which the step faults", 1e-6),
         F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method",
-          1e-12 if scalar == "double" else 2e-7),
+          1e-14 if scalar == "double" else 2e-7),
         F("newton_iter", "int", 0, "-", "maximum Newton iterations per sample", 8),
     ]
 
@@ -397,7 +397,11 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
     dep = [kin.tree.index(q) for q in kin.dependent]
     revolute = [1 if q in dyn.ring.revolute else 0 for q in kin.tree]
     assembly = dict(dev.assembly)
-    lit = (lambda v: f"{float(v)!r}f") if scalar == "float" else (lambda v: repr(float(v)))
+    # defaults come from floating-point computations (sampled bounds, Newton solutions): print them
+    # to 12 significant digits so that last-ulp differences between machines do not change the files
+    def lit(v):
+        text = repr(float(f"{float(v):.12g}"))
+        return text + "f" if scalar == "float" else text
 
     def with_defaults(fields):
         out = []
@@ -458,8 +462,8 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "task_axes": ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in kin.independent],
         "fingerprint": fingerprint,
         "version": "0.1.0",
-        "start": [float(v) for v in _start(dyn)[0]],
-        "start_passive": [float(v) for v in _start(dyn)[1]],
+        "start": [float(f"{float(v):.9g}") for v in _start(dyn)[0]],
+        "start_passive": [float(f"{float(v):.9g}") for v in _start(dyn)[1]],
     }
     return ctx
 

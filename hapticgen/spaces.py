@@ -188,7 +188,7 @@ class JointNumeric:
             g = self._gens_tree(full)
             r = self._closure(g)
             res = float(np.max(np.abs(r)))
-            if res < 1e-13 or not np.isfinite(res):
+            if res < 2e-16 or not np.isfinite(res):
                 break
             try:
                 full[self._dep_index] -= np.linalg.solve(self._closure_jac(g), r)

@@ -204,7 +204,7 @@ def test_projection_keeps_theta_inside_bounds(derived):
         c.params.Gamma[i] = 1e5  # aggressive adaptation drives parameters onto their bounds
     rng = np.random.default_rng(7)
     q0 = centre(par)
-    lo, hi = par.theta_min, par.theta_max
+    lo, hi = c.get(c.params, "theta_min"), c.get(c.params, "theta_max")  # the bounds the C code enforces
     at_bound = np.zeros(c.np, bool)
     for _ in range(3000):
         q = q0 + 0.03 * rng.normal(size=2)
@@ -382,3 +382,29 @@ def test_embedding_example_builds_with_cmake_and_runs(tmp_path):
     # the 2 N push ends at the spring-damper wall (x = 0.02 m) with 2 N / 10 kN/m of penetration
     x = float(run.stdout.split("x = [")[1].split()[0])
     assert abs(x - 0.0202) < 5e-4
+
+
+@pytest.mark.parametrize("device", DEVICES + ["puma560"])
+def test_exported_device_functions_match_the_symbolic_model(derived, device):
+    """kinematics, regressor and forward dynamics of the compiled code vs the numeric symbolic model."""
+    c, par = built(derived, device, "admittance")
+    dyn = par.dyn
+    f = numeric(par)
+    y = par.numeric()
+    rng = np.random.default_rng(11)
+    q0 = centre(par)
+    for _ in range(10):
+        q = q0 + 0.03 * rng.normal(size=dyn.n)
+        qd, tau, fext = rng.normal(size=dyn.n), rng.normal(size=dyn.n), rng.normal(size=dyn.n)
+        rc, x, J = c.kinematics(q)
+        assert rc == 0
+        x_ref, J_ref = (f.x(q), f.J(q)) if dyn.J is not None else (q, np.eye(dyn.n))
+        assert np.allclose(x, x_ref, rtol=1e-12, atol=1e-14) and np.allclose(J, J_ref, rtol=1e-11, atol=1e-13)
+        xdr, xddr = rng.normal(size=dyn.n), rng.normal(size=dyn.n)
+        rc, Y = c.regressor(q, qd, xdr, xddr)
+        Y_ref = y.Y(q, J_ref @ qd, xdr, xddr)
+        assert rc == 0 and np.max(np.abs(Y - Y_ref)) <= 1e-10 * max(np.max(np.abs(Y_ref)), 1.0)
+        rc, qdd = c.forward_dynamics(q, qd, tau, fext)
+        rhs = tau + J_ref.T @ fext - f.C(q, qd) @ qd - f.F(q) @ qd - f.G(q)
+        qdd_ref = np.linalg.solve(f.M(q), rhs)
+        assert rc == 0 and np.max(np.abs(qdd - qdd_ref)) <= 1e-9 * max(np.max(np.abs(qdd_ref)), 1.0)

@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[1];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0 */
     hg_real Lambda[1];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0 */
     hg_real Gamma[7];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 200.0, 1400.0, 1400.0 */
-    hg_real theta_min[7];  /* [-] lower projection bounds of theta_hat; default 8.960000000000001e-05, 0.0019199999999999998, -0.3674524770644, 0.00015, 0.0, 0.0, 0.0 */
-    hg_real theta_max[7];  /* [-] upper projection bounds of theta_hat; default 0.00013440000000000001, 0.0028799999999999997, 0.3674524770644, 0.0006, 1.0, 20.0, 1000.0 */
-    hg_real theta0[7];  /* [-] initial theta_hat (nominal base parameters); default 0.00011200000000000001, 0.0024, 0.0, 0.0003, 0.05, 1.0, 0.0 */
+    hg_real theta_min[7];  /* [-] lower projection bounds of theta_hat; default 8.96e-05, 0.00192, -0.367452477064, 0.00015, 0.0, 0.0, 0.0 */
+    hg_real theta_max[7];  /* [-] upper projection bounds of theta_hat; default 0.0001344, 0.00288, 0.367452477064, 0.0006, 1.0, 20.0, 1000.0 */
+    hg_real theta0[7];  /* [-] initial theta_hat (nominal base parameters); default 0.000112, 0.0024, 0.0, 0.0003, 0.05, 1.0, 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
@@ -68,7 +68,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-12 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } hapkit_params;
 

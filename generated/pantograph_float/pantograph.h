@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0f, 10.0f */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0f, 100.0f */
     hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 200.0f, 1400.0f, 1400.0f, 1400.0f, 1400.0f, 4000.0f, 4000.0f */
-    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.004296f, 0.0032000000000000006f, -0.0024000000000000002f, 0.019200000000000002f, 0.0015960000000000002f, -0.0016f, -0.0024000000000000002f, 0.001f, 0.00025f, 0.001f, 0.00025f, -1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -40.0f, -40.0f */
-    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.028943999999999998f, 0.0448f, 0.0024000000000000002f, 0.2288f, 0.0037439999999999995f, -2.168404344971009e-19f, 0.0024000000000000002f, 0.004f, 0.001f, 0.004f, 0.001f, 1.0f, 20.0f, 1000.0f, 20.0f, 1000.0f, 40.0f, 40.0f */
-    hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762f, 0.008f, 0.0f, 0.044f, 0.0026699999999999996f, -0.0008000000000000001f, 0.0f, 0.002f, 0.0005f, 0.002f, 0.0005f, 0.0f, 2.0f, 0.0f, 2.0f, 0.0f, 0.0f, 0.0f */
+    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.004296f, 0.0032f, -0.0024f, 0.0192f, 0.001596f, -0.0016f, -0.0024f, 0.001f, 0.00025f, 0.001f, 0.00025f, -1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -40.0f, -40.0f */
+    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.028944f, 0.0448f, 0.0024f, 0.2288f, 0.003744f, -2.16840434497e-19f, 0.0024f, 0.004f, 0.001f, 0.004f, 0.001f, 1.0f, 20.0f, 1000.0f, 20.0f, 1000.0f, 40.0f, 40.0f */
+    hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762f, 0.008f, 0.0f, 0.044f, 0.00267f, -0.0008f, 0.0f, 0.002f, 0.0005f, 0.002f, 0.0005f, 0.0f, 2.0f, 0.0f, 2.0f, 0.0f, 0.0f, 0.0f */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35f */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0f */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01f */
@@ -58,7 +58,7 @@ typedef struct {
     hg_real tau_max[2];  /* [N m or N] actuator saturation per joint; default 5.0f, 5.0f */
     hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0f */
     hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.12f, 0.15f */
-    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12f, 0.32999999999999996f */
+    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12f, 0.33f */
     int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
     int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
     hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5f */

@@ -26,10 +26,10 @@ int main(void)
     pantograph_init(&s, &p);
     hg_real y[2 * NQ], qp[2] = {0}, x[NX], J[NX * NQ], tau[NQ], fh[NX], x0[NX];
     for (int i = 0; i < 2 * NQ; ++i) y[i] = (hg_real)0;
-    y[0] = (hg_real)2.4402958794371075;
-    y[1] = (hg_real)0.7012967741522822;
-    qp[0] = (hg_real)-1.6421067491088337;
-    qp[1] = (hg_real)1.6421067491089043;
+    y[0] = (hg_real)2.44029588;
+    y[1] = (hg_real)0.701296774;
+    qp[0] = (hg_real)-1.64210675;
+    qp[1] = (hg_real)1.64210675;
     if (pantograph_kinematics(y, qp, x0, J)) return 2;
     const int steps = 2048;              /* 1 s at 2048 Hz */
     const int sub = 4;

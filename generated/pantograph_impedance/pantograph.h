@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0 */
     hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 4000.0, 4000.0 */
-    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.004296, 0.0032000000000000006, -0.0024000000000000002, 0.019200000000000002, 0.0015960000000000002, -0.0016, -0.0024000000000000002, 0.001, 0.00025, 0.001, 0.00025, -1.0, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
-    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.028943999999999998, 0.0448, 0.0024000000000000002, 0.2288, 0.0037439999999999995, -2.168404344971009e-19, 0.0024000000000000002, 0.004, 0.001, 0.004, 0.001, 1.0, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
-    hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.0026699999999999996, -0.0008000000000000001, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
+    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.004296, 0.0032, -0.0024, 0.0192, 0.001596, -0.0016, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -1.0, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
+    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.028944, 0.0448, 0.0024, 0.2288, 0.003744, -2.16840434497e-19, 0.0024, 0.004, 0.001, 0.004, 0.001, 1.0, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
+    hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
@@ -58,7 +58,7 @@ typedef struct {
     hg_real tau_max[2];  /* [N m or N] actuator saturation per joint; default 5.0, 5.0 */
     hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0 */
     hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.12, 0.15 */
-    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12, 0.32999999999999996 */
+    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12, 0.33 */
     int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
     int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
     hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5 */
@@ -68,7 +68,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-12 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } pantograph_params;
 

@@ -11,6 +11,7 @@
 #define HG_COS cos
 #define HG_FABS fabs
 #define HG_EXP exp
+#define HG_NEWTON_TOL HG_R(1e-14)
 #define NQ 2
 #define NX 2
 #define NP 6
@@ -198,6 +199,73 @@ static hg_real solve(int n, hg_real *A, hg_real *B, int m)
     return det;
 }
 
+/* LU factorization with partial pivoting (in place); returns the product of |pivots| (0 if singular). */
+static hg_real lu_factor(int n, hg_real *A, int *piv)
+{
+    hg_real det = HG_R(1.0);
+    for (int k = 0; k < n; ++k) {
+        int p = k;
+        for (int i = k + 1; i < n; ++i)
+            if (HG_FABS(A[i * n + k]) > HG_FABS(A[p * n + k])) p = i;
+        piv[k] = p;
+        if (!(HG_FABS(A[p * n + k]) > HG_R(0.0))) return HG_R(0.0);
+        if (p != k)
+            for (int j = 0; j < n; ++j) { hg_real t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t; }
+        det *= HG_FABS(A[k * n + k]);
+        for (int i = k + 1; i < n; ++i) {
+            A[i * n + k] /= A[k * n + k];
+            for (int j = k + 1; j < n; ++j) A[i * n + j] -= A[i * n + k] * A[k * n + j];
+        }
+    }
+    return det;
+}
+
+/* solve A x = b with the factors of lu_factor (P A = L U, whole rows swapped) */
+static void lu_solve(int n, const hg_real *LU, const int *piv, hg_real *b)
+{
+    for (int k = 0; k < n; ++k)
+        if (piv[k] != k) { hg_real t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+    for (int k = 0; k < n; ++k)
+        for (int i = k + 1; i < n; ++i) b[i] -= LU[i * n + k] * b[k];
+    for (int k = n - 1; k >= 0; --k) {
+        for (int i = k + 1; i < n; ++i) b[k] -= LU[k * n + i] * b[i];
+        b[k] /= LU[k * n + k];
+    }
+}
+
+/* solve A^T x = b with the factors of lu_factor (P A = L U) */
+static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
+{
+    for (int k = 0; k < n; ++k) {
+        for (int i = 0; i < k; ++i) b[k] -= LU[i * n + k] * b[i];
+        b[k] /= LU[k * n + k];
+    }
+    for (int k = n - 1; k >= 0; --k) {
+        for (int i = k + 1; i < n; ++i) b[k] -= LU[i * n + k] * b[i];
+    }
+    for (int k = n - 1; k >= 0; --k)
+        if (piv[k] != k) { hg_real t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+}
+
+#if CLOSED
+/* (s, c) <- (sin(q + d), cos(q + d)) without recomputing sin/cos when |d| is small */
+static void rotate(hg_real *s, hg_real *c, hg_real d)
+{
+    hg_real sd, cd;
+    if (HG_FABS(d) < HG_R(1e-3)) {
+        const hg_real d2 = d * d;
+        sd = d * (HG_R(1.0) - d2 / HG_R(6.0) * (HG_R(1.0) - d2 / HG_R(20.0)));
+        cd = HG_R(1.0) - d2 / HG_R(2.0) * (HG_R(1.0) - d2 / HG_R(12.0) * (HG_R(1.0) - d2 / HG_R(30.0)));
+    } else {
+        sd = HG_SIN(d);
+        cd = HG_COS(d);
+    }
+    const hg_real s0 = *s, c0 = *c;
+    *s = s0 * cd + c0 * sd;
+    *c = c0 * cd - s0 * sd;
+}
+#endif
+
 static int all_finite(const hg_real *v, int n)
 {
     for (int i = 0; i < n; ++i)
@@ -213,7 +281,10 @@ typedef struct {
     hg_real Jt[NX * NT];       /* d x / d qt */
     hg_real J[NX * NQ];        /* d x / d q = Jt S */
     hg_real x[NX];
-    hg_real phip[ND1 * ND1];   /* d Phi / d q_passive (for Sdot) */
+    hg_real phip[ND1 * ND1];   /* LU factors of d Phi / d q_passive (for Sdot) */
+    int phip_piv[ND1];
+    hg_real Jlu[NX * NQ];      /* LU factors of J */
+    int Jpiv[NX];
     hg_real detJ;
 } kin_t;
 
@@ -235,34 +306,36 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
     for (int i = 0; i < NQ; ++i) k->S[ind_index[i] * NQ + i] = HG_R(1.0);
 #if CLOSED
     {
-        hg_real phi[ND], phi_q[ND * NT], A[ND * ND], r[ND];
+        hg_real phi[ND], phi_q[ND * NT], r[ND];
         int ok = 0;
         if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
+        trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
         for (int it = 0; it <= newton_iter; ++it) {
-            trig(k);
             dev_closure(k->qt, k->s, k->c, phi, phi_q);
             hg_real res = HG_R(0.0);
             for (int i = 0; i < ND; ++i) res = HG_FABS(phi[i]) > res ? HG_FABS(phi[i]) : res;
             if (!isfinite(res)) return 3;
+            for (int i = 0; i < ND; ++i)
+                for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
+            if (lu_factor(ND, k->phip, k->phip_piv) <= det_min) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == newton_iter) break;
+            for (int i = 0; i < ND; ++i) r[i] = phi[i];
+            lu_solve(ND, k->phip, k->phip_piv, r);
             for (int i = 0; i < ND; ++i) {
-                for (int j = 0; j < ND; ++j) A[i * ND + j] = phi_q[i * NT + dep_index[j]];
-                r[i] = phi[i];
+                const int t = dep_index[i];
+                k->qt[t] -= r[i];
+                if (is_revolute[t]) rotate(&k->s[t], &k->c[t], -r[i]);
             }
-            if (solve(ND, A, r, 1) <= det_min) return 3;
-            for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] -= r[i];
         }
         if (!ok) return 3;
-        /* S: dependent rows = -Phi_p^-1 Phi_a */
-        hg_real B[ND * NQ];
-        for (int i = 0; i < ND; ++i) {
-            for (int j = 0; j < ND; ++j) A[i * ND + j] = k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
-            for (int j = 0; j < NQ; ++j) B[i * NQ + j] = -phi_q[i * NT + ind_index[j]];
+        /* S: dependent rows = -Phi_p^-1 Phi_a (Phi_p factored at the solution) */
+        for (int j = 0; j < NQ; ++j) {
+            hg_real b[ND];
+            for (int i = 0; i < ND; ++i) b[i] = -phi_q[i * NT + ind_index[j]];
+            lu_solve(ND, k->phip, k->phip_piv, b);
+            for (int i = 0; i < ND; ++i) k->S[dep_index[i] * NQ + j] = b[i];
         }
-        if (solve(ND, A, B, NQ) <= det_min) return 3;
-        for (int i = 0; i < ND; ++i)
-            for (int j = 0; j < NQ; ++j) k->S[dep_index[i] * NQ + j] = B[i * NQ + j];
         if (qp) for (int i = 0; i < ND; ++i) qp[i] = k->qt[dep_index[i]];
     }
 #else
@@ -276,13 +349,9 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * k->S[t * NQ + j];
             k->J[a * NQ + j] = acc;
         }
-    {
-        hg_real A[NX * NQ], b[NX];
-        for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
-        for (int i = 0; i < NX; ++i) b[i] = HG_R(0.0);
-        k->detJ = solve(NX, A, b, 1);
-        if (k->detJ <= det_min) return 3;
-    }
+    for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
+    k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
+    if (k->detJ <= det_min) return 3;
     return 0;
 }
 
@@ -301,11 +370,10 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 {
     for (int i = 0; i < NT; ++i) out[i] = HG_R(0.0);
 #if CLOSED
-    hg_real A[ND * ND], r[ND];
+    hg_real r[ND];
     dev_closure_dot(k->qt, k->s, k->c, qd_t, v_t, r);
-    for (int i = 0; i < ND * ND; ++i) A[i] = k->phip[i];
     for (int i = 0; i < ND; ++i) r[i] = -r[i];
-    if (!(solve(ND, A, r, 1) > HG_R(0.0))) return 3;
+    lu_solve(ND, k->phip, k->phip_piv, r);
     for (int i = 0; i < ND; ++i) out[dep_index[i]] = r[i];
 #else
     (void)k; (void)qd_t; (void)v_t;
@@ -317,10 +385,9 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr, const hg_real *xddr,
                            hg_real *qd_t, hg_real *qdr_t, hg_real *qddr_t, hg_real *qdr)
 {
-    hg_real A[NX * NQ], b[NX], sd[NT], jd[NX], qddr[NQ];
-    for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
+    hg_real b[NX], sd[NT], jd[NX], qddr[NQ];
     for (int i = 0; i < NX; ++i) b[i] = xdr[i];
-    if (!(solve(NX, A, b, 1) > HG_R(0.0))) return 3;
+    lu_solve(NX, k->Jlu, k->Jpiv, b);
     for (int i = 0; i < NQ; ++i) qdr[i] = b[i];
     tree_vel(k, qd, qd_t);
     tree_vel(k, qdr, qdr_t);
@@ -331,8 +398,7 @@ static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr
         for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * sd[t];
         b[a] = xddr[a] - acc;
     }
-    for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
-    if (!(solve(NX, A, b, 1) > HG_R(0.0))) return 3;
+    lu_solve(NX, k->Jlu, k->Jpiv, b);
     for (int i = 0; i < NQ; ++i) qddr[i] = b[i];
     tree_vel(k, qddr, qddr_t);
     for (int i = 0; i < NT; ++i) qddr_t[i] += sd[i];
@@ -370,7 +436,7 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
                         const hg_real *xdr, const hg_real *xddr, hg_real *tau)
 {
     hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], Yh[NX * NH1], xd[NX], sv[NX], w[NX];
-    hg_real fq[NQ], fx[NX], A[NX * NQ];
+    hg_real fq[NQ], fx[NX];
     if (joint_reference(k, qd, xdr, xddr, qd_t, qdr_t, qddr_t, qdr)) return 3;
     device_regressor(k, qd_t, qdr_t, qddr_t, Yq);
     hand_columns(k, xdr, xddr, Yh);
@@ -399,15 +465,12 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
         tau[i] = acc;
     }
     /* feedforward in task space for logging: J^-T fq + fx */
-    for (int a = 0; a < NX; ++a)
-        for (int j = 0; j < NQ; ++j) A[j * NX + a] = k->J[a * NQ + j];
     for (int i = 0; i < NQ; ++i) w[i] = fq[i];
-    if (!(solve(NQ, A, w, 1) > HG_R(0.0))) return 3;
+    lu_solve_T(NX, k->Jlu, k->Jpiv, w);
     for (int a = 0; a < NX; ++a) s->f_ff[a] = w[a] + fx[a];
     /* adaptation: theta_dot = -Gamma Y_x^T s with Y_x = [J^-T Y_q, Y_h]; J^-T Y_q via J w = s */
-    for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
     for (int a = 0; a < NX; ++a) w[a] = sv[a];
-    if (!(solve(NX, A, w, 1) > HG_R(0.0))) return 3;
+    lu_solve(NX, k->Jlu, k->Jpiv, w);
     for (int b = 0; b < NPD; ++b) {
         hg_real g = HG_R(0.0);
         for (int i = 0; i < NQ; ++i) g += Yq[i * NPD1 + b] * w[i];
@@ -621,23 +684,23 @@ void pantograph_default_params(pantograph_params *p)
     p->Gamma[3] = 200.0;
     p->Gamma[4] = 1400.0;
     p->Gamma[5] = 4000.0;
-    p->theta_min[0] = 0.14914238589319398;
+    p->theta_min[0] = 0.149142385893;
     p->theta_min[1] = 0.0;
     p->theta_min[2] = -40.0;
-    p->theta_min[3] = 0.17383609657992483;
+    p->theta_min[3] = 0.17383609658;
     p->theta_min[4] = 0.0;
     p->theta_min[5] = -40.0;
-    p->theta_max[0] = 1.0361007534741238;
-    p->theta_max[1] = 14.176470512908084;
+    p->theta_max[0] = 1.03610075347;
+    p->theta_max[1] = 14.1764705129;
     p->theta_max[2] = 40.0;
-    p->theta_max[3] = 1.1078759402142588;
-    p->theta_max[4] = 14.318567691621137;
+    p->theta_max[3] = 1.10787594021;
+    p->theta_max[4] = 14.3185676916;
     p->theta_max[5] = 40.0;
-    p->theta0[0] = 0.30945002518677983;
-    p->theta0[1] = 2.088235256454042;
+    p->theta0[0] = 0.309450025187;
+    p->theta0[1] = 2.08823525645;
     p->theta0[2] = 0.0;
-    p->theta0[3] = 0.3293437077807667;
-    p->theta0[4] = 2.159283845810568;
+    p->theta0[3] = 0.329343707781;
+    p->theta0[4] = 2.15928384581;
     p->theta0[5] = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
@@ -655,7 +718,7 @@ void pantograph_default_params(pantograph_params *p)
     p->x_min[0] = -0.12;
     p->x_min[1] = 0.15;
     p->x_max[0] = 0.12;
-    p->x_max[1] = 0.32999999999999996;
+    p->x_max[1] = 0.33;
     p->ve_mode = 1;
     p->stop_samples = 10;
     p->M1 = 0.5;
@@ -665,7 +728,7 @@ void pantograph_default_params(pantograph_params *p)
     p->b1 = 3.0;
     p->b2 = 3.0;
     p->det_min = 1e-06;
-    p->newton_tol = 1e-12;
+    p->newton_tol = 1e-14;
     p->newton_iter = 8;
 }
 
@@ -673,7 +736,7 @@ int pantograph_kinematics(const hg_real q[NQ], hg_real *qp_guess, hg_real x[NX],
 {
     kin_t k;
     if (!all_finite(q, NQ)) return 1;
-    if (kin_eval(q, qp_guess, HG_R(1e-12), 20, HG_R(0.0), &k)) return 3;
+    if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     for (int a = 0; a < NX; ++a) x[a] = k.x[a];
     for (int i = 0; i < NX * NQ; ++i) J[i] = k.J[i];
     return 0;
@@ -683,21 +746,20 @@ int pantograph_regressor(const hg_real q[NQ], const hg_real qd[NQ], const hg_rea
                            hg_real *qp_guess, hg_real Y[NX * NP])
 {
     kin_t k;
-    hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], Yh[NX * NH1], A[NX * NQ], B[NQ * NPD1];
-    if (kin_eval(q, qp_guess, HG_R(1e-12), 20, HG_R(0.0), &k)) return 3;
+    hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], Yh[NX * NH1], col[NQ];
+    if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     if (joint_reference(&k, qd, xdr, xddr, qd_t, qdr_t, qddr_t, qdr)) return 3;
     device_regressor(&k, qd_t, qdr_t, qddr_t, Yq);
     hand_columns(&k, xdr, xddr, Yh);
     for (int i = 0; i < NX * NP; ++i) Y[i] = HG_R(0.0);
-    /* J^-T Y_q */
-    for (int a = 0; a < NX; ++a)
-        for (int j = 0; j < NQ; ++j) A[j * NX + a] = k.J[a * NQ + j];
-    for (int i = 0; i < NQ * NPD1; ++i) B[i] = Yq[i];
-    if (!(solve(NQ, A, B, NPD1) > HG_R(0.0))) return 3;
-    for (int a = 0; a < NX; ++a) {
-        for (int b = 0; b < NPD; ++b) Y[a * NP + dev_index[b]] = B[a * NPD1 + b];
-        for (int h = 0; h < NH; ++h) Y[a * NP + hand_index[h]] = Yh[a * NH1 + h];
+    /* J^-T Y_q, column by column */
+    for (int b = 0; b < NPD; ++b) {
+        for (int i = 0; i < NQ; ++i) col[i] = Yq[i * NPD1 + b];
+        lu_solve_T(NX, k.Jlu, k.Jpiv, col);
+        for (int a = 0; a < NX; ++a) Y[a * NP + dev_index[b]] = col[a];
     }
+    for (int a = 0; a < NX; ++a)
+        for (int h = 0; h < NH; ++h) Y[a * NP + hand_index[h]] = Yh[a * NH1 + h];
     return 0;
 }
 
@@ -706,7 +768,7 @@ int pantograph_forward_dynamics(const hg_real q[NQ], const hg_real qd[NQ], const
 {
     kin_t k;
     hg_real qd_t[NT], sd[NT], Mt[NT * NT], bt[NT], M[NQ * NQ], r[NQ];
-    if (kin_eval(q, qp_guess, HG_R(1e-12), 20, HG_R(0.0), &k)) return 3;
+    if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     tree_vel(&k, qd, qd_t);
     if (sdot(&k, qd_t, qd_t, sd)) return 3;
     dev_plant(k.qt, k.s, k.c, qd_t, Mt, bt);

@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0 */
     hg_real Gamma[6];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 200.0, 1400.0, 4000.0, 200.0, 1400.0, 4000.0 */
-    hg_real theta_min[6];  /* [-] lower projection bounds of theta_hat; default 0.14914238589319398, 0.0, -40.0, 0.17383609657992483, 0.0, -40.0 */
-    hg_real theta_max[6];  /* [-] upper projection bounds of theta_hat; default 1.0361007534741238, 14.176470512908084, 40.0, 1.1078759402142588, 14.318567691621137, 40.0 */
-    hg_real theta0[6];  /* [-] initial theta_hat (nominal base parameters); default 0.30945002518677983, 2.088235256454042, 0.0, 0.3293437077807667, 2.159283845810568, 0.0 */
+    hg_real theta_min[6];  /* [-] lower projection bounds of theta_hat; default 0.149142385893, 0.0, -40.0, 0.17383609658, 0.0, -40.0 */
+    hg_real theta_max[6];  /* [-] upper projection bounds of theta_hat; default 1.03610075347, 14.1764705129, 40.0, 1.10787594021, 14.3185676916, 40.0 */
+    hg_real theta0[6];  /* [-] initial theta_hat (nominal base parameters); default 0.309450025187, 2.08823525645, 0.0, 0.329343707781, 2.15928384581, 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
@@ -58,7 +58,7 @@ typedef struct {
     hg_real tau_max[2];  /* [N m or N] actuator saturation per joint; default 5.0, 5.0 */
     hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0 */
     hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.12, 0.15 */
-    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12, 0.32999999999999996 */
+    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12, 0.33 */
     int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
     int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
     hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5 */
@@ -68,7 +68,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-12 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } pantograph_params;
 

@@ -27,8 +27,8 @@ int main(void)
     hg_real y[2 * NQ], qp[1] = {0}, x[NX], J[NX * NQ], tau[NQ], fh[NX], x0[NX];
     for (int i = 0; i < 2 * NQ; ++i) y[i] = (hg_real)0;
     y[0] = (hg_real)0.0;
-    y[1] = (hg_real)0.09999999999999998;
-    y[2] = (hg_real)0.30000000000000004;
+    y[1] = (hg_real)0.1;
+    y[2] = (hg_real)0.3;
     if (phantom3_kinematics(y, qp, x0, J)) return 2;
     const int steps = 2048;              /* 1 s at 2048 Hz */
     const int sub = 4;

@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[3];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0, 10.0 */
     hg_real Lambda[3];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0, 100.0 */
     hg_real Gamma[29];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 200.0, 1400.0, 1400.0, 200.0, 1400.0, 1400.0, 200.0, 1400.0, 1400.0, 4000.0, 4000.0 */
-    hg_real theta_min[29];  /* [-] lower projection bounds of theta_hat; default -0.07928085056079999, -0.07882325056079999, -0.0001044, -0.0001044, -0.00020240000000000004, -0.0787168505608, -0.0011200000000000001, -0.5607660754320001, -0.08037245056079999, -6.500000000000001e-05, -6.500000000000001e-05, -6.500000000000001e-05, -0.0796584505608, -0.575046075432, -0.0007000000000000001, 0.0005, 0.0005, 0.0005, -4.0774719674, 0.0, 0.0, -4.0774719674, 0.0, 0.0, -4.0774719674, 0.0, 0.0, -40.0, -40.0 */
-    hg_real theta_max[29];  /* [-] upper projection bounds of theta_hat; default 0.0811348505608, 0.08182325056079999, 0.0001044, 0.0001044, 0.00020240000000000004, 0.08172085056079999, 0.0011200000000000001, 0.5859660754320001, 0.07972445056079999, 6.500000000000001e-05, 6.500000000000001e-05, 6.500000000000001e-05, 0.0803084505608, 0.568046075432, 0.0007000000000000001, 0.002, 0.002, 0.002, 5.0774719674, 20.0, 1000.0, 5.0774719674, 20.0, 1000.0, 5.0774719674, 20.0, 1000.0, 40.0, 40.0 */
-    hg_real theta0[29];  /* [-] initial theta_hat (nominal base parameters); default 0.000927, 0.0015, 0.0, 0.0, 0.0, 0.0015019999999999999, 0.0, 0.012600000000000002, -0.000324, 0.0, 0.0, 0.0, 0.00032500000000000004, -0.0035000000000000005, 0.0, 0.001, 0.001, 0.001, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.0, 0.0 */
+    hg_real theta_min[29];  /* [-] lower projection bounds of theta_hat; default -0.0792808505608, -0.0788232505608, -0.0001044, -0.0001044, -0.0002024, -0.0787168505608, -0.00112, -0.560766075432, -0.0803724505608, -6.5e-05, -6.5e-05, -6.5e-05, -0.0796584505608, -0.575046075432, -0.0007, 0.0005, 0.0005, 0.0005, -4.0774719674, 0.0, 0.0, -4.0774719674, 0.0, 0.0, -4.0774719674, 0.0, 0.0, -40.0, -40.0 */
+    hg_real theta_max[29];  /* [-] upper projection bounds of theta_hat; default 0.0811348505608, 0.0818232505608, 0.0001044, 0.0001044, 0.0002024, 0.0817208505608, 0.00112, 0.585966075432, 0.0797244505608, 6.5e-05, 6.5e-05, 6.5e-05, 0.0803084505608, 0.568046075432, 0.0007, 0.002, 0.002, 0.002, 5.0774719674, 20.0, 1000.0, 5.0774719674, 20.0, 1000.0, 5.0774719674, 20.0, 1000.0, 40.0, 40.0 */
+    hg_real theta0[29];  /* [-] initial theta_hat (nominal base parameters); default 0.000927, 0.0015, 0.0, 0.0, 0.0, 0.001502, 0.0, 0.0126, -0.000324, 0.0, 0.0, 0.0, 0.000325, -0.0035, 0.0, 0.001, 0.001, 0.001, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.0, 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
@@ -57,8 +57,8 @@ typedef struct {
     hg_real wall_offset;  /* [m] wall position along the normal (0.02 m from the workspace centre); default 0.02 */
     hg_real tau_max[3];  /* [N m or N] actuator saturation per joint; default 5.0, 5.0, 5.0 */
     hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0 */
-    hg_real x_min[3];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.2788689183493721, -0.021335053231373663, -0.2265731015940281 */
-    hg_real x_max[3];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.2788689183493721, 0.3152633728570554, 0.1476200758419311 */
+    hg_real x_min[3];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.278868918349, -0.0213350532314, -0.226573101594 */
+    hg_real x_max[3];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.278868918349, 0.315263372857, 0.147620075842 */
     int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
     int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
     hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5 */
@@ -68,7 +68,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-12 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } phantom3_params;
 

@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0 */
     hg_real Gamma[13];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 4000.0, 4000.0 */
-    hg_real theta_min[13];  /* [-] lower projection bounds of theta_hat; default 0.045759999999999995, -0.10898000000000001, -0.020000000000000004, 0.039999999999999994, 0.01, 0.01, -1.0, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
-    hg_real theta_max[13];  /* [-] upper projection bounds of theta_hat; default 0.24864, -0.019719999999999998, 0.020000000000000004, 0.41000000000000003, 0.04, 0.04, 1.0, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
-    hg_real theta0[13];  /* [-] initial theta_hat (nominal base parameters); default 0.1112, -0.039349999999999996, 0.0, 0.125, 0.02, 0.02, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
+    hg_real theta_min[13];  /* [-] lower projection bounds of theta_hat; default 0.04576, -0.10898, -0.02, 0.04, 0.01, 0.01, -1.0, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
+    hg_real theta_max[13];  /* [-] upper projection bounds of theta_hat; default 0.24864, -0.01972, 0.02, 0.41, 0.04, 0.04, 1.0, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
+    hg_real theta0[13];  /* [-] initial theta_hat (nominal base parameters); default 0.1112, -0.03935, 0.0, 0.125, 0.02, 0.02, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
@@ -54,11 +54,11 @@ typedef struct {
     hg_real k_wall;  /* [N/m] wall stiffness; default 10000.0 */
     hg_real b_wall;  /* [N s/m] wall damping; default 300.0 */
     hg_real wall_normal[2];  /* [-] unit wall normal; contact where dot(wall_normal, x) > wall_offset; default 1.0, 0.0 */
-    hg_real wall_offset;  /* [m] wall position along the normal (0.02 m from the workspace centre); default 0.3376843004169257 */
+    hg_real wall_offset;  /* [m] wall position along the normal (0.02 m from the workspace centre); default 0.337684300417 */
     hg_real tau_max[2];  /* [N m or N] actuator saturation per joint; default 5.0, 5.0 */
     hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0 */
-    hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.42075060002578774, -0.7869484632110866 */
-    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.7310925254733236, 0.8024403000759819 */
+    hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.420750600026, -0.786948463211 */
+    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.731092525473, 0.802440300076 */
     int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
     int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
     hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5 */
@@ -68,7 +68,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-12 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } planar2r_params;
 

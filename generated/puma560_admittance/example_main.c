@@ -28,7 +28,7 @@ int main(void)
     for (int i = 0; i < 2 * NQ; ++i) y[i] = (hg_real)0;
     y[0] = (hg_real)0.0;
     y[1] = (hg_real)-1.6;
-    y[2] = (hg_real)1.5499999999999998;
+    y[2] = (hg_real)1.55;
     y[3] = (hg_real)0.5;
     y[4] = (hg_real)0.0;
     y[5] = (hg_real)0.0;

@@ -11,6 +11,7 @@
 #define HG_COS cos
 #define HG_FABS fabs
 #define HG_EXP exp
+#define HG_NEWTON_TOL HG_R(1e-14)
 #define NQ 6
 #define NX 6
 #define NP 42
@@ -2134,6 +2135,73 @@ static hg_real solve(int n, hg_real *A, hg_real *B, int m)
     return det;
 }
 
+/* LU factorization with partial pivoting (in place); returns the product of |pivots| (0 if singular). */
+static hg_real lu_factor(int n, hg_real *A, int *piv)
+{
+    hg_real det = HG_R(1.0);
+    for (int k = 0; k < n; ++k) {
+        int p = k;
+        for (int i = k + 1; i < n; ++i)
+            if (HG_FABS(A[i * n + k]) > HG_FABS(A[p * n + k])) p = i;
+        piv[k] = p;
+        if (!(HG_FABS(A[p * n + k]) > HG_R(0.0))) return HG_R(0.0);
+        if (p != k)
+            for (int j = 0; j < n; ++j) { hg_real t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t; }
+        det *= HG_FABS(A[k * n + k]);
+        for (int i = k + 1; i < n; ++i) {
+            A[i * n + k] /= A[k * n + k];
+            for (int j = k + 1; j < n; ++j) A[i * n + j] -= A[i * n + k] * A[k * n + j];
+        }
+    }
+    return det;
+}
+
+/* solve A x = b with the factors of lu_factor (P A = L U, whole rows swapped) */
+static void lu_solve(int n, const hg_real *LU, const int *piv, hg_real *b)
+{
+    for (int k = 0; k < n; ++k)
+        if (piv[k] != k) { hg_real t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+    for (int k = 0; k < n; ++k)
+        for (int i = k + 1; i < n; ++i) b[i] -= LU[i * n + k] * b[k];
+    for (int k = n - 1; k >= 0; --k) {
+        for (int i = k + 1; i < n; ++i) b[k] -= LU[k * n + i] * b[i];
+        b[k] /= LU[k * n + k];
+    }
+}
+
+/* solve A^T x = b with the factors of lu_factor (P A = L U) */
+static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
+{
+    for (int k = 0; k < n; ++k) {
+        for (int i = 0; i < k; ++i) b[k] -= LU[i * n + k] * b[i];
+        b[k] /= LU[k * n + k];
+    }
+    for (int k = n - 1; k >= 0; --k) {
+        for (int i = k + 1; i < n; ++i) b[k] -= LU[i * n + k] * b[i];
+    }
+    for (int k = n - 1; k >= 0; --k)
+        if (piv[k] != k) { hg_real t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+}
+
+#if CLOSED
+/* (s, c) <- (sin(q + d), cos(q + d)) without recomputing sin/cos when |d| is small */
+static void rotate(hg_real *s, hg_real *c, hg_real d)
+{
+    hg_real sd, cd;
+    if (HG_FABS(d) < HG_R(1e-3)) {
+        const hg_real d2 = d * d;
+        sd = d * (HG_R(1.0) - d2 / HG_R(6.0) * (HG_R(1.0) - d2 / HG_R(20.0)));
+        cd = HG_R(1.0) - d2 / HG_R(2.0) * (HG_R(1.0) - d2 / HG_R(12.0) * (HG_R(1.0) - d2 / HG_R(30.0)));
+    } else {
+        sd = HG_SIN(d);
+        cd = HG_COS(d);
+    }
+    const hg_real s0 = *s, c0 = *c;
+    *s = s0 * cd + c0 * sd;
+    *c = c0 * cd - s0 * sd;
+}
+#endif
+
 static int all_finite(const hg_real *v, int n)
 {
     for (int i = 0; i < n; ++i)
@@ -2149,7 +2217,10 @@ typedef struct {
     hg_real Jt[NX * NT];       /* d x / d qt */
     hg_real J[NX * NQ];        /* d x / d q = Jt S */
     hg_real x[NX];
-    hg_real phip[ND1 * ND1];   /* d Phi / d q_passive (for Sdot) */
+    hg_real phip[ND1 * ND1];   /* LU factors of d Phi / d q_passive (for Sdot) */
+    int phip_piv[ND1];
+    hg_real Jlu[NX * NQ];      /* LU factors of J */
+    int Jpiv[NX];
     hg_real detJ;
 } kin_t;
 
@@ -2171,34 +2242,36 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
     for (int i = 0; i < NQ; ++i) k->S[ind_index[i] * NQ + i] = HG_R(1.0);
 #if CLOSED
     {
-        hg_real phi[ND], phi_q[ND * NT], A[ND * ND], r[ND];
+        hg_real phi[ND], phi_q[ND * NT], r[ND];
         int ok = 0;
         if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
+        trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
         for (int it = 0; it <= newton_iter; ++it) {
-            trig(k);
             dev_closure(k->qt, k->s, k->c, phi, phi_q);
             hg_real res = HG_R(0.0);
             for (int i = 0; i < ND; ++i) res = HG_FABS(phi[i]) > res ? HG_FABS(phi[i]) : res;
             if (!isfinite(res)) return 3;
+            for (int i = 0; i < ND; ++i)
+                for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
+            if (lu_factor(ND, k->phip, k->phip_piv) <= det_min) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == newton_iter) break;
+            for (int i = 0; i < ND; ++i) r[i] = phi[i];
+            lu_solve(ND, k->phip, k->phip_piv, r);
             for (int i = 0; i < ND; ++i) {
-                for (int j = 0; j < ND; ++j) A[i * ND + j] = phi_q[i * NT + dep_index[j]];
-                r[i] = phi[i];
+                const int t = dep_index[i];
+                k->qt[t] -= r[i];
+                if (is_revolute[t]) rotate(&k->s[t], &k->c[t], -r[i]);
             }
-            if (solve(ND, A, r, 1) <= det_min) return 3;
-            for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] -= r[i];
         }
         if (!ok) return 3;
-        /* S: dependent rows = -Phi_p^-1 Phi_a */
-        hg_real B[ND * NQ];
-        for (int i = 0; i < ND; ++i) {
-            for (int j = 0; j < ND; ++j) A[i * ND + j] = k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
-            for (int j = 0; j < NQ; ++j) B[i * NQ + j] = -phi_q[i * NT + ind_index[j]];
+        /* S: dependent rows = -Phi_p^-1 Phi_a (Phi_p factored at the solution) */
+        for (int j = 0; j < NQ; ++j) {
+            hg_real b[ND];
+            for (int i = 0; i < ND; ++i) b[i] = -phi_q[i * NT + ind_index[j]];
+            lu_solve(ND, k->phip, k->phip_piv, b);
+            for (int i = 0; i < ND; ++i) k->S[dep_index[i] * NQ + j] = b[i];
         }
-        if (solve(ND, A, B, NQ) <= det_min) return 3;
-        for (int i = 0; i < ND; ++i)
-            for (int j = 0; j < NQ; ++j) k->S[dep_index[i] * NQ + j] = B[i * NQ + j];
         if (qp) for (int i = 0; i < ND; ++i) qp[i] = k->qt[dep_index[i]];
     }
 #else
@@ -2212,13 +2285,9 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * k->S[t * NQ + j];
             k->J[a * NQ + j] = acc;
         }
-    {
-        hg_real A[NX * NQ], b[NX];
-        for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
-        for (int i = 0; i < NX; ++i) b[i] = HG_R(0.0);
-        k->detJ = solve(NX, A, b, 1);
-        if (k->detJ <= det_min) return 3;
-    }
+    for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
+    k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
+    if (k->detJ <= det_min) return 3;
     return 0;
 }
 
@@ -2237,11 +2306,10 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 {
     for (int i = 0; i < NT; ++i) out[i] = HG_R(0.0);
 #if CLOSED
-    hg_real A[ND * ND], r[ND];
+    hg_real r[ND];
     dev_closure_dot(k->qt, k->s, k->c, qd_t, v_t, r);
-    for (int i = 0; i < ND * ND; ++i) A[i] = k->phip[i];
     for (int i = 0; i < ND; ++i) r[i] = -r[i];
-    if (!(solve(ND, A, r, 1) > HG_R(0.0))) return 3;
+    lu_solve(ND, k->phip, k->phip_piv, r);
     for (int i = 0; i < ND; ++i) out[dep_index[i]] = r[i];
 #else
     (void)k; (void)qd_t; (void)v_t;
@@ -2253,10 +2321,9 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr, const hg_real *xddr,
                            hg_real *qd_t, hg_real *qdr_t, hg_real *qddr_t, hg_real *qdr)
 {
-    hg_real A[NX * NQ], b[NX], sd[NT], jd[NX], qddr[NQ];
-    for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
+    hg_real b[NX], sd[NT], jd[NX], qddr[NQ];
     for (int i = 0; i < NX; ++i) b[i] = xdr[i];
-    if (!(solve(NX, A, b, 1) > HG_R(0.0))) return 3;
+    lu_solve(NX, k->Jlu, k->Jpiv, b);
     for (int i = 0; i < NQ; ++i) qdr[i] = b[i];
     tree_vel(k, qd, qd_t);
     tree_vel(k, qdr, qdr_t);
@@ -2267,8 +2334,7 @@ static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr
         for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * sd[t];
         b[a] = xddr[a] - acc;
     }
-    for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
-    if (!(solve(NX, A, b, 1) > HG_R(0.0))) return 3;
+    lu_solve(NX, k->Jlu, k->Jpiv, b);
     for (int i = 0; i < NQ; ++i) qddr[i] = b[i];
     tree_vel(k, qddr, qddr_t);
     for (int i = 0; i < NT; ++i) qddr_t[i] += sd[i];
@@ -2306,7 +2372,7 @@ static int adaptive_law(puma560_state *s, const puma560_params *p, const kin_t *
                         const hg_real *xdr, const hg_real *xddr, hg_real *tau)
 {
     hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], Yh[NX * NH1], xd[NX], sv[NX], w[NX];
-    hg_real fq[NQ], fx[NX], A[NX * NQ];
+    hg_real fq[NQ], fx[NX];
     if (joint_reference(k, qd, xdr, xddr, qd_t, qdr_t, qddr_t, qdr)) return 3;
     device_regressor(k, qd_t, qdr_t, qddr_t, Yq);
     hand_columns(k, xdr, xddr, Yh);
@@ -2335,15 +2401,12 @@ static int adaptive_law(puma560_state *s, const puma560_params *p, const kin_t *
         tau[i] = acc;
     }
     /* feedforward in task space for logging: J^-T fq + fx */
-    for (int a = 0; a < NX; ++a)
-        for (int j = 0; j < NQ; ++j) A[j * NX + a] = k->J[a * NQ + j];
     for (int i = 0; i < NQ; ++i) w[i] = fq[i];
-    if (!(solve(NQ, A, w, 1) > HG_R(0.0))) return 3;
+    lu_solve_T(NX, k->Jlu, k->Jpiv, w);
     for (int a = 0; a < NX; ++a) s->f_ff[a] = w[a] + fx[a];
     /* adaptation: theta_dot = -Gamma Y_x^T s with Y_x = [J^-T Y_q, Y_h]; J^-T Y_q via J w = s */
-    for (int i = 0; i < NX * NQ; ++i) A[i] = k->J[i];
     for (int a = 0; a < NX; ++a) w[a] = sv[a];
-    if (!(solve(NX, A, w, 1) > HG_R(0.0))) return 3;
+    lu_solve(NX, k->Jlu, k->Jpiv, w);
     for (int b = 0; b < NPD; ++b) {
         hg_real g = HG_R(0.0);
         for (int i = 0; i < NQ; ++i) g += Yq[i * NPD1 + b] * w[i];
@@ -2601,36 +2664,36 @@ void puma560_default_params(puma560_params *p)
     p->Gamma[39] = 1.0;
     p->Gamma[40] = 1.0;
     p->Gamma[41] = 1.0;
-    p->theta_min[0] = 0.9422909049000001;
-    p->theta_min[1] = -3.149705118799999;
+    p->theta_min[0] = 0.9422909049;
+    p->theta_min[1] = -3.1497051188;
     p->theta_min[2] = -0.7692422812;
     p->theta_min[3] = -2.0899665718;
-    p->theta_min[4] = -4.041449200000001;
-    p->theta_min[5] = -0.7075105612000001;
+    p->theta_min[4] = -4.0414492;
+    p->theta_min[5] = -0.7075105612;
     p->theta_min[6] = -1.161624;
-    p->theta_min[7] = 0.5044239999999994;
+    p->theta_min[7] = 0.504424;
     p->theta_min[8] = -0.4116414958;
-    p->theta_min[9] = -0.017562006400000003;
-    p->theta_min[10] = -0.015478806400000003;
-    p->theta_min[11] = 0.28571839159999995;
+    p->theta_min[9] = -0.0175620064;
+    p->theta_min[10] = -0.0154788064;
+    p->theta_min[11] = 0.2857183916;
     p->theta_min[12] = -0.0236637664;
-    p->theta_min[13] = 0.7130640000000001;
-    p->theta_min[14] = -0.06638800000000003;
+    p->theta_min[13] = 0.713064;
+    p->theta_min[14] = -0.066388;
     p->theta_min[15] = -0.001509;
-    p->theta_min[16] = -0.00041920400000000006;
-    p->theta_min[17] = -0.00041920400000000006;
-    p->theta_min[18] = 0.0012945239999999998;
-    p->theta_min[19] = -0.00041920400000000006;
-    p->theta_min[20] = -0.0031160009999999998;
+    p->theta_min[16] = -0.000419204;
+    p->theta_min[17] = -0.000419204;
+    p->theta_min[18] = 0.001294524;
+    p->theta_min[19] = -0.000419204;
+    p->theta_min[20] = -0.003116001;
     p->theta_min[21] = -0.003116;
     p->theta_min[22] = -0.000450592;
     p->theta_min[23] = -8e-05;
     p->theta_min[24] = -8e-05;
     p->theta_min[25] = 0.000513728;
     p->theta_min[26] = -8e-05;
-    p->theta_min[27] = 0.0023039989999999997;
+    p->theta_min[27] = 0.002303999;
     p->theta_min[28] = -1e-09;
-    p->theta_min[29] = -8.431999999999997e-06;
+    p->theta_min[29] = -8.432e-06;
     p->theta_min[30] = -4.8432e-05;
     p->theta_min[31] = -4.8432e-05;
     p->theta_min[32] = -9.6864e-05;
@@ -2643,34 +2706,34 @@ void puma560_default_params(puma560_params *p)
     p->theta_min[39] = 0.05;
     p->theta_min[40] = 0.05;
     p->theta_min[41] = 0.025;
-    p->theta_max[0] = 2.8123952733500004;
-    p->theta_max[1] = 0.09019007480000078;
-    p->theta_max[2] = 0.7217402812000001;
+    p->theta_max[0] = 2.81239527335;
+    p->theta_max[1] = 0.0901900748;
+    p->theta_max[2] = 0.7217402812;
     p->theta_max[3] = 0.7091838848;
     p->theta_max[4] = 0.689428556;
     p->theta_max[5] = 0.7834720012;
     p->theta_max[6] = 1.370424;
-    p->theta_max[7] = 7.086755999999999;
-    p->theta_max[8] = -0.22174296519999998;
+    p->theta_max[7] = 7.086756;
+    p->theta_max[8] = -0.2217429652;
     p->theta_max[9] = 0.0270372064;
     p->theta_max[10] = 0.0291204064;
-    p->theta_max[11] = 0.43060561940000003;
+    p->theta_max[11] = 0.4306056194;
     p->theta_max[12] = 0.0236637664;
-    p->theta_max[13] = 1.0695960000000002;
+    p->theta_max[13] = 1.069596;
     p->theta_max[14] = 0.117138;
     p->theta_max[15] = 0.00042468;
-    p->theta_max[16] = 0.00041920400000000006;
-    p->theta_max[17] = 0.00041920400000000006;
+    p->theta_max[16] = 0.000419204;
+    p->theta_max[17] = 0.000419204;
     p->theta_max[18] = 0.002389796;
-    p->theta_max[19] = 0.00041920400000000006;
-    p->theta_max[20] = 0.0031160009999999998;
+    p->theta_max[19] = 0.000419204;
+    p->theta_max[20] = 0.003116001;
     p->theta_max[21] = 0.003116;
-    p->theta_max[22] = -3.372800000000001e-05;
+    p->theta_max[22] = -3.3728e-05;
     p->theta_max[23] = 8e-05;
     p->theta_max[24] = 8e-05;
-    p->theta_max[25] = 0.0007705920000000001;
+    p->theta_max[25] = 0.000770592;
     p->theta_max[26] = 8e-05;
-    p->theta_max[27] = 0.0034560009999999998;
+    p->theta_max[27] = 0.003456001;
     p->theta_max[28] = 1e-09;
     p->theta_max[29] = 8.8432e-05;
     p->theta_max[30] = 4.8432e-05;
@@ -2685,25 +2748,25 @@ void puma560_default_params(puma560_params *p)
     p->theta_max[39] = 0.2;
     p->theta_max[40] = 0.2;
     p->theta_max[41] = 0.1;
-    p->theta0[0] = 1.877343089125;
-    p->theta0[1] = -1.5297575219999988;
+    p->theta0[0] = 1.87734308913;
+    p->theta0[1] = -1.529757522;
     p->theta0[2] = -0.023751;
     p->theta0[3] = -0.6903913435;
-    p->theta0[4] = -1.6760103219999989;
-    p->theta0[5] = 0.037980719999999996;
-    p->theta0[6] = 0.10439999999999999;
+    p->theta0[4] = -1.676010322;
+    p->theta0[5] = 0.03798072;
+    p->theta0[6] = 0.1044;
     p->theta0[7] = 3.79559;
-    p->theta0[8] = -0.31669223050000006;
+    p->theta0[8] = -0.3166922305;
     p->theta0[9] = 0.0047376;
-    p->theta0[10] = 0.006820799999999999;
+    p->theta0[10] = 0.0068208;
     p->theta0[11] = 0.3581620055;
     p->theta0[12] = 0.0;
     p->theta0[13] = 0.89133;
-    p->theta0[14] = 0.025374999999999995;
-    p->theta0[15] = -0.0005421599999999999;
+    p->theta0[14] = 0.025375;
+    p->theta0[15] = -0.00054216;
     p->theta0[16] = 0.0;
     p->theta0[17] = 0.0;
-    p->theta0[18] = 0.0018421599999999998;
+    p->theta0[18] = 0.00184216;
     p->theta0[19] = 0.0;
     p->theta0[20] = 0.0;
     p->theta0[21] = 0.0;
@@ -2712,7 +2775,7 @@ void puma560_default_params(puma560_params *p)
     p->theta0[24] = 0.0;
     p->theta0[25] = 0.00064216;
     p->theta0[26] = 0.0;
-    p->theta0[27] = 0.0028799999999999997;
+    p->theta0[27] = 0.00288;
     p->theta0[28] = 0.0;
     p->theta0[29] = 4e-05;
     p->theta0[30] = 0.0;
@@ -2748,18 +2811,18 @@ void puma560_default_params(puma560_params *p)
     p->tau_max[4] = 5.0;
     p->tau_max[5] = 5.0;
     p->acc_max = 100.0;
-    p->x_min[0] = -4.199999999999999;
+    p->x_min[0] = -4.2;
     p->x_min[1] = -5.05;
     p->x_min[2] = -1.975;
-    p->x_min[3] = -3.0999999999999996;
+    p->x_min[3] = -3.1;
     p->x_min[4] = -2.55;
-    p->x_min[5] = -6.8999999999999995;
-    p->x_max[0] = 4.199999999999999;
-    p->x_max[1] = 1.8499999999999999;
+    p->x_min[5] = -6.9;
+    p->x_max[0] = 4.2;
+    p->x_max[1] = 1.85;
     p->x_max[2] = 5.075;
     p->x_max[3] = 4.1;
     p->x_max[4] = 2.55;
-    p->x_max[5] = 6.8999999999999995;
+    p->x_max[5] = 6.9;
     p->ve_mode = 1;
     p->stop_samples = 10;
     p->M1 = 0.5;
@@ -2769,7 +2832,7 @@ void puma560_default_params(puma560_params *p)
     p->b1 = 3.0;
     p->b2 = 3.0;
     p->det_min = 1e-06;
-    p->newton_tol = 1e-12;
+    p->newton_tol = 1e-14;
     p->newton_iter = 8;
 }
 
@@ -2777,7 +2840,7 @@ int puma560_kinematics(const hg_real q[NQ], hg_real *qp_guess, hg_real x[NX], hg
 {
     kin_t k;
     if (!all_finite(q, NQ)) return 1;
-    if (kin_eval(q, qp_guess, HG_R(1e-12), 20, HG_R(0.0), &k)) return 3;
+    if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     for (int a = 0; a < NX; ++a) x[a] = k.x[a];
     for (int i = 0; i < NX * NQ; ++i) J[i] = k.J[i];
     return 0;
@@ -2787,21 +2850,20 @@ int puma560_regressor(const hg_real q[NQ], const hg_real qd[NQ], const hg_real x
                            hg_real *qp_guess, hg_real Y[NX * NP])
 {
     kin_t k;
-    hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], Yh[NX * NH1], A[NX * NQ], B[NQ * NPD1];
-    if (kin_eval(q, qp_guess, HG_R(1e-12), 20, HG_R(0.0), &k)) return 3;
+    hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], Yh[NX * NH1], col[NQ];
+    if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     if (joint_reference(&k, qd, xdr, xddr, qd_t, qdr_t, qddr_t, qdr)) return 3;
     device_regressor(&k, qd_t, qdr_t, qddr_t, Yq);
     hand_columns(&k, xdr, xddr, Yh);
     for (int i = 0; i < NX * NP; ++i) Y[i] = HG_R(0.0);
-    /* J^-T Y_q */
-    for (int a = 0; a < NX; ++a)
-        for (int j = 0; j < NQ; ++j) A[j * NX + a] = k.J[a * NQ + j];
-    for (int i = 0; i < NQ * NPD1; ++i) B[i] = Yq[i];
-    if (!(solve(NQ, A, B, NPD1) > HG_R(0.0))) return 3;
-    for (int a = 0; a < NX; ++a) {
-        for (int b = 0; b < NPD; ++b) Y[a * NP + dev_index[b]] = B[a * NPD1 + b];
-        for (int h = 0; h < NH; ++h) Y[a * NP + hand_index[h]] = Yh[a * NH1 + h];
+    /* J^-T Y_q, column by column */
+    for (int b = 0; b < NPD; ++b) {
+        for (int i = 0; i < NQ; ++i) col[i] = Yq[i * NPD1 + b];
+        lu_solve_T(NX, k.Jlu, k.Jpiv, col);
+        for (int a = 0; a < NX; ++a) Y[a * NP + dev_index[b]] = col[a];
     }
+    for (int a = 0; a < NX; ++a)
+        for (int h = 0; h < NH; ++h) Y[a * NP + hand_index[h]] = Yh[a * NH1 + h];
     return 0;
 }
 
@@ -2810,7 +2872,7 @@ int puma560_forward_dynamics(const hg_real q[NQ], const hg_real qd[NQ], const hg
 {
     kin_t k;
     hg_real qd_t[NT], sd[NT], Mt[NT * NT], bt[NT], M[NQ * NQ], r[NQ];
-    if (kin_eval(q, qp_guess, HG_R(1e-12), 20, HG_R(0.0), &k)) return 3;
+    if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     tree_vel(&k, qd, qd_t);
     if (sdot(&k, qd_t, qd_t, sd)) return 3;
     dev_plant(k.qt, k.s, k.c, qd_t, Mt, bt);

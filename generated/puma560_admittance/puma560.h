@@ -43,9 +43,9 @@ typedef struct {
     hg_real Kd[6];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0, 10.0, 10.0, 10.0, 10.0 */
     hg_real Lambda[6];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0, 100.0, 100.0, 100.0, 100.0 */
     hg_real Gamma[42];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 */
-    hg_real theta_min[42];  /* [-] lower projection bounds of theta_hat; default 0.9422909049000001, -3.149705118799999, -0.7692422812, -2.0899665718, -4.041449200000001, -0.7075105612000001, -1.161624, 0.5044239999999994, -0.4116414958, -0.017562006400000003, -0.015478806400000003, 0.28571839159999995, -0.0236637664, 0.7130640000000001, -0.06638800000000003, -0.001509, -0.00041920400000000006, -0.00041920400000000006, 0.0012945239999999998, -0.00041920400000000006, -0.0031160009999999998, -0.003116, -0.000450592, -8e-05, -8e-05, 0.000513728, -8e-05, 0.0023039989999999997, -1e-09, -8.431999999999997e-06, -4.8432e-05, -4.8432e-05, -9.6864e-05, -4.8432e-05, -0.000576, -0.000576, 0.5, 0.5, 0.25, 0.05, 0.05, 0.025 */
-    hg_real theta_max[42];  /* [-] upper projection bounds of theta_hat; default 2.8123952733500004, 0.09019007480000078, 0.7217402812000001, 0.7091838848, 0.689428556, 0.7834720012, 1.370424, 7.086755999999999, -0.22174296519999998, 0.0270372064, 0.0291204064, 0.43060561940000003, 0.0236637664, 1.0695960000000002, 0.117138, 0.00042468, 0.00041920400000000006, 0.00041920400000000006, 0.002389796, 0.00041920400000000006, 0.0031160009999999998, 0.003116, -3.372800000000001e-05, 8e-05, 8e-05, 0.0007705920000000001, 8e-05, 0.0034560009999999998, 1e-09, 8.8432e-05, 4.8432e-05, 4.8432e-05, 9.6864e-05, 4.8432e-05, 0.000576, 0.000576, 2.0, 2.0, 1.0, 0.2, 0.2, 0.1 */
-    hg_real theta0[42];  /* [-] initial theta_hat (nominal base parameters); default 1.877343089125, -1.5297575219999988, -0.023751, -0.6903913435, -1.6760103219999989, 0.037980719999999996, 0.10439999999999999, 3.79559, -0.31669223050000006, 0.0047376, 0.006820799999999999, 0.3581620055, 0.0, 0.89133, 0.025374999999999995, -0.0005421599999999999, 0.0, 0.0, 0.0018421599999999998, 0.0, 0.0, 0.0, -0.00024216, 0.0, 0.0, 0.00064216, 0.0, 0.0028799999999999997, 0.0, 4e-05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.5, 0.1, 0.1, 0.05 */
+    hg_real theta_min[42];  /* [-] lower projection bounds of theta_hat; default 0.9422909049, -3.1497051188, -0.7692422812, -2.0899665718, -4.0414492, -0.7075105612, -1.161624, 0.504424, -0.4116414958, -0.0175620064, -0.0154788064, 0.2857183916, -0.0236637664, 0.713064, -0.066388, -0.001509, -0.000419204, -0.000419204, 0.001294524, -0.000419204, -0.003116001, -0.003116, -0.000450592, -8e-05, -8e-05, 0.000513728, -8e-05, 0.002303999, -1e-09, -8.432e-06, -4.8432e-05, -4.8432e-05, -9.6864e-05, -4.8432e-05, -0.000576, -0.000576, 0.5, 0.5, 0.25, 0.05, 0.05, 0.025 */
+    hg_real theta_max[42];  /* [-] upper projection bounds of theta_hat; default 2.81239527335, 0.0901900748, 0.7217402812, 0.7091838848, 0.689428556, 0.7834720012, 1.370424, 7.086756, -0.2217429652, 0.0270372064, 0.0291204064, 0.4306056194, 0.0236637664, 1.069596, 0.117138, 0.00042468, 0.000419204, 0.000419204, 0.002389796, 0.000419204, 0.003116001, 0.003116, -3.3728e-05, 8e-05, 8e-05, 0.000770592, 8e-05, 0.003456001, 1e-09, 8.8432e-05, 4.8432e-05, 4.8432e-05, 9.6864e-05, 4.8432e-05, 0.000576, 0.000576, 2.0, 2.0, 1.0, 0.2, 0.2, 0.1 */
+    hg_real theta0[42];  /* [-] initial theta_hat (nominal base parameters); default 1.87734308913, -1.529757522, -0.023751, -0.6903913435, -1.676010322, 0.03798072, 0.1044, 3.79559, -0.3166922305, 0.0047376, 0.0068208, 0.3581620055, 0.0, 0.89133, 0.025375, -0.00054216, 0.0, 0.0, 0.00184216, 0.0, 0.0, 0.0, -0.00024216, 0.0, 0.0, 0.00064216, 0.0, 0.00288, 0.0, 4e-05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.5, 0.1, 0.1, 0.05 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
@@ -57,8 +57,8 @@ typedef struct {
     hg_real wall_offset;  /* [m] wall position along the normal (0.02 m from the workspace centre); default 0.02 */
     hg_real tau_max[6];  /* [N m or N] actuator saturation per joint; default 5.0, 5.0, 5.0, 5.0, 5.0, 5.0 */
     hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0 */
-    hg_real x_min[6];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -4.199999999999999, -5.05, -1.975, -3.0999999999999996, -2.55, -6.8999999999999995 */
-    hg_real x_max[6];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 4.199999999999999, 1.8499999999999999, 5.075, 4.1, 2.55, 6.8999999999999995 */
+    hg_real x_min[6];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -4.2, -5.05, -1.975, -3.1, -2.55, -6.9 */
+    hg_real x_max[6];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 4.2, 1.85, 5.075, 4.1, 2.55, 6.9 */
     int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
     int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
     hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5 */
@@ -68,7 +68,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-12 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } puma560_params;
 
