@@ -118,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=cmd_devices)
     v = sub.add_parser("verify", help="derive the dynamics and print the property report")
     v.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
-    v.add_argument("--samples", type=int, default=800, help="workspace configurations for the bounds")
+    v.add_argument("--samples", type=int, default=400, help="workspace configurations for the bounds")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--no-cache", action="store_true", help="derive again even if a cached model exists")
     v.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")

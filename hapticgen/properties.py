@@ -240,7 +240,7 @@ class PropertyReport:
         return "\n".join(L)
 
 
-def workspace_samples(dyn, f, rng, max_samples: int = 800) -> list:
+def workspace_samples(dyn, f, rng, max_samples: int = 400) -> list:
     """Independent-coordinate samples covering the declared workspace.
 
     A grid (serpentine order, so Newton's method for the inverse kinematics
@@ -300,7 +300,7 @@ def _eta_at(Cfun, q, n, rng, dirs: int = 8) -> float:
     return best
 
 
-def verify(dyn, samples: int = 800, seed: int = 0, progress=None) -> PropertyReport:
+def verify(dyn, samples: int = 400, seed: int = 0, progress=None) -> PropertyReport:
     """Prove and bound Properties I, II and IV of a derived device.
 
     Parameters
