@@ -339,10 +339,19 @@ def _physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, frictio
     return cols
 
 
+_WS_CACHE: dict = {}
+
+
 def _sample_states(dyn: Dynamics, jn: JointNumeric, rng, count: int, space: str) -> list:
     from .properties import workspace_samples
 
-    qs = workspace_samples(dyn, jn, rng, max(count, 50))
+    # the workspace configurations (inverse kinematics on a grid) depend only on the device and
+    # its geometry values: compute them once per (device, geometry)
+    key = (dyn.device.fingerprint(), tuple(sorted((s.name, float(v)) for s, v in jn._values.items())),
+           max(count, 50))
+    if key not in _WS_CACHE:
+        _WS_CACHE[key] = workspace_samples(dyn, jn, np.random.default_rng(0), max(count, 50))
+    qs = _WS_CACHE[key]
     idx = rng.choice(len(qs), size=count, replace=len(qs) < count)
     out = []
     for i in idx:

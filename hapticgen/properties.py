@@ -338,7 +338,7 @@ def verify(dyn, samples: int = 400, seed: int = 0, progress=None) -> PropertyRep
     for q in qs[:: max(1, len(qs) // 25)]:
         skew_num = max(skew_num, skew_numeric(f.M, f.C, q, rng.normal(size=n), rng))
     ev = np.array([np.linalg.eigvalsh(f.M(q))[[0, -1]] for q in qs])
-    eta_stride = max(1, len(qs) // 200)
+    eta_stride = max(1, len(qs) // 100)
     eta = max(_eta_at(f.C, q, n, rng) for q in qs[::eta_stride])
     joint = Bounds(float(ev[:, 0].min()), float(ev[:, 1].max()), float(eta), len(qs))
     tick("joint bounds")

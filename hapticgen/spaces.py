@@ -92,13 +92,17 @@ class PolyEvaluator:
         self.size = len(polys)
         self.shape = shape
         self._cols = [g for g in range(ngens) if self.E.size and self.E[:, g].any()]
+        self._maxexp = {g: int(self.E[:, g].max()) for g in self._cols}
+        self._Ecols = {g: np.ascontiguousarray(self.E[:, g]) for g in self._cols}
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if not self.c.size:
             return np.zeros(self.shape)
         terms = self.c.copy()
         for g in self._cols:
-            terms *= x[g] ** self.E[:, g]
+            # table of x_g ** k, indexed by the exponents (cheaper than a float power per term)
+            table = np.cumprod(np.concatenate(([1.0], np.full(self._maxexp[g], x[g]))))
+            terms *= table[self._Ecols[g]]
         return np.bincount(self.idx, weights=terms, minlength=self.size).reshape(self.shape)
 
 
@@ -410,6 +414,19 @@ class TaskSpaceDynamics:
     def F(self) -> sp.Matrix:
         Ji = self._Jinv
         return Ji.T * self.dyn.joint.F * Ji
+
+    @cached_property
+    def Jdot(self) -> sp.Matrix:
+        """``dJ/dt = sum_k dJ/dq_k qd_k`` (symbolic in the joint velocities ``dyn.qd``)."""
+        js = JointSpace(self.dyn)
+        return sum((js._sym(d) * qk for d, qk in zip(self.dyn.dJ, self.dyn.qd)), sp.zeros(self.dyn.n))
+
+    @cached_property
+    def C(self) -> sp.Matrix:
+        """``C_x = J^-T (C - M J^-1 Jdot) J^-1``, a function of q and the joint velocities ``dyn.qd``
+        (substitute ``qd = J^-1 xd`` for the task velocity)."""
+        Ji = self._Jinv
+        return Ji.T * (self.dyn.joint.C - self.dyn.joint.M * Ji * self.Jdot) * Ji
 
     def numeric(self, theta: dict | None = None) -> TaskNumeric:
         return TaskNumeric(JointNumeric(self.dyn, theta))

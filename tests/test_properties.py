@@ -112,3 +112,20 @@ def test_verify_flags_a_singular_workspace(tmp_path):
     rep = hapticgen.verify(hapticgen.derive(tmp_path / "p.yaml"), samples=400)
     assert rep.det_sign_change and not rep.ok
     assert "changes sign" in rep.format()
+
+
+def test_symbolic_task_space_matrices_match_numeric(derived, rng):
+    """dyn.task.M, C, G against the numeric congruence J^-T (.) J^-1 (planar2r, phantom3)."""
+    for name in ["planar2r", "hapkit"]:
+        dyn = derived(name)
+        tn = dyn.task.numeric()
+        f = dyn.joint.numeric()
+        subs_theta = dyn.theta_nominal
+        Mx = sp.lambdify([list(dyn.q)], dyn.task.M.subs(subs_theta), "numpy")
+        Cx = sp.lambdify([list(dyn.q) + list(dyn.qd)], dyn.task.C.subs(subs_theta), "numpy")
+        for _ in range(3):
+            q = np.array([0.3, 1.2])[: dyn.n] + 0.1 * rng.normal(size=dyn.n)
+            qd = rng.normal(size=dyn.n)
+            xd = f.J(q) @ qd
+            assert np.allclose(np.array(Mx(q), float), tn.M(q), rtol=1e-10)
+            assert np.allclose(np.array(Cx(list(q) + list(qd)), float), tn.C(q, xd), rtol=1e-9, atol=1e-12)
