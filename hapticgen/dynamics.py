@@ -32,7 +32,6 @@ from the n matrices ``dM_k = dM/dq_k`` computed once.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -42,6 +41,7 @@ import sympy as sp
 from .device.model import Device
 from .kinematics import Kinematics, derive_kinematics
 from .symbolic import TrigRing, det_adj, mat_mul, mat_T
+from .timing import StageTimer
 
 INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
 
@@ -297,16 +297,8 @@ def derive(device, progress=None, cache: bool = True) -> Dynamics:
 
 
 def _derive(device: Device, progress=None) -> Dynamics:
-    timings = {}
-    t0 = time.perf_counter()
-
-    def tick(stage):
-        nonlocal t0
-        t = time.perf_counter()
-        timings[stage] = t - t0
-        if progress:
-            progress(stage, t - t0)
-        t0 = t
+    timer = StageTimer(progress)
+    tick, timings = timer.tick, timer.timings
 
     kin = derive_kinematics(device)
     tick("kinematics")

@@ -15,7 +15,6 @@ continuum and the report says so.
 from __future__ import annotations
 
 import itertools
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +22,7 @@ import sympy as sp
 
 from .spaces import christoffel_C
 from .symbolic import TrigRing
+from .timing import StageTimer
 
 #: Condition number of the task Jacobian above which a sample counts as near-singular.
 COND_LIMIT = 1e4
@@ -314,16 +314,8 @@ def verify(dyn, samples: int = 400, seed: int = 0, progress=None) -> PropertyRep
         ``progress(stage, seconds)``.
     """
     rng = np.random.default_rng(seed)
-    timings = {}
-    t0 = time.perf_counter()
-
-    def tick(stage):
-        nonlocal t0
-        t = time.perf_counter()
-        timings[stage] = t - t0
-        if progress:
-            progress(stage, t - t0)
-        t0 = t
+    timer = StageTimer(progress)
+    tick, timings = timer.tick, timer.timings
 
     symmetric = prove_symmetric(dyn)
     proof = prove_skew_structural(dyn)
