@@ -37,8 +37,8 @@ def symbols_for(dyn) -> Symbols:
     )
 
 
-def _inv_delta(dyn):
-    return sp.Symbol("inv_delta", real=True)
+#: 1/det(Phi_p) of closed chains, computed once per sample (not part of the counted columns)
+INV_DELTA = sp.Symbol("inv_delta", real=True)
 
 
 def regressor_columns(par, same_velocity: bool = False):
@@ -64,7 +64,7 @@ def regressor_columns(par, same_velocity: bool = False):
     qd = S.qd
     qdr = S.qd if same_velocity else S.qd_r
     half = QQ(1, 2)
-    invd = _inv_delta(dyn)
+    invd = INV_DELTA
     out_idx, out = [], []
     for b, i_col in enumerate(par.base):
         c = par.columns[i_col]

@@ -38,7 +38,7 @@ import numpy as np
 import sympy as sp
 
 from .dynamics import INERTIAL_NAMES, Dynamics
-from .spaces import JointNumeric, PolyEvaluator, _flatten, _qq
+from .spaces import JointNumeric, PolyEvaluator, _flatten
 
 #: Order in which a body's parameters are offered as base columns.
 COLUMN_ORDER = ("ZZ", "YZ", "XZ", "YY", "XY", "XX", "MZ", "MY", "MX", "m")
@@ -715,7 +715,7 @@ def symbolic_regressor(par: Parameterization) -> sp.Matrix:
     return sp.Matrix.hstack(*cols) if cols else sp.zeros(n, 0)
 
 
-__all__ = ["parameterize", "Parameterization", "RegressorNumeric", "Column", "INERTIAL_NAMES", "_qq"]
+__all__ = ["parameterize", "Parameterization", "RegressorNumeric", "Column", "INERTIAL_NAMES"]
 
 
 def property_iii_residual(par: Parameterization, samples: int = 10, seed: int = 1) -> float:
