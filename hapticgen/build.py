@@ -95,7 +95,8 @@ class Controller:
         self.State = _struct("State", ctx["state"], self.real)
         p = ctx["prefix"]
         self._fn = {k: getattr(self.lib, f"{p}_{k}") for k in
-                    ("default_params", "init", "step", "control", "kinematics", "regressor", "forward_dynamics")}
+                    ("default_params", "init", "step", "control", "kinematics", "regressor", "forward_dynamics",
+                     "velocity_init", "velocity_update")}
         for k in ("step", "control", "kinematics", "regressor", "forward_dynamics"):
             self._fn[k].restype = ctypes.c_int
         self.params = self.Params()
@@ -165,6 +166,22 @@ class Controller:
         qdd, pa = self._out(self.nq)
         rc = self._fn["forward_dynamics"](pq, pqd, pt, pf, self._qp, pa)
         return rc, qdd.astype(float)
+
+    def velocity_estimator(self):
+        """A fresh ``NAME_velocity`` struct (ctypes) for :meth:`velocity_update`."""
+        V = type("Velocity", (ctypes.Structure,), {"_fields_": [("q_prev", self.real * self.nq),
+                                                                ("qd", self.real * self.nq),
+                                                                ("initialized", ctypes.c_int)]})
+        v = V()
+        self._fn["velocity_init"](ctypes.byref(v))
+        return v
+
+    def velocity_update(self, v, T, wc, q):
+        """Backward difference + exact first-order low-pass: returns (rc, qd)."""
+        _, pq = self._arr(q, self.nq)
+        qd, pqd = self._out(self.nq)
+        rc = self._fn["velocity_update"](ctypes.byref(v), self.real(T), self.real(wc), pq, pqd)
+        return rc, qd.astype(float)
 
     def get(self, struct, name):
         v = getattr(struct, name)

@@ -408,3 +408,24 @@ def test_exported_device_functions_match_the_symbolic_model(derived, device):
         rhs = tau + J_ref.T @ fext - f.C(q, qd) @ qd - f.F(q) @ qd - f.G(q)
         qdd_ref = np.linalg.solve(f.M(q), rhs)
         assert rc == 0 and np.max(np.abs(qdd - qdd_ref)) <= 1e-9 * max(np.max(np.abs(qdd_ref)), 1.0)
+
+
+def test_velocity_estimator_backward_difference_and_exact_low_pass(derived):
+    c, par = built(derived, "planar2r", "admittance")
+    v = c.velocity_estimator()
+    T, wc = 1.0 / 2048.0, 2 * np.pi * 50.0
+    g = 1.0 - np.exp(-wc * T)
+    ref_qd, q_prev = np.zeros(2), None
+    counts = 20000 / (2 * np.pi)  # quantize like a 20,000 counts/rev encoder
+    for k in range(2000):
+        t = k * T
+        q = np.round(np.array([0.3 * np.sin(3 * t), 0.5 * t]) * counts) / counts
+        rc, qd = c.velocity_update(v, T, wc, q)
+        if q_prev is not None:
+            ref_qd = ref_qd + g * ((q - q_prev) / T - ref_qd)
+        q_prev = q
+        assert rc == 0 and np.allclose(qd, ref_qd, rtol=1e-12, atol=1e-12)
+    # a ramp is estimated without bias once the filter has settled (0.5 rad/s on joint 2)
+    assert abs(qd[1] - 0.5) < 0.05
+    rc, qd2 = c.velocity_update(v, T, wc, np.array([np.nan, 0.0]))
+    assert rc == 1 and np.array_equal(qd2, qd)

@@ -732,6 +732,28 @@ void pantograph_default_params(pantograph_params *p)
     p->newton_iter = 8;
 }
 
+void pantograph_velocity_init(pantograph_velocity *v)
+{
+    for (int i = 0; i < NQ; ++i) { v->q_prev[i] = HG_R(0.0); v->qd[i] = HG_R(0.0); }
+    v->initialized = 0;
+}
+
+int pantograph_velocity_update(pantograph_velocity *v, hg_real T, hg_real wc, const hg_real q[NQ], hg_real qd[NQ])
+{
+    if (!all_finite(q, NQ) || !(T > HG_R(0.0))) {
+        for (int i = 0; i < NQ; ++i) qd[i] = v->qd[i];
+        return 1;
+    }
+    const hg_real g = HG_R(1.0) - HG_EXP(-wc * T);
+    for (int i = 0; i < NQ; ++i) {
+        if (v->initialized) v->qd[i] += g * ((q[i] - v->q_prev[i]) / T - v->qd[i]);
+        v->q_prev[i] = q[i];
+        qd[i] = v->qd[i];
+    }
+    v->initialized = 1;
+    return 0;
+}
+
 int pantograph_kinematics(const hg_real q[NQ], hg_real *qp_guess, hg_real x[NX], hg_real J[NX * NQ])
 {
     kin_t k;

@@ -17,7 +17,8 @@
  *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
- *   - velocities: the caller supplies qd (e.g. backward difference of encoder counts + low-pass);
+ *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
+ *     of positions + exact first-order low-pass);
  *   - closed chains: passive joints by Newton's method warm-started from the previous sample.
  */
 #ifndef PANTOGRAPH_H
@@ -126,6 +127,20 @@ int pantograph_control(pantograph_state *s, const pantograph_params *p,
 int pantograph_forward_dynamics(const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
                                   const hg_real tau[PANTOGRAPH_NQ], const hg_real fext[PANTOGRAPH_NX],
                                   hg_real *qp_guess, hg_real qdd[PANTOGRAPH_NQ]);
+
+/* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
+ * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
+ *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).
+ * The first update returns qd = 0.  Returns 1 (and leaves the estimator unchanged, qd = last
+ * estimate) on non-finite q. */
+typedef struct {
+    hg_real q_prev[PANTOGRAPH_NQ];
+    hg_real qd[PANTOGRAPH_NQ];
+    int initialized;
+} pantograph_velocity;
+void pantograph_velocity_init(pantograph_velocity *v);
+int pantograph_velocity_update(pantograph_velocity *v, hg_real T, hg_real wc, const hg_real q[PANTOGRAPH_NQ],
+                                 hg_real qd[PANTOGRAPH_NQ]);
 
 /* Task position x(q) and task Jacobian J(q) (row-major NX x NQ).  Returns 0 = ok, 3 = singular. */
 int pantograph_kinematics(const hg_real q[PANTOGRAPH_NQ], hg_real *qp_guess, hg_real x[PANTOGRAPH_NX],

@@ -17,7 +17,8 @@
  *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
- *   - velocities: the caller supplies qd (e.g. backward difference of encoder counts + low-pass);
+ *   - velocities: the caller supplies qd, e.g. from phantom3_velocity_update (backward difference
+ *     of positions + exact first-order low-pass);
  *   - closed chains: passive joints by Newton's method warm-started from the previous sample.
  */
 #ifndef PHANTOM3_H
@@ -125,6 +126,20 @@ int phantom3_control(phantom3_state *s, const phantom3_params *p,
 int phantom3_forward_dynamics(const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],
                                   const hg_real tau[PHANTOM3_NQ], const hg_real fext[PHANTOM3_NX],
                                   hg_real *qp_guess, hg_real qdd[PHANTOM3_NQ]);
+
+/* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
+ * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
+ *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).
+ * The first update returns qd = 0.  Returns 1 (and leaves the estimator unchanged, qd = last
+ * estimate) on non-finite q. */
+typedef struct {
+    hg_real q_prev[PHANTOM3_NQ];
+    hg_real qd[PHANTOM3_NQ];
+    int initialized;
+} phantom3_velocity;
+void phantom3_velocity_init(phantom3_velocity *v);
+int phantom3_velocity_update(phantom3_velocity *v, hg_real T, hg_real wc, const hg_real q[PHANTOM3_NQ],
+                                 hg_real qd[PHANTOM3_NQ]);
 
 /* Task position x(q) and task Jacobian J(q) (row-major NX x NQ).  Returns 0 = ok, 3 = singular. */
 int phantom3_kinematics(const hg_real q[PHANTOM3_NQ], hg_real *qp_guess, hg_real x[PHANTOM3_NX],

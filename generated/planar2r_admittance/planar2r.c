@@ -720,6 +720,28 @@ void planar2r_default_params(planar2r_params *p)
     p->newton_iter = 8;
 }
 
+void planar2r_velocity_init(planar2r_velocity *v)
+{
+    for (int i = 0; i < NQ; ++i) { v->q_prev[i] = HG_R(0.0); v->qd[i] = HG_R(0.0); }
+    v->initialized = 0;
+}
+
+int planar2r_velocity_update(planar2r_velocity *v, hg_real T, hg_real wc, const hg_real q[NQ], hg_real qd[NQ])
+{
+    if (!all_finite(q, NQ) || !(T > HG_R(0.0))) {
+        for (int i = 0; i < NQ; ++i) qd[i] = v->qd[i];
+        return 1;
+    }
+    const hg_real g = HG_R(1.0) - HG_EXP(-wc * T);
+    for (int i = 0; i < NQ; ++i) {
+        if (v->initialized) v->qd[i] += g * ((q[i] - v->q_prev[i]) / T - v->qd[i]);
+        v->q_prev[i] = q[i];
+        qd[i] = v->qd[i];
+    }
+    v->initialized = 1;
+    return 0;
+}
+
 int planar2r_kinematics(const hg_real q[NQ], hg_real *qp_guess, hg_real x[NX], hg_real J[NX * NQ])
 {
     kin_t k;

@@ -17,7 +17,8 @@
  *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
- *   - velocities: the caller supplies qd (e.g. backward difference of encoder counts + low-pass);
+ *   - velocities: the caller supplies qd, e.g. from planar2r_velocity_update (backward difference
+ *     of positions + exact first-order low-pass);
  *   - closed chains: passive joints by Newton's method warm-started from the previous sample.
  */
 #ifndef PLANAR2R_H
@@ -125,6 +126,20 @@ int planar2r_control(planar2r_state *s, const planar2r_params *p,
 int planar2r_forward_dynamics(const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],
                                   const hg_real tau[PLANAR2R_NQ], const hg_real fext[PLANAR2R_NX],
                                   hg_real *qp_guess, hg_real qdd[PLANAR2R_NQ]);
+
+/* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
+ * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
+ *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).
+ * The first update returns qd = 0.  Returns 1 (and leaves the estimator unchanged, qd = last
+ * estimate) on non-finite q. */
+typedef struct {
+    hg_real q_prev[PLANAR2R_NQ];
+    hg_real qd[PLANAR2R_NQ];
+    int initialized;
+} planar2r_velocity;
+void planar2r_velocity_init(planar2r_velocity *v);
+int planar2r_velocity_update(planar2r_velocity *v, hg_real T, hg_real wc, const hg_real q[PLANAR2R_NQ],
+                                 hg_real qd[PLANAR2R_NQ]);
 
 /* Task position x(q) and task Jacobian J(q) (row-major NX x NQ).  Returns 0 = ok, 3 = singular. */
 int planar2r_kinematics(const hg_real q[PLANAR2R_NQ], hg_real *qp_guess, hg_real x[PLANAR2R_NX],
