@@ -7,7 +7,9 @@ p (base parameters), parameterize time (cache-warm derivation excluded),
 and operations after sympy CSE of the device columns of Y_r(q, qd, qd_r, qdd_r)
 and of Y(q, qd, qd, qdd) (qd_r = qd, comparable with an inverse-dynamics
 regressor).  Anchor from the issue, not measured here: SymPyBotics' PUMA 560
-base regressor Y(q, qd, qdd) compiles to about 1,300 operations.
+base regressor Y(q, qd, qdd) compiles to about 1,300 operations.  The last column is the form the
+generated C uses (tree regressor, plus the loop closure and its time derivative for closed chains,
+projected with a numeric S at run time).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import json
 import time
 
 import hapticgen
+from hapticgen.codegen import device_functions
 from hapticgen.expressions import cse_operation_count, regressor_columns, substitute_geometry
 
 
@@ -26,7 +29,8 @@ def main() -> None:
     ap.add_argument("devices", nargs="*", default=["hapkit", "planar2r", "phantom3", "pantograph", "puma560"])
     args = ap.parse_args()
     rows = {}
-    print(f"{'device':12s} {'p':>3s} {'param.':>7s} {'Y_r ops':>8s} {'tmps':>6s} {'Y(qd_r=qd) ops':>15s} {'cse':>6s}")
+    print(f"{'device':12s} {'p':>3s} {'param.':>7s} {'Y_r ops':>8s} {'tmps':>6s} {'Y(qd_r=qd) ops':>15s} {'cse':>6s}"
+          f" {'generated Y_t + closure ops':>28s}")
     for name in args.devices:
         dyn = hapticgen.derive(name)
         t0 = time.perf_counter()
@@ -39,9 +43,13 @@ def main() -> None:
             ops, tmps = cse_operation_count(substitute_geometry(ex, dyn))
             res[f"{key}_ops"], res[f"{key}_tmps"] = ops, tmps
         res["cse_s"] = time.perf_counter() - t1
+        # the form the generated C uses: tree regressor (+ closure and its derivative for closed chains),
+        # projected with a numeric S at run time
+        ops = device_functions(dyn, par)["ops"]
+        res["generated_ops"] = ops["regressor"] + ops.get("closure", 0) + ops.get("closure_dot", 0)
         rows[name] = res
         print(f"{name:12s} {par.p:3d} {t_par:6.2f}s {res['Yr_ops']:8d} {res['Yr_tmps']:6d} {res['Y_same_ops']:15d} "
-              f"{res['cse_s']:5.1f}s", flush=True)
+              f"{res['cse_s']:5.1f}s {res['generated_ops']:28d}", flush=True)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

@@ -475,9 +475,11 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
             scale = np.linalg.norm(W_nom[:, j]) / np.maximum(np.linalg.norm(W_nom[:, keep], axis=0), 1e-300)
             support = [i for a, i in enumerate(keep) if abs(B[a, b_idx]) > 1e-9 * scale[a]]
             sol = None
-            serial_device = not dyn.kinematics.dependent and all(
-                cols[k].kind in ("rigid", "viscous") for k in support + [j])
-            if serial_device:
+            # exact coefficient matching in the ring: for closed chains an identity of the
+            # numerators in the free ring is sufficient (it then holds on the constraint manifold);
+            # relations that hold only on the manifold fall back to least squares
+            device_only = all(cols[k].kind in ("rigid", "viscous") for k in support + [j])
+            if device_only:
                 sol = _exact_beta(dyn, cols, j, support, nominal_values)
             if sol is not None:
                 exact_cols.append(j)
@@ -599,9 +601,9 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     cols = par.columns
     dependent = [j for j in range(len(cols)) if j not in par.base and cols[j].symbol not in par.info["zero_columns"]]
     exact_ok = None
-    if not dyn.kinematics.dependent and all(cols[j].kind in ("rigid", "viscous") for j in dependent) and all(
+    if all(cols[j].kind in ("rigid", "viscous") for j in dependent) and all(
         cols[i].kind in ("rigid", "viscous") for (i, j) in par.beta
-    ):
+    ) and not par.info.get("numeric_columns"):
         ring = dyn.ring
         exact_ok = True
         for j in dependent:
@@ -624,7 +626,7 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     # numeric check at fresh geometry and states (always)
     # beta found by least squares holds at the nominal geometry only; exact beta at any geometry
     nominal = dyn.device.parameter_values()
-    at_nominal = bool(par.info.get("numeric_columns")) or dyn.kinematics.dependent
+    at_nominal = bool(par.info.get("numeric_columns"))
     values = nominal if at_nominal else {s: v * rng.uniform(0.8, 1.2) for s, v in nominal.items()}
     rn = RegressorNumeric(par, values)
     states = _sample_states(dyn, rn.jn, rng, 20, par.space)
@@ -646,7 +648,8 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     elif exact_ok is False:
         text = "EXACT CHECK FAILED: " + text
     elif dyn.kinematics.dependent:
-        text += " (closed chain: relations hold on the constraint manifold, where the ring form is not unique)"
+        text += (" (closed chain: relations that hold only on the constraint manifold, where the ring form is not "
+                 "unique, are checked numerically)")
     return text
 
 

@@ -132,3 +132,20 @@ def test_symbolic_regressor_matches_numeric(derived, rng):
     subs = dict(zip(dyn.q, q)) | dict(zip(dyn.qd, v)) | dict(zip(qdr, vr)) | dict(zip(qddr, ar))
     Yn = np.array(Ys.subs(subs).evalf(), dtype=float)
     assert np.allclose(Yn, par.numeric().Y(q, v, vr, ar), rtol=1e-10, atol=1e-13)
+
+
+def test_closed_chain_regroups_exactly_with_symbolic_lengths(derived):
+    """Pantograph with symbolic a, b: the grouping is rational in b and exact (free-ring identity)."""
+    par = hapticgen.parameterize(derived("pantograph"), space="joint", hand=False, friction=False)
+    assert par.p == 7
+    assert par.verification.startswith("Property III exact")
+    a, b = sp.symbols("a b", real=True)
+    n = {nm: sp.Symbol(nm, real=True) for nm in ["ZZ_prox_left", "m_dist_left", "MX_dist_right", "ZZ_dist_left",
+                                                 "MX_dist_left"]}
+    e = {s.name: v for s, v in par.base_expressions.items()}
+    assert sp.simplify(e["ZZ_prox_leftR"] - (n["ZZ_prox_left"] + a**2 * n["m_dist_left"]
+                                             + a**2 / b * n["MX_dist_right"])) == 0
+    assert sp.simplify(e["ZZ_dist_leftR"] - (n["ZZ_dist_left"] + b * n["MX_dist_right"])) == 0
+    assert sp.simplify(e["MX_dist_leftR"] - (n["MX_dist_left"] + n["MX_dist_right"])) == 0
+    # and the grouping holds at a geometry other than the nominal one
+    assert par.info["numeric_residual"] < 1e-12
