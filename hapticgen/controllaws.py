@@ -49,7 +49,8 @@ class ReferenceController:
     def init(self):
         n = self.n
         z = np.zeros(n)
-        self.s = {"theta_hat": np.array(self.p["theta0"], dtype=float), "xe": z.copy(), "xde": z.copy(),
+        theta0 = np.clip(np.array(self.p["theta0"], dtype=float), self.p["theta_min"], self.p["theta_max"])
+        self.s = {"theta_hat": theta0, "xe": z.copy(), "xde": z.copy(),
                   "xdde": z.copy(), "x0": z.copy(), "fh_bar": z.copy(), "fe_bar": z.copy(), "xd_bar": z.copy(),
                   "f_ff": z.copy(), "f_fb": z.copy(), "f_e": z.copy(), "s": z.copy(), "m1x": 0.0, "m1v": 0.0,
                   "m2x": 0.0, "m2v": 0.0, "vc": 0.0, "contact": 0, "stop_left": 0, "initialized": 0, "faults": 0}

@@ -429,3 +429,11 @@ def test_velocity_estimator_backward_difference_and_exact_low_pass(derived):
     assert abs(qd[1] - 0.5) < 0.05
     rc, qd2 = c.velocity_update(v, T, wc, np.array([np.nan, 0.0]))
     assert rc == 1 and np.array_equal(qd2, qd)
+
+
+def test_init_clamps_theta0_into_the_bounds(derived):
+    c, par = built(derived, "planar2r", "admittance")
+    c.params.theta0[0] = c.params.theta_max[0] + 1.0
+    c.params.theta0[1] = c.params.theta_min[1] - 1.0
+    c.init()
+    assert c.state.theta_hat[0] == c.params.theta_max[0] and c.state.theta_hat[1] == c.params.theta_min[1]

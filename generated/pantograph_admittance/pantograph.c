@@ -718,11 +718,13 @@ void pantograph_init(pantograph_state *s, const pantograph_params *p)
 {
     pantograph_state z = {0};
     *s = z;
-    for (int i = 0; i < NP; ++i) s->theta_hat[i] = p->theta0[i];
+    for (int i = 0; i < NP; ++i) {   /* theta_hat starts inside its bounds even if theta0 is not */
+        hg_real th = p->theta0[i];
+        s->theta_hat[i] = th < p->theta_min[i] ? p->theta_min[i] : (th > p->theta_max[i] ? p->theta_max[i] : th);
+    }
 #if CLOSED
     for (int i = 0; i < ND; ++i) s->qp[i] = assembly[dep_index[i]];
 #endif
-    (void)p;
 }
 
 void pantograph_default_params(pantograph_params *p)

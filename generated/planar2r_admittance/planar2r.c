@@ -624,11 +624,13 @@ void planar2r_init(planar2r_state *s, const planar2r_params *p)
 {
     planar2r_state z = {0};
     *s = z;
-    for (int i = 0; i < NP; ++i) s->theta_hat[i] = p->theta0[i];
+    for (int i = 0; i < NP; ++i) {   /* theta_hat starts inside its bounds even if theta0 is not */
+        hg_real th = p->theta0[i];
+        s->theta_hat[i] = th < p->theta_min[i] ? p->theta_min[i] : (th > p->theta_max[i] ? p->theta_max[i] : th);
+    }
 #if CLOSED
     for (int i = 0; i < ND; ++i) s->qp[i] = assembly[dep_index[i]];
 #endif
-    (void)p;
 }
 
 void planar2r_default_params(planar2r_params *p)

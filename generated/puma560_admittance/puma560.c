@@ -2600,11 +2600,13 @@ void puma560_init(puma560_state *s, const puma560_params *p)
 {
     puma560_state z = {0};
     *s = z;
-    for (int i = 0; i < NP; ++i) s->theta_hat[i] = p->theta0[i];
+    for (int i = 0; i < NP; ++i) {   /* theta_hat starts inside its bounds even if theta0 is not */
+        hg_real th = p->theta0[i];
+        s->theta_hat[i] = th < p->theta_min[i] ? p->theta_min[i] : (th > p->theta_max[i] ? p->theta_max[i] : th);
+    }
 #if CLOSED
     for (int i = 0; i < ND; ++i) s->qp[i] = assembly[dep_index[i]];
 #endif
-    (void)p;
 }
 
 void puma560_default_params(puma560_params *p)
