@@ -193,9 +193,7 @@ class RegressorNumeric:
     def __init__(self, par: Parameterization, values: dict | None = None):
         self.par = par
         dyn = par.dyn
-        self.jn = JointNumeric(dyn)
-        if values is not None:
-            self.jn._values = dict(values)
+        self.jn = JointNumeric(dyn, values=values)
         cols = par.columns
         self._dev_idx = [i for i, c in enumerate(cols) if c.kind in ("rigid", "viscous")]
         self._ev = _ColumnEvaluator(dyn, [cols[i].symbol for i in self._dev_idx]) if self._dev_idx else None

@@ -120,13 +120,14 @@ class JointNumeric:
     joints are solved from the loop closure by Newton's method.
     """
 
-    def __init__(self, dyn, theta: dict | None = None):
+    def __init__(self, dyn, theta: dict | None = None, values: dict | None = None):
         self.dyn = dyn
         self.n = dyn.n
         kin = dyn.kinematics
         ring = dyn.ring
         weights = dict(dyn.theta_nominal if theta is None else theta)
-        self._values = dyn.device.parameter_values()
+        # values of the geometric parameters (default: nominal)
+        self._values = dict(dyn.device.parameter_values() if values is None else values)
         self._fk = TreeFK(dyn.device) if kin.dependent else None
         self._tree_index = {q: i for i, q in enumerate(kin.tree)}
         ng = len(ring.symbols)
