@@ -68,6 +68,14 @@ def cmd_generate(args) -> int:
                                prefix=args.prefix)
     if args.example:
         files["example_main.c"] = example_program(ctx)
+    if args.compile:
+        # compile before touching the output directory: on a failure it stays as it was
+        import os
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            write_files(files, tmp)
+            compile_shared([os.path.join(tmp, f"{ctx['prefix']}.c")], os.path.join(tmp, "lib.so"), include=tmp)
     written = write_files(files, args.output)
     print(f"device      {ctx['device']} ({ctx['source']})")
     print(f"controller  {ctx['controller']}, model {ctx['model']} in {ctx['space']} space, scalar {ctx['scalar']}")
@@ -76,12 +84,6 @@ def cmd_generate(args) -> int:
     for w in written:
         print(f"wrote       {w}")
     if args.compile:
-        import os
-        import tempfile
-
-        with tempfile.TemporaryDirectory() as tmp:
-            src = os.path.join(args.output, f"{ctx['prefix']}.c")
-            compile_shared([src], os.path.join(tmp, "lib.so"), include=args.output)
         print("compiled    ok (cc -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Werror)")
     print(f"time        {time.perf_counter() - t0:.2f} s")
     return 0

@@ -60,10 +60,12 @@ class HgPrinter(C99CodePrinter):
         raise ValueError(f"non-polynomial power in generated code: {expr}")
 
     def _print_Rational(self, expr):
-        return f"HG_R({float(expr)!r})"
+        # exact integer division is correctly rounded even for huge numerators and denominators
+        # (float(Rational) overflows to inf when both exceed the double range)
+        return f"HG_R({int(expr.p) / int(expr.q)!r})"
 
     def _print_Integer(self, expr):
-        return f"HG_R({float(expr)!r})"
+        return f"HG_R({float(int(expr))!r})"
 
     def _print_Float(self, expr):
         return f"HG_R({float(expr)!r})"
@@ -79,6 +81,20 @@ class HgPrinter(C99CodePrinter):
 
     def _print_Zero(self, expr):
         return "HG_R(0.0)"
+
+
+def _float_coefficients(expr):
+    """Exact coefficients -> correctly rounded doubles before CSE.
+
+    Exact rationals with huge numerators and denominators (generic URDF rotations) would
+    otherwise be factored by CSE into huge integers times tiny rationals, which overflow in
+    double.  Small integers (exponents among them) stay exact.
+    """
+    rep = {}
+    for r in expr.atoms(sp.Rational):
+        if not r.is_Integer or abs(int(r)) > 2**53:
+            rep[r] = sp.Float(int(r.p) / int(r.q), 17)
+    return expr.xreplace(rep) if rep else expr
 
 
 def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
@@ -97,7 +113,7 @@ def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
     ops : int
         Operations after CSE (sympy ``count_ops``).
     """
-    exprs = [e for _, e in outputs]
+    exprs = [_float_coefficients(e) for _, e in outputs]
     syms = sp.numbered_symbols(prefix)
     repl, reduced = sp.cse(exprs, symbols=syms, optimizations="basic", order="canonical")
     smap = dict(symbol_map)

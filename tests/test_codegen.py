@@ -437,3 +437,25 @@ def test_init_clamps_theta0_into_the_bounds(derived):
     c.params.theta0[1] = c.params.theta_min[1] - 1.0
     c.init()
     assert c.state.theta_hat[0] == c.params.theta_max[0] and c.state.theta_hat[1] == c.params.theta_min[1]
+
+
+def test_urdf_with_generic_rotations_generates_correct_c(tmp_path, rng):
+    """Random rpy give huge exact rational coefficients: the printer must round them, not overflow."""
+    from oracle import random_urdf
+
+    import hapticgen
+
+    (tmp_path / "arm.urdf").write_text(random_urdf(np.random.default_rng(3), 3))
+    dyn = hapticgen.derive(tmp_path / "arm.urdf")
+    files, ctx, par = generate(dyn)
+    c = build(files, ctx)
+    f = dyn.joint.numeric()
+    y = par.numeric()
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-2, 2, 3), rng.normal(size=3), rng.normal(size=3)
+        rc, qdd = c.forward_dynamics(q, qd, tau, np.zeros(3))
+        ref = np.linalg.solve(f.M(q), tau - f.C(q, qd) @ qd - f.F(q) @ qd - f.G(q))
+        assert rc == 0 and np.allclose(qdd, ref, rtol=1e-9, atol=1e-9)
+        xdr, xddr = rng.normal(size=3), rng.normal(size=3)
+        rc, Y = c.regressor(q, qd, xdr, xddr)
+        assert rc == 0 and np.allclose(Y, y.Y(q, qd, xdr, xddr), rtol=1e-9, atol=1e-9)
