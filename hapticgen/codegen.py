@@ -32,6 +32,8 @@ import sympy as sp
 from sympy import QQ
 from sympy.printing.c import C99CodePrinter
 
+from .expressions import float_coefficients
+
 CONTROLLERS = ("admittance", "impedance", "coupler")
 MODELS = ("full", "lumped", "device")
 SCALARS = ("double", "float")
@@ -83,20 +85,6 @@ class HgPrinter(C99CodePrinter):
         return "HG_R(0.0)"
 
 
-def _float_coefficients(expr):
-    """Exact coefficients -> correctly rounded doubles before CSE.
-
-    Exact rationals with huge numerators and denominators (generic URDF rotations) would
-    otherwise be factored by CSE into huge integers times tiny rationals, which overflow in
-    double.  Small integers (exponents among them) stay exact.
-    """
-    rep = {}
-    for r in expr.atoms(sp.Rational):
-        if not r.is_Integer or abs(int(r)) > 2**53:
-            rep[r] = sp.Float(int(r.p) / int(r.q), 17)
-    return expr.xreplace(rep) if rep else expr
-
-
 def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
     """CSE over all outputs of one function, printed as C statements.
 
@@ -113,7 +101,7 @@ def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
     ops : int
         Operations after CSE (sympy ``count_ops``).
     """
-    exprs = [_float_coefficients(e) for _, e in outputs]
+    exprs = [float_coefficients(e) for _, e in outputs]
     syms = sp.numbered_symbols(prefix)
     repl, reduced = sp.cse(exprs, symbols=syms, optimizations="basic", order="canonical")
     smap = dict(symbol_map)

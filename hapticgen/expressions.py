@@ -113,6 +113,20 @@ def substitute_geometry(exprs, dyn):
     return [[e.xreplace(vals) for e in col] for col in exprs] if vals else exprs
 
 
+def float_coefficients(expr):
+    """Exact coefficients -> correctly rounded doubles before CSE.
+
+    Exact rationals with huge numerators and denominators (generic URDF rotations) would
+    otherwise be factored by CSE into huge integers times tiny rationals, which overflow in
+    double.  Small integers (exponents among them) stay exact.
+    """
+    rep = {}
+    for r in expr.atoms(sp.Rational):
+        if not r.is_Integer or abs(int(r)) > 2**53:
+            rep[r] = sp.Float(int(r.p) / int(r.q), 17)
+    return expr.xreplace(rep) if rep else expr
+
+
 def cse_operation_count(exprs: list) -> tuple:
     """Operations after sympy's CSE (``count_ops`` of temporaries and outputs).
 
@@ -121,7 +135,8 @@ def cse_operation_count(exprs: list) -> tuple:
     ops : int
     temporaries : int
     """
-    flat = [e for col in exprs for e in col]
+    # as printed: constants are doubles (sympy would count an exact p/q as a division)
+    flat = [float_coefficients(e) for col in exprs for e in col]
     repl, reduced = sp.cse(flat, optimizations="basic", order="none")
     ops = sum(sp.count_ops(v) for _, v in repl) + sum(sp.count_ops(e) for e in reduced)
     return int(ops), len(repl)
