@@ -23,7 +23,8 @@ def builtin_devices() -> dict:
     for entry in sorted(resources.files("hapticgen.devices").iterdir(), key=lambda p: p.name):
         if entry.name.endswith(".yaml"):
             dev = parse_yaml(entry.read_text(encoding="utf-8"), f"builtin:{entry.name[:-5]}")
-            out[entry.name[:-5]] = dev.description.strip().splitlines()[0] if dev.description else ""
+            text = " ".join(dev.description.split())
+            out[entry.name[:-5]] = text.split(". ")[0].rstrip(".") + "." if text else ""
     return out
 
 
