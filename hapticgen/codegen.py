@@ -29,10 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
-from sympy import QQ
 from sympy.printing.c import C99CodePrinter
 
 from .expressions import float_coefficients
+from .spaces import combine
+from .symbolic import christoffel
 
 CONTROLLERS = ("admittance", "impedance", "coupler")
 MODELS = ("full", "lumped", "device")
@@ -204,7 +205,6 @@ def device_functions(dyn, par) -> dict:
     # tree regressor of the base device columns
     dev_cols = [i for i in par.base if par.columns[i].kind in ("rigid", "viscous")]
     outs = []
-    half = QQ(1, 2)
     dM = {}
     for b, i_col in enumerate(dev_cols):
         c = par.columns[i_col]
@@ -225,7 +225,7 @@ def device_functions(dyn, par) -> dict:
                         e += _expr(ring, Mt[i][j], geo) * qddr[j]
                 for j in range(nt):
                     for l_ in range(nt):
-                        g = ring.reduce((D[l_][i][j] + D[j][i][l_] - D[i][j][l_]) * half)
+                        g = christoffel(ring, D, i, j, l_)
                         if g != 0:
                             e += _expr(ring, g, geo) * qd[l_] * qdr[j]
                 if Gt is not None and Gt[i] != 0:
@@ -236,19 +236,8 @@ def device_functions(dyn, par) -> dict:
     # plant: M_t and b_t at the nominal parameters
     nom = dyn.theta_nominal
 
-    def combine(terms):
-        acc = None
-        for s, X in terms.items():
-            w = QQ.convert(sp.Rational(repr(float(nom[s]))))
-            if w == 0:
-                continue
-            Xs = [[x * w for x in row] for row in X] if isinstance(X[0], list) else [x * w for x in X]
-            acc = Xs if acc is None else ([[a + b for a, b in zip(r1, r2)] for r1, r2 in zip(acc, Xs)]
-                                          if isinstance(Xs[0], list) else [a + b for a, b in zip(acc, Xs)])
-        return acc
-
-    Mn = combine(dyn.tree_M.terms) or [[ring.zero] * nt for _ in range(nt)]
-    Gn = combine(dyn.tree_G.terms) or [ring.zero] * nt
+    Mn = combine(dyn, dyn.tree_M, nom) or [[ring.zero] * nt for _ in range(nt)]
+    Gn = combine(dyn, dyn.tree_G, nom) or [ring.zero] * nt
     Dn = [[[ring.reduce(ring.diff(Mn[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
     outs = [(f"M[{i * nt + j}]", _expr(ring, ring.reduce(Mn[i][j]), geo)) for i in range(nt) for j in range(nt)]
     fv = {j.name: float(j.damping) for j in dyn.device.movable_joints}
@@ -256,7 +245,7 @@ def device_functions(dyn, par) -> dict:
         e = _expr(ring, ring.reduce(Gn[i]), geo) + sp.Rational(repr(fv[kin.tree[i].name])) * qd[i]
         for j in range(nt):
             for l_ in range(nt):
-                g = ring.reduce((Dn[l_][i][j] + Dn[j][i][l_] - Dn[i][j][l_]) * half)
+                g = christoffel(ring, Dn, i, j, l_)
                 if g != 0:
                     e += _expr(ring, g, geo) * qd[l_] * qd[j]
         outs.append((f"b[{i}]", e))
@@ -268,10 +257,16 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
-def params_fields(dyn, par, controller: str, scalar: str = "double") -> list:
-    """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies)."""
+def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=None) -> list:
+    """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies).
+
+    ``task_box``: (x_min, x_max, centre) from :func:`_task_box` (computed here if not given).
+    """
     nx = dyn.n
-    xmin, xmax, center = _task_box(dyn)
+    if task_box is None:
+        f = dyn.joint.numeric()
+        task_box = _task_box(dyn, f, _start(dyn, f)[0])
+    xmin, xmax, center = task_box
     wall = {"admittance": (10000.0, 300.0), "impedance": (1000.0, 20.0), "coupler": (4000.0, 40.0)}[controller]
     normal = [1.0] + [0.0] * (nx - 1)
     margin = [0.25 * (b - a) for a, b in zip(xmin, xmax)]
@@ -350,14 +345,15 @@ def state_fields(dyn, par) -> list:
     return out
 
 
-def _task_box(dyn):
-    """(x_min, x_max, centre) of the declared workspace in task coordinates (FK of samples for joint boxes)."""
+def _task_box(dyn, f, q0):
+    """(x_min, x_max, centre) of the declared workspace in task coordinates (FK of samples for joint boxes).
+
+    ``f`` is the joint-space numeric model and ``q0`` the start configuration (:func:`_start`).
+    """
     from .properties import workspace_samples
 
     dev = dyn.device
     ws = dev.workspace
-    f = dyn.joint.numeric()
-    q0, _ = _start(dyn)
     if ws is not None and ws.space == "task":
         r = {x[0]: (x[1], x[2]) for x in ws.ranges}
         names = ["xyz"[a] for a in dev.task.axes]
@@ -369,9 +365,8 @@ def _task_box(dyn):
     return [float(v) for v in xs.min(axis=0)], [float(v) for v in xs.max(axis=0)], [float(v) for v in centre]
 
 
-def _start(dyn):
+def _start(dyn, f):
     """A start configuration at the workspace centre: (independent q, passive q)."""
-    f = dyn.joint.numeric()
     ws = dyn.device.workspace
     if ws is not None and ws.space == "task":
         q = f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
@@ -396,6 +391,9 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         raise ValueError(f"prefix must be a C identifier, found {prefix!r}")
     kin = dyn.kinematics
     gen = device_functions(dyn, par)
+    f = dyn.joint.numeric()
+    start_q, start_passive = _start(dyn, f)
+    task_box = _task_box(dyn, f, start_q)
     nt = len(kin.tree)
     ind = [kin.tree.index(q) for q in kin.independent]
     dep = [kin.tree.index(q) for q in kin.dependent]
@@ -460,14 +458,14 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "n_hand": len(hand_cols),
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
-        "params": with_defaults(params_fields(dyn, par, controller, scalar)),
+        "params": with_defaults(params_fields(dyn, par, controller, scalar, task_box)),
         "state": with_defaults(state_fields(dyn, par)),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in kin.independent],
         "fingerprint": fingerprint,
         "version": "0.1.0",
-        "start": [float(f"{float(v):.9g}") for v in _start(dyn)[0]],
-        "start_passive": [float(f"{float(v):.9g}") for v in _start(dyn)[1]],
+        "start": [float(f"{float(v):.9g}") for v in start_q],
+        "start_passive": [float(f"{float(v):.9g}") for v in start_passive],
     }
     return ctx
 

@@ -133,6 +133,17 @@ class _Reducer:
         num = self._N(f, k) * self.delta - power * f * self._Ndelta[k]
         return ring.reduce(num), power + 2
 
+    def D_matrix(self, X, power: int, k: int):
+        """Total derivative of every entry of ``X / delta**power`` along ``q_a[k]``: (matrix, new power)."""
+        out, new = [], power
+        for row in X:
+            r = []
+            for x in row:
+                v, new = self.D(x, power, k)
+                r.append(v)
+            out.append(r)
+        return out, new
+
     def congruence(self, A):
         """``S_num^T A S_num`` (tree matrix to independent coordinates)."""
         if not self.closed:
@@ -348,37 +359,21 @@ def _derive(device: Device, progress=None) -> Dynamics:
     for k in range(n):
         terms, power = {}, pM
         for sym, Mk in Mind.items():
-            out = []
-            for row in Mk:
-                r = []
-                for x in row:
-                    v, power = reducer.D(x, pM, k)
-                    r.append(v)
-                out.append(r)
-            terms[sym] = out
-        dM.append(Quantity(terms, power if Mind else pM))
+            terms[sym], power = reducer.D_matrix(Mk, pM, k)
+        dM.append(Quantity(terms, power))
     tick("reduced M and dM/dq")
 
     J = x = None
     dJ = []
     if kin.task is not None:
         x = Quantity({None: list(kin.task)}, 0)
-        Jrows, pJ = [], 0
-        for xi in kin.task:
-            row = []
-            for k in range(n):
-                v, pJ = reducer.D(xi, 0, k)
-                row.append(v)
-            Jrows.append(row)
+        # J[i][k] = D_k x_i: the derivatives of the task row vector, one column per coordinate
+        cols = [reducer.D_matrix([list(kin.task)], 0, k) for k in range(n)]
+        pJ = cols[0][1] if cols else 0
+        Jrows = [[cols[k][0][0][i] for k in range(n)] for i in range(len(kin.task))]
         J = Quantity({None: Jrows}, pJ)
         for k in range(n):
-            rows, pdJ = [], pJ
-            for row in Jrows:
-                r = []
-                for v in row:
-                    d, pdJ = reducer.D(v, pJ, k)
-                    r.append(d)
-                rows.append(r)
+            rows, pdJ = reducer.D_matrix(Jrows, pJ, k)
             dJ.append(Quantity({None: rows}, pdJ))
     tick("task Jacobian")
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import sympy as sp
-from sympy import QQ
+
+from .symbolic import christoffel
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,6 @@ def regressor_columns(par, same_velocity: bool = False):
     S = symbols_for(dyn)
     qd = S.qd
     qdr = S.qd if same_velocity else S.qd_r
-    half = QQ(1, 2)
     invd = INV_DELTA
     out_idx, out = [], []
     for b, i_col in enumerate(par.base):
@@ -86,7 +86,7 @@ def regressor_columns(par, same_velocity: bool = False):
                 terms = {}
                 for j in range(n):
                     for l_ in range(n):
-                        g = ring.reduce((D[l_][i][j] + D[j][i][l_] - D[i][j][l_]) * half)
+                        g = christoffel(ring, D, i, j, l_)
                         if g == 0:
                             continue
                         key = (l_, j) if not same_velocity else tuple(sorted((l_, j)))

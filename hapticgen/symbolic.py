@@ -195,3 +195,12 @@ def det_adj(ring: TrigRing, A: list):
     d = det(A)
     adj = [[((-1) ** (i + j)) * det(minor(A, j, i)) for j in range(n)] for i in range(n)]
     return d, adj
+
+
+def christoffel(ring: TrigRing, D: list, i: int, j: int, k: int):
+    """Reduced Christoffel symbol ``1/2 (D[k][i][j] + D[j][i][k] - D[i][j][k])``.
+
+    ``D[k] = dM/dq_k`` (nested lists of ring elements); the Coriolis matrix is
+    ``C_ij = sum_k christoffel(i, j, k) qd_k``.
+    """
+    return ring.reduce((D[k][i][j] + D[j][i][k] - D[i][j][k]) * QQ(1, 2))
