@@ -5,7 +5,8 @@ Usage: python benchmarks/bench_step.py [--json results.json] [--repeats 7] [vari
 For every variant (directory of generated/, e.g. pantograph_admittance) a C
 harness is compiled with the generated source in its own translation unit
 (gcc -O2, the generated code's warning flags) and calls ``<prefix>_step``
-N times on inputs the compiler cannot fold (a slowly varying trajectory);
+N times on inputs the compiler cannot fold (a 1 Hz, 0.1 rad sine on every joint, sampled at
+2048 Hz, with qd its exact derivative);
 the median over repeats of the mean ns per call is reported.
 
 Baseline in the same run, same compiler and flags: the device's joint-space
@@ -41,14 +42,16 @@ int main(void) {
     %(prefix)s_default_params(&p); %(prefix)s_init(&s, &p);
     hg_real q0[%(PREFIX)s_NQ] = { %(q0)s }, q[%(PREFIX)s_NQ], qd[%(PREFIX)s_NQ], fh[%(PREFIX)s_NX], tau[%(PREFIX)s_NQ];
     const int N = %(N)d;
+    /* a 1 Hz, 0.1 rad joint motion sampled at 2048 Hz, with qd = dq/dt (peak 0.63 rad/s) */
+    const double A = 0.1, w = 2.0 * 3.141592653589793, W = w / 2048.0;
     double best[%(R)d];
     volatile double sink = 0;
     int faults = 0;
     for (int r = 0; r < %(R)d; ++r) {
         double t0 = now();
         for (int k = 0; k < N; ++k) {
-            double ph = 1e-3 * (double)k;
-            for (int i = 0; i < %(PREFIX)s_NQ; ++i) { q[i] = q0[i] + (hg_real)(0.01 * sin(ph + i)); qd[i] = (hg_real)(0.1 * cos(ph + i)); }
+            double ph = W * (double)k;
+            for (int i = 0; i < %(PREFIX)s_NQ; ++i) { q[i] = q0[i] + (hg_real)(A * sin(ph + i)); qd[i] = (hg_real)(A * w * cos(ph + i)); }
             for (int a = 0; a < %(PREFIX)s_NX; ++a) fh[a] = (hg_real)(0.5 * sin(2.0 * ph + a));
             faults += %(prefix)s_step(&s, &p, q, qd, fh, tau) != 0;
             sink += tau[0];
@@ -60,8 +63,8 @@ int main(void) {
     /* the input-generation loop alone */
     double t0 = now();
     for (int k = 0; k < N; ++k) {
-        double ph = 1e-3 * (double)k;
-        for (int i = 0; i < %(PREFIX)s_NQ; ++i) { q[i] = q0[i] + (hg_real)(0.01 * sin(ph + i)); qd[i] = (hg_real)(0.1 * cos(ph + i)); }
+        double ph = W * (double)k;
+        for (int i = 0; i < %(PREFIX)s_NQ; ++i) { q[i] = q0[i] + (hg_real)(A * sin(ph + i)); qd[i] = (hg_real)(A * w * cos(ph + i)); }
         for (int a = 0; a < %(PREFIX)s_NX; ++a) fh[a] = (hg_real)(0.5 * sin(2.0 * ph + a));
         sink += q[0] + qd[0] + fh[0];
     }
@@ -111,7 +114,8 @@ def time_step(variant: str, repeats: int, n: int) -> dict:
     from hapticgen.codegen import _start
     from hapticgen.dynamics import derive
 
-    q0, _ = _start(derive(info["device"]))
+    dyn = derive(info["device"])
+    q0, _ = _start(dyn, dyn.joint.numeric())
     with tempfile.TemporaryDirectory() as tmp:
         src = os.path.join(tmp, "bench.c")
         with open(src, "w") as fh:

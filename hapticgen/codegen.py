@@ -8,7 +8,10 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
 * ``closure``, ``closure_dot`` (closed chains): loop residual ``Phi``, ``Phi_q``
   and ``(d/dt Phi_q) v``;
 * ``regressor``: the tree regressor ``Y_t(q, qd_t, qd_r_t, qdd_r_t)`` of the base
-  device columns, with the Christoffel sum reduced exactly in the ring;
+  device columns, in whichever of two exact forms has fewer operations after
+  CSE: the expanded polynomials (``M_k qdd_r + C_k qd_r + G_k``, Christoffel sum
+  reduced in the ring; tried up to :data:`EXPANDED_MAX_TREE` tree coordinates)
+  or the recursive Newton–Euler form of :mod:`hapticgen.newton_euler`;
 * ``plant``: ``M_t`` and ``b_t = C_t qd_t + F_t qd_t + G_t`` at the nominal
   parameters (for the plant simulator).
 
@@ -32,10 +35,15 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from .expressions import float_coefficients
+from .newton_euler import tree_regressor
 from .spaces import combine
 from .symbolic import christoffel
 
 CONTROLLERS = ("admittance", "impedance", "coupler")
+
+#: Largest tree for which the expanded-polynomial regressor is also printed and compared with the
+#: recursive form (beyond it the expanded form is always several times larger and slow to CSE).
+EXPANDED_MAX_TREE = 4
 MODELS = ("full", "lumped", "device")
 SCALARS = ("double", "float")
 
@@ -86,7 +94,7 @@ class HgPrinter(C99CodePrinter):
         return "HG_R(0.0)"
 
 
-def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
+def c_block(outputs: list, symbol_map: dict, prefix: str = "t", optimizations="basic") -> tuple:
     """CSE over all outputs of one function, printed as C statements.
 
     Parameters
@@ -95,6 +103,10 @@ def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
         C lvalue and expression.
     symbol_map : dict
         Input symbol -> C expression.
+    prefix : str
+        Name prefix of the temporaries.
+    optimizations : str or None
+        Passed to ``sympy.cse`` (``None`` is much faster on deep unexpanded trees).
 
     Returns
     -------
@@ -104,7 +116,7 @@ def c_block(outputs: list, symbol_map: dict, prefix: str = "t") -> tuple:
     """
     exprs = [float_coefficients(e) for _, e in outputs]
     syms = sp.numbered_symbols(prefix)
-    repl, reduced = sp.cse(exprs, symbols=syms, optimizations="basic", order="canonical")
+    repl, reduced = sp.cse(exprs, symbols=syms, optimizations=optimizations, order="canonical")
     smap = dict(symbol_map)
     for s, _ in repl:
         smap[s] = s.name
@@ -202,8 +214,44 @@ def device_functions(dyn, par) -> dict:
         outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
         funcs["closure_dot"], ops["closure_dot"] = c_block(outs, smap, "cd")
 
-    # tree regressor of the base device columns
+    # tree regressor of the base device columns: two exact forms, the one with fewer operations is printed
     dev_cols = [i for i in par.base if par.columns[i].kind in ("rigid", "viscous")]
+    if dev_cols:
+        candidates = [("newton-euler", c_block(_regressor_recursive(dyn, par, dev_cols, qd, qdr, qddr, geo), smap, "y",
+                                               optimizations=None))]
+        if nt <= EXPANDED_MAX_TREE:
+            candidates.append(("expanded", c_block(_regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo),
+                                                   smap, "y")))
+        form, (funcs["regressor"], ops["regressor"]) = min(candidates, key=lambda c: (c[1][1], c[0]))
+    else:
+        form, funcs["regressor"], ops["regressor"] = "none", [], 0
+
+    # plant: M_t and b_t at the nominal parameters
+    nom = dyn.theta_nominal
+
+    Mn = combine(dyn, dyn.tree_M, nom) or [[ring.zero] * nt for _ in range(nt)]
+    Gn = combine(dyn, dyn.tree_G, nom) or [ring.zero] * nt
+    Dn = [[[ring.reduce(ring.diff(Mn[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
+    outs = [(f"M[{i * nt + j}]", _expr(ring, ring.reduce(Mn[i][j]), geo)) for i in range(nt) for j in range(nt)]
+    fv = {j.name: float(j.damping) for j in dyn.device.movable_joints}
+    for i in range(nt):
+        e = _expr(ring, ring.reduce(Gn[i]), geo) + sp.Rational(repr(fv[kin.tree[i].name])) * qd[i]
+        for j in range(nt):
+            for l_ in range(nt):
+                g = christoffel(ring, Dn, i, j, l_)
+                if g != 0:
+                    e += _expr(ring, g, geo) * qd[l_] * qd[j]
+        outs.append((f"b[{i}]", e))
+    funcs["plant"], ops["plant"] = c_block(outs, smap, "p")
+    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form}
+
+
+def _regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
+    """Outputs ``Y[i * npd + b]`` of the tree regressor from the expanded polynomials
+    (``M_k qdd_r + C_k qd_r + G_k`` with the Christoffel sum reduced exactly in the ring)."""
+    ring = dyn.ring
+    kin = dyn.kinematics
+    nt = len(kin.tree)
     outs = []
     dM = {}
     for b, i_col in enumerate(dev_cols):
@@ -231,26 +279,24 @@ def device_functions(dyn, par) -> dict:
                 if Gt is not None and Gt[i] != 0:
                     e += _expr(ring, Gt[i], geo)
             outs.append((f"Y[{i * len(dev_cols) + b}]", e))
-    funcs["regressor"], ops["regressor"] = c_block(outs, smap, "y") if outs else ([], 0)
+    return outs
 
-    # plant: M_t and b_t at the nominal parameters
-    nom = dyn.theta_nominal
 
-    Mn = combine(dyn, dyn.tree_M, nom) or [[ring.zero] * nt for _ in range(nt)]
-    Gn = combine(dyn, dyn.tree_G, nom) or [ring.zero] * nt
-    Dn = [[[ring.reduce(ring.diff(Mn[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
-    outs = [(f"M[{i * nt + j}]", _expr(ring, ring.reduce(Mn[i][j]), geo)) for i in range(nt) for j in range(nt)]
-    fv = {j.name: float(j.damping) for j in dyn.device.movable_joints}
-    for i in range(nt):
-        e = _expr(ring, ring.reduce(Gn[i]), geo) + sp.Rational(repr(fv[kin.tree[i].name])) * qd[i]
-        for j in range(nt):
-            for l_ in range(nt):
-                g = christoffel(ring, Dn, i, j, l_)
-                if g != 0:
-                    e += _expr(ring, g, geo) * qd[l_] * qd[j]
-        outs.append((f"b[{i}]", e))
-    funcs["plant"], ops["plant"] = c_block(outs, smap, "p")
-    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols}
+def _regressor_recursive(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
+    """The same outputs from the recursive Newton–Euler form (:mod:`hapticgen.newton_euler`)."""
+    nt = len(dyn.kinematics.tree)
+    rigid = [i for i in dev_cols if par.columns[i].kind == "rigid"]
+    Y = tree_regressor(dyn, [par.columns[i].symbol for i in rigid], qd, qdr, qddr, geo)
+    outs = []
+    for b, i_col in enumerate(dev_cols):
+        c = par.columns[i_col]
+        for i in range(nt):
+            if c.kind == "viscous":
+                e = qdr[i] if c.axis == i else sp.Integer(0)
+            else:
+                e = Y[i][rigid.index(i_col)]
+            outs.append((f"Y[{i * len(dev_cols) + b}]", e))
+    return outs
 
 
 def _fmt(x: float) -> str:
@@ -307,8 +353,9 @@ def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=No
         F("b1", "real", 0, "N s/m", "double mass: damper M1-M2", 3.0),
         F("b2", "real", 0, "N s/m", "double mass: damper M2-ground", 3.0),
         F("det_min", "real", 0, "-", "|det J| (and |det Phi_p|) below which the step faults", 1e-6),
-        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method",
-          1e-14 if scalar == "double" else 2e-7),
+        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method (float: 5e-8, "
+          "above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy)",
+          1e-14 if scalar == "double" else 5e-8),
         F("newton_iter", "int", 0, "-", "maximum Newton iterations per sample", 8),
     ]
 
@@ -341,6 +388,7 @@ def state_fields(dyn, par) -> list:
         F("faults", "int", 0, "-", "number of faulted steps", None),
     ]
     if nd:
+        out.insert(0, F("qpd", "real", nd, "rad/s", "passive joint velocities (predictor of the warm start)", None))
         out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
     return out
 
@@ -453,6 +501,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "funcs": gen["funcs"],
         "ops": gen["ops"],
         "ops_total": sum(gen["ops"].values()),
+        "regressor_form": gen["regressor_form"],
         "dev_index": dev_index or [0],
         "hand_cols": hand_cols,
         "n_hand": len(hand_cols),

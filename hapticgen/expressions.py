@@ -127,8 +127,11 @@ def float_coefficients(expr):
     return expr.xreplace(rep) if rep else expr
 
 
-def cse_operation_count(exprs: list) -> tuple:
+def cse_operation_count(exprs: list, optimizations="basic") -> tuple:
     """Operations after sympy's CSE (``count_ops`` of temporaries and outputs).
+
+    ``exprs`` is a list of lists (columns) of expressions; ``optimizations`` is passed to
+    ``sympy.cse`` (``None`` for the deep unexpanded trees of the recursive form).
 
     Returns
     -------
@@ -137,6 +140,6 @@ def cse_operation_count(exprs: list) -> tuple:
     """
     # as printed: constants are doubles (sympy would count an exact p/q as a division)
     flat = [float_coefficients(e) for col in exprs for e in col]
-    repl, reduced = sp.cse(flat, optimizations="basic", order="none")
+    repl, reduced = sp.cse(flat, optimizations=optimizations, order="none")
     ops = sum(sp.count_ops(v) for _, v in repl) + sum(sp.count_ops(e) for e in reduced)
     return int(ops), len(repl)

@@ -2,6 +2,7 @@
  * Device pantograph, controller coupler, model full, scalar double.
  * C99, needs only <math.h>; see pantograph.h for the API and the safety contract.
  * Generated device functions: 295 operations after CSE (task 23, task_dot 40, closure 54, closure_dot 84, regressor 60, plant 34).
+ * Regressor printed in the expanded form (the smaller of the exact forms tried).
  */
 #include <math.h>
 #include "pantograph.h"
@@ -23,6 +24,7 @@
 #define NH 7
 #define NH1 (NH > 0 ? NH : 1)
 #define CLOSED 1
+#define HAS_TASK 1   /* 0: task coordinates are the joints, J = I */
 
 static const int ind_index[NQ] = { 0, 2 };
 #if CLOSED
@@ -257,9 +259,21 @@ static hg_real solve(int n, hg_real *A, hg_real *B, int m)
     return det;
 }
 
+#if HAS_TASK || CLOSED
 /* LU factorization with partial pivoting (in place); returns the product of |pivots| (0 if singular). */
 static hg_real lu_factor(int n, hg_real *A, int *piv)
 {
+    if (n == 2) {   /* the same steps as below, unrolled (n is a compile-time constant at every call) */
+        const int p = HG_FABS(A[2]) > HG_FABS(A[0]);
+        piv[0] = p;
+        piv[1] = 1;
+        if (p) { hg_real t = A[0]; A[0] = A[2]; A[2] = t; t = A[1]; A[1] = A[3]; A[3] = t; }
+        if (!(HG_FABS(A[0]) > HG_R(0.0))) return HG_R(0.0);
+        A[2] /= A[0];
+        A[3] -= A[2] * A[1];
+        if (!(HG_FABS(A[3]) > HG_R(0.0))) return HG_R(0.0);
+        return HG_FABS(A[0]) * HG_FABS(A[3]);
+    }
     hg_real det = HG_R(1.0);
     for (int k = 0; k < n; ++k) {
         int p = k;
@@ -281,6 +295,14 @@ static hg_real lu_factor(int n, hg_real *A, int *piv)
 /* solve A x = b with the factors of lu_factor (P A = L U, whole rows swapped) */
 static void lu_solve(int n, const hg_real *LU, const int *piv, hg_real *b)
 {
+    if (n == 2) {
+        if (piv[0]) { const hg_real t = b[0]; b[0] = b[1]; b[1] = t; }
+        b[1] -= LU[2] * b[0];
+        b[1] /= LU[3];
+        b[0] -= LU[1] * b[1];
+        b[0] /= LU[0];
+        return;
+    }
     for (int k = 0; k < n; ++k)
         if (piv[k] != k) { hg_real t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
     for (int k = 0; k < n; ++k)
@@ -291,9 +313,20 @@ static void lu_solve(int n, const hg_real *LU, const int *piv, hg_real *b)
     }
 }
 
+#endif
+
+#if HAS_TASK
 /* solve A^T x = b with the factors of lu_factor (P A = L U) */
 static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
 {
+    if (n == 2) {
+        b[0] /= LU[0];
+        b[1] -= LU[1] * b[0];
+        b[1] /= LU[3];
+        b[0] -= LU[2] * b[1];
+        if (piv[0]) { const hg_real t = b[0]; b[0] = b[1]; b[1] = t; }
+        return;
+    }
     for (int k = 0; k < n; ++k) {
         for (int i = 0; i < k; ++i) b[k] -= LU[i * n + k] * b[i];
         b[k] /= LU[k * n + k];
@@ -304,6 +337,8 @@ static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
     for (int k = n - 1; k >= 0; --k)
         if (piv[k] != k) { hg_real t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
 }
+
+#endif
 
 #if CLOSED
 /* (s, c) <- (sin(q + d), cos(q + d)) without recomputing sin/cos when |d| is small */
@@ -401,26 +436,58 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
     trig(k);
 #endif
     dev_task(k->qt, k->s, k->c, k->x, k->Jt);
+#if CLOSED
     for (int a = 0; a < NX; ++a)
         for (int j = 0; j < NQ; ++j) {
             hg_real acc = HG_R(0.0);
             for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * k->S[t * NQ + j];
             k->J[a * NQ + j] = acc;
         }
+#else
+    for (int i = 0; i < NX * NQ; ++i) k->J[i] = k->Jt[i];   /* S = I */
+#endif
+#if HAS_TASK
     for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
     k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
+#else
+    k->detJ = HG_R(1.0);   /* J = I: no factorization, the solves below are identities */
+#endif
     if (k->detJ <= det_min) return 3;
     return 0;
+}
+
+/* b <- J^-1 b and b <- J^-T b with the factors of kin_eval */
+static void j_solve(const kin_t *k, hg_real *b)
+{
+#if HAS_TASK
+    lu_solve(NX, k->Jlu, k->Jpiv, b);
+#else
+    (void)k; (void)b;
+#endif
+}
+
+static void j_solve_T(const kin_t *k, hg_real *b)
+{
+#if HAS_TASK
+    lu_solve_T(NX, k->Jlu, k->Jpiv, b);
+#else
+    (void)k; (void)b;
+#endif
 }
 
 /* tree velocity t = S v */
 static void tree_vel(const kin_t *k, const hg_real *v, hg_real *t)
 {
+#if CLOSED
     for (int i = 0; i < NT; ++i) {
         hg_real acc = HG_R(0.0);
         for (int j = 0; j < NQ; ++j) acc += k->S[i * NQ + j] * v[j];
         t[i] = acc;
     }
+#else
+    (void)k;
+    for (int i = 0; i < NT; ++i) t[i] = v[i];   /* S = I */
+#endif
 }
 
 /* Sdot v (tree), given tree velocities qd_t and v_t = S v: dependent rows -Phi_p^-1 (dPhi_q/dt) v_t */
@@ -445,7 +512,7 @@ static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr
 {
     hg_real b[NX], sd[NT], jd[NX], qddr[NQ];
     for (int i = 0; i < NX; ++i) b[i] = xdr[i];
-    lu_solve(NX, k->Jlu, k->Jpiv, b);
+    j_solve(k, b);
     for (int i = 0; i < NQ; ++i) qdr[i] = b[i];
     tree_vel(k, qd, qd_t);
     tree_vel(k, qdr, qdr_t);
@@ -456,7 +523,7 @@ static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr
         for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * sd[t];
         b[a] = xddr[a] - acc;
     }
-    lu_solve(NX, k->Jlu, k->Jpiv, b);
+    j_solve(k, b);
     for (int i = 0; i < NQ; ++i) qddr[i] = b[i];
     tree_vel(k, qddr, qddr_t);
     for (int i = 0; i < NT; ++i) qddr_t[i] += sd[i];
@@ -467,6 +534,7 @@ static int joint_reference(const kin_t *k, const hg_real *qd, const hg_real *xdr
 static void device_regressor(const kin_t *k, const hg_real *qd_t, const hg_real *qdr_t, const hg_real *qddr_t,
                              hg_real *Yq)
 {
+#if CLOSED
     hg_real Yt[NT * NPD1];
     for (int i = 0; i < NT * NPD1; ++i) Yt[i] = HG_R(0.0);
     for (int i = 0; i < NQ * NPD1; ++i) Yq[i] = HG_R(0.0);
@@ -477,6 +545,10 @@ static void device_regressor(const kin_t *k, const hg_real *qd_t, const hg_real 
             for (int t = 0; t < NT; ++t) acc += k->S[t * NQ + i] * Yt[t * NPD1 + b];
             Yq[i * NPD1 + b] = acc;
         }
+#else
+    for (int i = 0; i < NQ * NPD1; ++i) Yq[i] = HG_R(0.0);
+    dev_regressor(k->qt, k->s, k->c, qd_t, qdr_t, qddr_t, Yq);   /* S = I: Y_q = Y_t */
+#endif
 }
 
 static void hand_columns(const kin_t *k, const hg_real *xdr, const hg_real *xddr, hg_real *Yh)
@@ -524,11 +596,11 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     }
     /* feedforward in task space for logging: J^-T fq + fx */
     for (int i = 0; i < NQ; ++i) w[i] = fq[i];
-    lu_solve_T(NX, k->Jlu, k->Jpiv, w);
+    j_solve_T(k, w);
     for (int a = 0; a < NX; ++a) s->f_ff[a] = w[a] + fx[a];
     /* adaptation: theta_dot = -Gamma Y_x^T s with Y_x = [J^-T Y_q, Y_h]; J^-T Y_q via J w = s */
     for (int a = 0; a < NX; ++a) w[a] = sv[a];
-    lu_solve(NX, k->Jlu, k->Jpiv, w);
+    j_solve(k, w);
     for (int b = 0; b < NPD; ++b) {
         hg_real g = HG_R(0.0);
         for (int i = 0; i < NQ; ++i) g += Yq[i * NPD1 + b] * w[i];
@@ -573,11 +645,26 @@ static int begin_step(const pantograph_params *p, pantograph_state *w, const hg_
     if (!all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX)) return 1;
 #if CLOSED
     hg_real *qp = w->qp;
+    /* first-order predictor of the passive angles (one Newton iteration fewer); skipped for steps
+     * above 0.02 rad, so that a velocity spike cannot throw Newton's method onto another branch */
+    if (w->initialized)
+        for (int i = 0; i < ND; ++i) {
+            const hg_real d = p->T * w->qpd[i];
+            if (HG_FABS(d) < HG_R(0.02)) qp[i] += d;
+        }
 #else
     hg_real *qp = (hg_real *)0;
-    (void)w;
 #endif
     if (kin_eval(q, qp, p->newton_tol, p->newton_iter, p->det_min, k)) return 3;
+#if CLOSED
+    for (int i = 0; i < ND; ++i) {
+        hg_real acc = HG_R(0.0);
+        for (int j = 0; j < NQ; ++j) acc += k->S[dep_index[i] * NQ + j] * qd[j];
+        w->qpd[i] = acc;
+    }
+#else
+    (void)w;
+#endif
     for (int a = 0; a < NX; ++a) {
         if (!(k->x[a] >= p->x_min[a] && k->x[a] <= p->x_max[a])) return 2;
         hg_real acc = HG_R(0.0);
@@ -814,7 +901,7 @@ int pantograph_regressor(const hg_real q[NQ], const hg_real qd[NQ], const hg_rea
     /* J^-T Y_q, column by column */
     for (int b = 0; b < NPD; ++b) {
         for (int i = 0; i < NQ; ++i) col[i] = Yq[i * NPD1 + b];
-        lu_solve_T(NX, k.Jlu, k.Jpiv, col);
+        j_solve_T(&k, col);
         for (int a = 0; a < NX; ++a) Y[a * NP + dev_index[b]] = col[a];
     }
     for (int a = 0; a < NX; ++a)

@@ -69,12 +69,13 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method (float: 5e-8, above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy); default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } pantograph_params;
 
 typedef struct {
     hg_real qp[2];  /* [rad] passive joint angles (warm start of Newton's method) */
+    hg_real qpd[2];  /* [rad/s] passive joint velocities (predictor of the warm start) */
     hg_real theta_hat[6];  /* [-] adapted parameters */
     hg_real xe[2];  /* [m] VE tool position */
     hg_real xde[2];  /* [m/s] VE tool velocity */

@@ -69,7 +69,7 @@ typedef struct {
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
     hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method; default 1e-14 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method (float: 5e-8, above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy); default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
 } puma560_params;
 
