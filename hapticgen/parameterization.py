@@ -476,9 +476,8 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
             # exact coefficient matching in the ring: for closed chains an identity of the
             # numerators in the free ring is sufficient (it then holds on the constraint manifold);
             # relations that hold only on the manifold fall back to least squares
-            device_only = all(cols[k].kind in ("rigid", "viscous") for k in support + [j])
-            if device_only:
-                sol = _exact_beta(dyn, cols, j, support, nominal_values)
+            # (hand columns: serial chains with a task map, see _column_tables)
+            sol = _exact_beta(dyn, cols, j, support, nominal_values)
             if sol is not None:
                 exact_cols.append(j)
                 beta.update({(i, j): v for i, v in sol.items()})
@@ -536,12 +535,41 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
     return _replace(par, verification)
 
 
-def _motion_coefficients(ring, quantities, symbol, n_motion):
+HAND_KINDS = ("hand_mass", "hand_damping", "hand_stiffness", "exogenous")
+
+
+def _column_tables(dyn, col):
+    r"""Joint-form ``(M, G, F)`` of one column as ring matrices / vectors (``None`` where absent).
+
+    Device columns come from the dynamics stage.  A hand column of axis ``a`` enters the joint
+    equations through ``J^T`` with ``xd_r = J qd_r`` and ``xdd_r = J qdd_r + Jdot qd_r``:
+    ``hand_mass`` is a point-mass term ``M = J^T e_a e_a^T J`` (whose Christoffel matrix is
+    ``J^T e_a e_a^T Jdot``, so M determines the column), ``hand_damping`` ``F = J^T e_a e_a^T J``,
+    ``hand_stiffness`` ``G = J^T e_a x_a`` and ``exogenous`` ``G = -J^T e_a``.  Polynomial only for
+    serial chains with a task map; otherwise (and for Coulomb columns) ``None`` is returned.
+    """
+    if col.kind in ("rigid", "viscous"):
+        return [q.terms.get(col.symbol) for q in (dyn.M, dyn.G, dyn.F)]
+    if col.kind not in HAND_KINDS or dyn.J is None or dyn.kinematics.dependent:
+        return None
+    ring, n, a = dyn.ring, dyn.n, col.axis
+    Ja = dyn.J.terms[None][a]
+    outer = [[ring.reduce(Ja[i] * Ja[j]) for j in range(n)] for i in range(n)]
+    if col.kind == "hand_mass":
+        return [outer, None, None]
+    if col.kind == "hand_damping":
+        return [None, None, outer]
+    if col.kind == "hand_stiffness":
+        xa = dyn.x.terms[None][a]
+        return [None, [ring.reduce(Ja[i] * xa) for i in range(n)], None]
+    return [None, [-Ja[i] for i in range(n)], None]
+
+
+def _motion_coefficients(ring, tables, n_motion):
     """Coefficient table of one column: {(quantity, entry, motion monomial): geometric coefficient (sympy)}."""
     out = {}
     geo_syms = ring.symbols[n_motion:]
-    for qi, quantity in enumerate(quantities):
-        X = quantity.terms.get(symbol)
+    for qi, X in enumerate(tables):
         if X is None:
             continue
         for e, p in enumerate(_iter(X)):
@@ -562,9 +590,11 @@ def _exact_beta(dyn, cols, j, support, nominal_values):
     """
     ring = dyn.ring
     n_motion = 2 * len(ring.revolute) + len(ring.prismatic)
-    quantities = [dyn.M, dyn.G, dyn.F]
-    tj = _motion_coefficients(ring, quantities, cols[j].symbol, n_motion)
-    ti = [_motion_coefficients(ring, quantities, cols[i].symbol, n_motion) for i in support]
+    tables = [_column_tables(dyn, cols[k]) for k in [j] + list(support)]
+    if any(t is None for t in tables):
+        return None
+    tj = _motion_coefficients(ring, tables[0], n_motion)
+    ti = [_motion_coefficients(ring, t, n_motion) for t in tables[1:]]
     keys = sorted(set(tj).union(*[set(t) for t in ti]))
     A = sp.Matrix([[t.get(k, 0) for t in ti] for k in keys])
     b = sp.Matrix([tj.get(k, 0) for k in keys])
@@ -599,9 +629,9 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     cols = par.columns
     dependent = [j for j in range(len(cols)) if j not in par.base and cols[j].symbol not in par.info["zero_columns"]]
     exact_ok = None
-    if all(cols[j].kind in ("rigid", "viscous") for j in dependent) and all(
-        cols[i].kind in ("rigid", "viscous") for (i, j) in par.beta
-    ) and not par.info.get("numeric_columns"):
+    involved = set(dependent) | {i for (i, j) in par.beta}
+    tables = {k: _column_tables(dyn, cols[k]) for k in involved}
+    if all(t is not None for t in tables.values()) and not par.info.get("numeric_columns"):
         ring = dyn.ring
         exact_ok = True
         for j in dependent:
@@ -611,11 +641,16 @@ def _verify_grouping(par: Parameterization, rng) -> str:
                 den = sp.lcm(den, sp.fraction(sp.together(b))[1])
             dq = ring.from_sympy(den)
             gq = {i: ring.from_sympy(sp.cancel(b * den)) for i, b in group.items()}
-            for quantity in [dyn.M, dyn.G, dyn.F] + list(dyn.dM):
-                Xj = quantity.terms.get(cols[j].symbol)
+            # M, G, F of every column (M determines the Christoffel part, hence dM/dq is implied; it is
+            # compared as well for device columns, whose dM comes separately from the dynamics stage)
+            checks = [(lambda k, e=e: tables[k][e]) for e in range(3)]
+            if all(cols[k].kind in ("rigid", "viscous") for k in involved):
+                checks += [(lambda k, q=q: q.terms.get(cols[k].symbol)) for q in dyn.dM]
+            for get in checks:
+                Xj = get(j)
                 acc = None if Xj is None else _scale(Xj, -dq)
                 for i, bq in gq.items():
-                    Xi = quantity.terms.get(cols[i].symbol)
+                    Xi = get(i)
                     if Xi is not None:
                         term = _scale(Xi, bq)
                         acc = term if acc is None else _addn(acc, term)
@@ -641,8 +676,11 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     text = (f"base grouping checked numerically at {where} and fresh states: relative residual {resid:.1e}; "
             f"beta: {par.info['beta_method']}")
     if exact_ok is True:
-        text = ("Property III exact: Y columns are the parameter coefficients of M, C, F, G; every dependent "
-                "column's M, dM/dq, G, F equal sum beta_ij of the base columns' (reduced to 0 in the ring); " + text)
+        hand = any(cols[k].kind in HAND_KINDS for k in involved)
+        text = ("Property III exact: Y columns are the parameter coefficients of M, C, F, G"
+                + (" (hand columns in joint form through J^T)" if hand else "")
+                + "; every dependent column's M, dM/dq, G, F equal sum beta_ij of the base columns' "
+                "(reduced to 0 in the ring); " + text)
     elif exact_ok is False:
         text = "EXACT CHECK FAILED: " + text
     elif dyn.kinematics.dependent:

@@ -149,3 +149,27 @@ def test_closed_chain_regroups_exactly_with_symbolic_lengths(derived):
     assert sp.simplify(e["MX_dist_leftR"] - (n["MX_dist_left"] + n["MX_dist_right"])) == 0
     # and the grouping holds at a geometry other than the nominal one
     assert par.info["numeric_residual"] < 1e-12
+
+
+@pytest.mark.parametrize("name", ["planar2r", "phantom3", "hapkit"])
+def test_hand_column_relations_are_exact_in_task_space(derived, name):
+    """Hand columns that depend on device columns (a tip point mass is a hand mass; f_h* along gravity
+    is a tip weight) are regrouped with exact rational beta and proved in joint form through J^T."""
+    par = hapticgen.parameterize(derived(name))
+    assert par.space == "task" and not par.info["numeric_columns"]
+    assert any(par.columns[j].kind in ("hand_mass", "exogenous") for (_, j) in par.beta)
+    assert par.verification.startswith("Property III exact")
+
+
+def test_exact_grouping_check_rejects_a_wrong_beta(derived, rng):
+    """The exact check can fail: a beta off by 1e-6 relative is caught by the ring reduction."""
+    from hapticgen.parameterization import _verify_grouping
+
+    par = hapticgen.parameterize(derived("phantom3"))
+    (i, j), b = next(((k, v) for k, v in par.beta.items() if par.columns[k[1]].kind == "exogenous"))
+    wrong = dict(par.beta)
+    wrong[(i, j)] = b * sp.Rational(1000001, 1000000)
+    fields = {f: getattr(par, f) for f in par.__dataclass_fields__}
+    fields["beta"] = wrong
+    bad = type(par)(**fields)
+    assert _verify_grouping(bad, rng).startswith("EXACT CHECK FAILED")
