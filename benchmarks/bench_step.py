@@ -1,21 +1,20 @@
-"""ns per generated controller step, timed in a C loop, with a CasADi baseline of the regressor.
+"""ns per generated controller step, timed in a C loop, against CasADi-generated C of the same law.
 
-Usage: python benchmarks/bench_step.py [--json results.json] [--repeats 7] [variants...]
+Usage: python benchmarks/bench_step.py [--json results.json] [--repeats 7] [--n 200000] [variants...]
 
-For every variant (directory of generated/, e.g. pantograph_admittance) a C
-harness is compiled with the generated source in its own translation unit
-(gcc -O2, the generated code's warning flags) and calls ``<prefix>_step``
-N times on inputs the compiler cannot fold (a 1 Hz, 0.1 rad sine on every joint, sampled at
-2048 Hz, with qd its exact derivative);
-the median over repeats of the mean ns per call is reported.
+For every variant (directory of generated/, e.g. pantograph_admittance) a C harness is compiled
+with the generated source in its own translation unit (cc -O2, or $HG_BENCH_CFLAGS) and calls
+``<prefix>_step`` N times on inputs the compiler cannot fold (a 1 Hz, 0.1 rad sine on every
+joint, sampled at 2048 Hz, with qd its exact derivative); the median over repeats of the mean ns
+per call, minus the input generation alone, is reported.
 
-Baseline in the same run, same compiler and flags: the device's joint-space
-base regressor product ``Y_q(q, qd, qd_r, qdd_r) theta`` (the feedforward, the
-device-specific core of the step) as (a) hapticgen's generated C (tree
-regressor + projection, timed through ``<prefix>_regressor``, which also
-includes kinematics and the J^-1 solves) and (b) CasADi-generated C of the
-same sympy expressions (reduced Christoffel regressor, sympy -> CasADi SX ->
-CodeGenerator).  Ratios are reported against (b).
+Baseline in the same run, same compiler and flags, same inputs (admittance variants in double):
+the controller-only law (``<prefix>_control``: kinematics, reference, regressor, torque, projected
+update; no VE) against CasADi-generated C of the same law built from the same sympy expressions
+(benchmarks/casadi_law.py: sympy -> CasADi SX -> CodeGenerator).  The two are also run side by side
+from the same state for 2048 steps and the largest relative torque difference is reported, so that
+the baseline is known to compute the same thing.  CasADi's version has no finite/workspace checks,
+no fault handling and a fixed number of Newton updates (closed chains); hapticgen's has all of them.
 """
 
 from __future__ import annotations
@@ -74,35 +73,145 @@ int main(void) {
 }
 """
 
-CASADI_HARNESS = r"""
+LAW_HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <time.h>
 #include <math.h>
-#include "%(name)s.h"
+#include "%(prefix)s.h"
+#include "cas_law.h"
+#define NQ %(PREFIX)s_NQ
+#define NX %(PREFIX)s_NX
+#define NP %(PREFIX)s_NP
+#define ND %(nd)d
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
+static const double A = 0.1, w = 2.0 * 3.141592653589793, W = 2.0 * 3.141592653589793 / 2048.0;
+static const double q0[NQ] = { %(q0)s }, x0[NX] = { %(x0)s };
+static void inputs(int k, double *q, double *qd, double *fh, double *ve)
+{
+    const double ph = W * (double)k;
+    for (int i = 0; i < NQ; ++i) { q[i] = q0[i] + A * sin(ph + i); qd[i] = A * w * cos(ph + i); }
+    for (int a = 0; a < NX; ++a) {
+        fh[a] = 0.5 * sin(2.0 * ph + a);
+        ve[a] = x0[a] + 1e-3 * sin(ph + a); ve[NX + a] = 1e-3 * w * cos(ph + a); ve[2 * NX + a] = -1e-3 * w * w * sin(ph + a);
+    }
+}
+static double median(double *v, int n)
+{
+    for (int i = 0; i < n; ++i) for (int j = i + 1; j < n; ++j) if (v[j] < v[i]) { double t = v[i]; v[i] = v[j]; v[j] = t; }
+    return v[n / 2];
+}
 int main(void) {
-    double in[%(nin)d], out[%(nout)d];
-    const double *arg[1] = { in };
-    double *res[1] = { out };
-    casadi_int iw[64]; double w[%(nw)d];
+    %(prefix)s_params p; %(prefix)s_state s;
+    %(prefix)s_default_params(&p);
+    double q[NQ], qd[NQ], fh[NX], ve[3 * NX], tau[NQ], tau_c[NQ], th[NP], th_c[NP], qp[ND > 0 ? ND : 1], qp_c[ND > 0 ? ND : 1];
+    const double *arg[12] = { q, qd, ve, th, qp, &p.T, p.Kd, p.Lambda, p.Gamma, p.theta_min, p.theta_max, p.tau_max };
+    double *res[3] = { tau_c, th_c, qp_c };
+    casadi_int iw[64]; static double wk[%(nw)d];
     const int N = %(N)d;
-    double best[%(R)d]; volatile double sink = 0;
+    double t_h[%(R)d], t_c[%(R)d], t_o[%(R)d];
+    volatile double sink = 0;
+    int faults = 0;
+    /* agreement: both from the same state along the same inputs */
+    double worst = 0.0;
+    %(prefix)s_init(&s, &p);
+    for (int i = 0; i < NP; ++i) th[i] = s.theta_hat[i];
+    for (int i = 0; i < ND; ++i) qp[i] = %(qp_init)s;
+    for (int k = 0; k < 2048; ++k) {
+        inputs(k, q, qd, fh, ve);
+        faults += %(prefix)s_control(&s, &p, q, qd, fh, ve, tau) != 0;
+        cas_law(arg, res, iw, wk, 0);
+        double scale = 1.0, d = 0.0;
+        for (int i = 0; i < NQ; ++i) { scale = fabs(tau[i]) > scale ? fabs(tau[i]) : scale; d = fabs(tau[i] - tau_c[i]) > d ? fabs(tau[i] - tau_c[i]) : d; }
+        worst = d / scale > worst ? d / scale : worst;
+        for (int i = 0; i < NP; ++i) th[i] = th_c[i];
+        for (int i = 0; i < ND; ++i) qp[i] = qp_c[i];
+    }
     for (int r = 0; r < %(R)d; ++r) {
         double t0 = now();
         for (int k = 0; k < N; ++k) {
-            double ph = 1e-3 * (double)k;
-            for (int i = 0; i < %(nin)d; ++i) in[i] = 0.3 + 0.01 * sin(ph + i);
-            %(name)s(arg, res, iw, w, 0);
-            sink += out[0];
+            inputs(k, q, qd, fh, ve);
+            faults += %(prefix)s_control(&s, &p, q, qd, fh, ve, tau) != 0;
+            sink += tau[0];
         }
-        best[r] = (now() - t0) / N;
+        t_h[r] = (now() - t0) / N;
+        t0 = now();
+        for (int k = 0; k < N; ++k) {
+            inputs(k, q, qd, fh, ve);
+            cas_law(arg, res, iw, wk, 0);
+            for (int i = 0; i < NP; ++i) th[i] = th_c[i];
+            for (int i = 0; i < ND; ++i) qp[i] = qp_c[i];
+            sink += tau_c[0];
+        }
+        t_c[r] = (now() - t0) / N;
+        t0 = now();
+        for (int k = 0; k < N; ++k) { inputs(k, q, qd, fh, ve); sink += q[0] + ve[0]; }
+        t_o[r] = (now() - t0) / N;
     }
-    for (int i = 0; i < %(R)d; ++i) for (int j = i + 1; j < %(R)d; ++j) if (best[j] < best[i]) { double t = best[i]; best[i] = best[j]; best[j] = t; }
-    printf("%%.1f\n", best[%(R)d / 2]);
+    const double o = median(t_o, %(R)d);
+    printf("%%.1f %%.1f %%.1f %%d %%.3g\n", median(t_h, %(R)d) - o, median(t_c, %(R)d) - o, o, faults, worst);
     return 0;
 }
 """
+
+
+def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
+    """hapticgen's ``<prefix>_control`` against CasADi-generated C of the same law, same inputs, same flags.
+
+    Admittance variants only (the law of benchmarks/casadi_law.py).  Also reports the largest
+    relative difference of the torques of the two along the input sequence (2048 steps).
+    """
+    try:
+        import casadi as ca
+    except ImportError:
+        return None
+    sys.path.insert(0, ROOT)
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import casadi_law
+    import numpy as np
+
+    from hapticgen import codegen
+    from hapticgen.dynamics import derive
+
+    d = os.path.join(ROOT, "generated", variant)
+    manifest = json.load(open(os.path.join(ROOT, "generated", "MANIFEST.json")))
+    info = next(v for v in manifest["variants"] if v["directory"] == variant)
+    if info["controller"] != "admittance":
+        return None
+    prefix = info["device"]
+    dyn = derive(prefix)
+    files, ctx, par = codegen.generate(dyn, "admittance", info["model"], info["scalar"])
+    if ctx["scalar"] != "double":
+        return None
+    gen = codegen.device_functions(dyn, par)
+    law = casadi_law.build_law(dyn, par, ctx, gen)
+    f = dyn.joint.numeric()
+    q0 = np.array(ctx["start"], dtype=float)
+    x0 = f.x(q0) if dyn.J is not None else q0
+    with tempfile.TemporaryDirectory() as tmp:
+        cwd = os.getcwd()
+        os.chdir(tmp)
+        try:
+            cg = ca.CodeGenerator("cas_law.c", {"with_header": True})
+            cg.add(law)
+            cg.generate()
+        finally:
+            os.chdir(cwd)
+        src = os.path.join(tmp, "h.c")
+        qp_init = "0.0" if not ctx["nd"] else "s.qp[i]"
+        with open(src, "w") as fh:
+            fh.write(LAW_HARNESS % {"prefix": prefix, "PREFIX": prefix.upper(), "nd": ctx["nd"],
+                                    "q0": ", ".join(repr(float(v)) for v in q0),
+                                    "x0": ", ".join(repr(float(v)) for v in x0), "N": n, "R": repeats,
+                                    "nw": max(law.sz_w(), 1), "qp_init": qp_init})
+        exe = os.path.join(tmp, "h")
+        subprocess.run(["cc", *CFLAGS, "-I", d, "-I", tmp, src, os.path.join(d, f"{prefix}.c"),
+                        os.path.join(tmp, "cas_law.c"), "-o", exe, "-lm"], check=True)
+        ours, cas, overhead, faults, worst = subprocess.run([exe], capture_output=True, text=True,
+                                                            check=True).stdout.split()
+    return {"control_ns": float(ours), "casadi_law_ns": float(cas), "casadi_law_nodes": int(law.n_nodes()),
+            "control_faults": int(faults), "casadi_max_rel_diff": float(worst),
+            "casadi_newton_updates": casadi_law.NEWTON_UPDATES if ctx["nd"] else 0}
 
 
 def time_step(variant: str, repeats: int, n: int) -> dict:
@@ -125,78 +234,7 @@ def time_step(variant: str, repeats: int, n: int) -> dict:
         subprocess.run(["cc", *CFLAGS, "-I", d, src, os.path.join(d, f"{prefix}.c"), "-o", exe, "-lm"], check=True)
         ns, overhead, faults = subprocess.run([exe], capture_output=True, text=True, check=True).stdout.split()
     return {"ns_per_step": float(ns) - float(overhead), "ns_loop_overhead": float(overhead), "faults": int(faults),
-            "p": info["p"], "operations": info["operations"]}
-
-
-def casadi_regressor_ns(device: str, repeats: int, n: int) -> dict | None:
-    """CasADi C of Y_q(q, qd, qd_r, qdd_r) theta from the same sympy expressions (reduced form)."""
-    try:
-        import casadi as ca
-    except ImportError:
-        return None
-    import sympy as sp
-
-    sys.path.insert(0, ROOT)
-    import hapticgen
-    from hapticgen.expressions import regressor_columns, substitute_geometry, symbols_for
-
-    dyn = hapticgen.derive(device)
-    par = hapticgen.parameterize(dyn, space="joint", hand=False, model="device")
-    _, cols = regressor_columns(par)
-    cols = substitute_geometry(cols, dyn)
-    S = symbols_for(dyn)
-    ring = dyn.ring
-    gens = [g for g in ring.symbols if g not in set(ring.parameters)]
-    # inputs: generator values (s, c, ...), velocities, theta; output: Y theta (n)
-    theta = sp.symbols(f"th0:{len(cols)}")
-    inv_delta = sp.Symbol("inv_delta", real=True)
-    vec = [sum(cols[b][i] * theta[b] for b in range(len(cols))) for i in range(dyn.n)]
-    args = list(gens) + list(S.qd) + list(S.qd_r) + list(S.qdd_r) + list(theta) + [inv_delta]
-    X = ca.SX.sym("x", len(args))
-    lookup = {a: X[i] for i, a in enumerate(args)}
-
-    def to_ca(e):
-        if e in lookup:
-            return lookup[e]
-        if e.is_Number:
-            return float(e)
-        if e.is_Add:
-            out = 0
-            for a in e.args:
-                out = out + to_ca(a)
-            return out
-        if e.is_Mul:
-            out = 1
-            for a in e.args:
-                out = out * to_ca(a)
-            return out
-        if e.is_Pow and e.exp.is_Integer:
-            b = to_ca(e.base)
-            out = 1
-            for _ in range(abs(int(e.exp))):
-                out = out * b
-            return out if e.exp > 0 else 1 / out
-        raise ValueError(e)
-
-    out = ca.vertcat(*[to_ca(sp.expand(v, deep=False)) for v in vec])
-    f = ca.Function("cas_reg", [X], [out])
-    with tempfile.TemporaryDirectory() as tmp:
-        cwd = os.getcwd()
-        os.chdir(tmp)
-        try:
-            cg = ca.CodeGenerator("cas_reg.c", {"with_header": True})
-            cg.add(f)
-            cg.generate()
-        finally:
-            os.chdir(cwd)
-        src = os.path.join(tmp, "h.c")
-        with open(src, "w") as fh:
-            fh.write(CASADI_HARNESS % {"name": "cas_reg", "nin": len(args), "nout": dyn.n, "nw": max(f.sz_w(), 1),
-                                       "N": n, "R": repeats})
-        exe = os.path.join(tmp, "h")
-        subprocess.run(["cc", *CFLAGS, "-I", tmp, src, os.path.join(tmp, "cas_reg.c"), "-o", exe, "-lm"], check=True)
-        ns = float(subprocess.run([exe], capture_output=True, text=True, check=True).stdout)
-    return {"casadi_regressor_ns": ns, "casadi_ops": int(f.n_nodes())}
+            "p": info["p"], "operations": info["operations"], "step_operations": info["step_operations"]}
 
 
 def main() -> None:
@@ -208,20 +246,21 @@ def main() -> None:
                                                     "phantom3_admittance", "hapkit_admittance", "puma560_admittance"])
     args = ap.parse_args()
     rows = {}
-    print(f"{'variant':24s} {'p':>3s} {'ops':>6s} {'ns/step':>8s} {'CasADi Y_q th ns':>17s} {'step/CasADi':>12s}")
+    print(f"{'variant':24s} {'p':>3s} {'step ops':>8s} {'ns/step':>8s} {'ns/control':>10s} {'CasADi law':>10s} "
+          f"{'CasADi/ours':>11s} {'max rel diff':>12s}")
     for v in args.variants:
-        r = time_step(v, args.repeats, args.n if "puma" not in v else args.n // 10)
-        dev = v.split("_")[0]
-        if "lumped" not in v:
-            c = casadi_regressor_ns(dev, args.repeats, args.n if "puma" not in v else args.n // 10)
-            if c:
-                r.update(c)
+        n = args.n if "puma" not in v else args.n // 4
+        r = time_step(v, args.repeats, n)
+        c = casadi_law_ns(v, args.repeats, n)
+        if c:
+            r.update(c)
         rows[v] = r
-        cas = r.get("casadi_regressor_ns")
-        cas_txt = f"{cas:.1f}" if cas else "-"
-        ratio_txt = f"{r['ns_per_step'] / cas:.2f}" if cas else "-"
-        print(f"{v:24s} {r['p']:3d} {r['operations']:6d} {r['ns_per_step']:8.1f} {cas_txt:>17s} {ratio_txt:>12s}",
-              flush=True)
+        if c:
+            extra = (f"{c['control_ns']:10.1f} {c['casadi_law_ns']:10.1f} {c['casadi_law_ns'] / c['control_ns']:11.2f} "
+                     f"{c['casadi_max_rel_diff']:12.1e}")
+        else:
+            extra = f"{'-':>10s} {'-':>10s} {'-':>11s} {'-':>12s}"
+        print(f"{v:24s} {r['p']:3d} {r['step_operations']:8d} {r['ns_per_step']:8.1f} {extra}", flush=True)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

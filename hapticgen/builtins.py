@@ -37,7 +37,8 @@ def render_all(variants=VARIANTS) -> dict:
             files[f"{dirname}/{name}"] = text
         manifest.append({
             "directory": dirname, "device": device, "controller": controller, "model": model, "scalar": scalar,
-            "p": ctx["np"], "operations": ctx["ops_total"], "fingerprint": ctx["fingerprint"],
+            "p": ctx["np"], "operations": ctx["ops_total"], "step_operations": ctx["ops_step"],
+            "fingerprint": ctx["fingerprint"],
             "command": f"hapticgen generate {device} --controller {controller} --model {model} --scalar {scalar} "
                        f"--example -o generated/{dirname}",
         })

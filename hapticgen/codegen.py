@@ -180,7 +180,16 @@ def _second_derivative_terms(dyn, f, qd_syms, v_syms):
 
 
 def device_functions(dyn, par) -> dict:
-    """C bodies of the device functions (see module docstring) and their operation counts."""
+    """C bodies of the device functions (see module docstring) and their operation counts.
+
+    Returns
+    -------
+    dict
+        ``funcs`` (name -> C lines), ``ops`` (name -> operations after CSE), ``dev_cols`` (indices
+        into ``par.columns`` of the regressor's columns), ``regressor_form``, and ``outputs``
+        (name -> list of (C lvalue, sympy expression), what was printed) with ``symbols``
+        (sympy symbol -> C name of every input), for outside tools such as the CasADi baseline.
+    """
     ring = dyn.ring
     kin = dyn.kinematics
     nt = len(kin.tree)
@@ -195,7 +204,11 @@ def device_functions(dyn, par) -> dict:
         smap[v[i]] = f"v[{i}]"
         smap[qdr[i]] = f"qdr[{i}]"
         smap[qddr[i]] = f"qddr[{i}]"
-    funcs, ops = {}, {}
+    funcs, ops, printed = {}, {}, {}
+
+    def block(name, outs, prefix, optimizations="basic"):
+        printed[name] = outs
+        funcs[name], ops[name] = c_block(outs, smap, prefix, optimizations)
 
     # task kinematics (identity for joint-space devices)
     if kin.task is not None:
@@ -203,28 +216,33 @@ def device_functions(dyn, par) -> dict:
         outs = [(f"x[{a}]", _expr(ring, xa, geo)) for a, xa in enumerate(x)]
         outs += [(f"Jt[{a * nt + k}]", _expr(ring, ring.reduce(ring.diff(xa, q)), geo))
                  for a, xa in enumerate(x) for k, q in enumerate(kin.tree)]
-        funcs["task"], ops["task"] = c_block(outs, smap, "tk")
+        block("task", outs, "tk")
         outs = [(f"out[{a}]", _second_derivative_terms(dyn, xa, qd, v)) for a, xa in enumerate(x)]
-        funcs["task_dot"], ops["task_dot"] = c_block(outs, smap, "td")
+        block("task_dot", outs, "td")
     if kin.dependent:
         outs = [(f"phi[{i}]", _expr(ring, f, geo)) for i, f in enumerate(kin.closure)]
         outs += [(f"phi_q[{i * nt + k}]", _expr(ring, ring.reduce(ring.diff(f, q)), geo))
                  for i, f in enumerate(kin.closure) for k, q in enumerate(kin.tree)]
-        funcs["closure"], ops["closure"] = c_block(outs, smap, "cl")
+        block("closure", outs, "cl")
         outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
-        funcs["closure_dot"], ops["closure_dot"] = c_block(outs, smap, "cd")
+        block("closure_dot", outs, "cd")
 
     # tree regressor of the base device columns: two exact forms, the one with fewer operations is printed
     dev_cols = [i for i in par.base if par.columns[i].kind in ("rigid", "viscous")]
     if dev_cols:
-        candidates = [("newton-euler", c_block(_regressor_recursive(dyn, par, dev_cols, qd, qdr, qddr, geo), smap, "y",
-                                               optimizations=None))]
+        outs = _regressor_recursive(dyn, par, dev_cols, qd, qdr, qddr, geo)
+        candidates = [("newton-euler", outs, c_block(outs, smap, "y", optimizations=None))]
         if nt <= EXPANDED_MAX_TREE:
-            candidates.append(("expanded", c_block(_regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo),
-                                                   smap, "y")))
-        form, (funcs["regressor"], ops["regressor"]) = min(candidates, key=lambda c: (c[1][1], c[0]))
+            outs = _regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo)
+            candidates.append(("expanded", outs, c_block(outs, smap, "y")))
+        form, printed["regressor"], (funcs["regressor"], ops["regressor"]) = min(
+            candidates, key=lambda c: (c[2][1], c[0]))
     else:
-        form, funcs["regressor"], ops["regressor"] = "none", [], 0
+        form, funcs["regressor"], ops["regressor"], printed["regressor"] = "none", [], 0, []
+    # the step's control law as one straight-line block (kinematic matrices from kin_eval as inputs)
+    outs, law_smap = _law_outputs(dyn, par, dev_cols, form, geo)
+    smap.update(law_smap)
+    block("law", outs, "lw", None)   # "basic" is slower to run and prints more operations here
 
     # plant: M_t and b_t at the nominal parameters
     nom = dyn.theta_nominal
@@ -242,8 +260,106 @@ def device_functions(dyn, par) -> dict:
                 if g != 0:
                     e += _expr(ring, g, geo) * qd[l_] * qd[j]
         outs.append((f"b[{i}]", e))
-    funcs["plant"], ops["plant"] = c_block(outs, smap, "p")
-    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form}
+    block("plant", outs, "p")
+    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form, "outputs": printed,
+            "symbols": smap}
+
+
+def _law_outputs(dyn, par, dev_cols, form, geo):
+    r"""Outputs of ``dev_law``: the adaptive law (eqs. 8, 9, 11 and the gradient of eq. 19) in one block.
+
+    Inputs (C arrays) are the tree trig values, ``qd``, the task reference ``xdr, xddr``, ``th``
+    (theta_hat), ``Kd`` and the numeric kinematic matrices of ``kin_eval``: ``J``, ``Jinv``, ``x``,
+    and for closed chains ``Jt``, ``S`` (dependent rows) and ``Pinv = Phi_p^{-1}``.  Identities
+    (``S = I`` for serial chains, ``J = I`` without a task map) are constants, so their terms vanish
+    before CSE.  Outputs: ``tau = S^T Y_t th + J^T (Y_h th - K_d s)`` (before saturation),
+    ``grad = [Y_t^T S J^{-1} s; Y_h^T s]`` (theta_dot = -Gamma grad), ``sv = s``, ``ffb = -K_d s``
+    and ``fff = J^{-T} S^T Y_t th + Y_h th``.
+    """
+    kin = dyn.kinematics
+    nt, n = len(kin.tree), dyn.n
+    has_task, closed = kin.task is not None, bool(kin.dependent)
+    ind = [kin.tree.index(q) for q in kin.independent]
+    dep = [kin.tree.index(q) for q in kin.dependent]
+    nd = len(dep)
+    smap = {}
+
+    def vec(name, size):
+        out = [sp.Symbol(f"_l{name}{i}") for i in range(size)]
+        smap.update({x: f"{name}[{i}]" for i, x in enumerate(out)})
+        return out
+
+    def mat(name, rows, cols):
+        out = [[sp.Symbol(f"_l{name}{i}_{j}") for j in range(cols)] for i in range(rows)]
+        smap.update({out[i][j]: f"{name}[{i * cols + j}]" for i in range(rows) for j in range(cols)})
+        return out
+
+    def eye(k):
+        return [[sp.Integer(int(i == j)) for j in range(k)] for i in range(k)]
+
+    def mv(A, v):
+        return [sum((a * b for a, b in zip(row, v)), sp.Integer(0)) for row in A]
+
+    def mtv(A, v):
+        return [sum((A[i][j] * v[i] for i in range(len(v))), sp.Integer(0)) for j in range(len(A[0]))]
+
+    qd, xdr, xddr, th, Kd, x = vec("qd", n), vec("xdr", n), vec("xddr", n), vec("th", par.p), vec("Kd", n), vec("x", n)
+    J, Jinv = (mat("J", n, n), mat("Jinv", n, n)) if has_task else (eye(n), eye(n))
+    if closed:
+        Sdep, Pinv, Jt = mat("S", nt, n), mat("Pinv", nd, nd), mat("Jt", n, nt)
+        S = [[sp.Integer(int(ind.index(t) == j)) for j in range(n)] if t in ind else Sdep[t] for t in range(nt)]
+    else:
+        S = eye(nt)
+    xd = mv(J, qd)
+    sv = [a - b for a, b in zip(xd, xdr)]
+    qdr = mv(Jinv, xdr)
+    qd_t, qdr_t = mv(S, qd), mv(S, qdr)
+    sd = [sp.Integer(0)] * nt
+    rhs = list(xddr)
+    if closed:
+        r = [_second_derivative_terms(dyn, f, qd_t, qdr_t) for f in kin.closure]
+        for i, t in enumerate(dep):
+            sd[t] = -sum((Pinv[i][k] * r[k] for k in range(nd)), sp.Integer(0))
+        jsd = mv(Jt, sd)
+        rhs = [a - b for a, b in zip(rhs, jsd)]
+    if has_task:
+        jd = [_second_derivative_terms(dyn, xa, qd_t, qdr_t) for xa in kin.task]
+        rhs = [a - b for a, b in zip(rhs, jd)]
+    qddr = mv(Jinv, rhs)
+    qddr_t = [a + b for a, b in zip(mv(S, qddr), sd)]
+    npd = len(dev_cols)
+    if npd:
+        build_y = _regressor_recursive if form == "newton-euler" else _regressor_expanded
+        by_lvalue = dict(build_y(dyn, par, dev_cols, qd_t, qdr_t, qddr_t, geo))
+        Y = [[by_lvalue[f"Y[{i * npd + b}]"] for b in range(npd)] for i in range(nt)]
+    dev_index = [par.base.index(i) for i in dev_cols]
+    f_t = [sum((Y[i][b] * th[dev_index[b]] for b in range(npd)), sp.Integer(0)) for i in range(nt)] if npd else \
+        [sp.Integer(0)] * nt
+    fq = mtv(S, f_t)
+    u = mv(S, mv(Jinv, sv))
+    grad = [sp.Integer(0)] * par.p
+    for b in range(npd):
+        grad[dev_index[b]] = sum((Y[i][b] * u[i] for i in range(nt)), sp.Integer(0))
+    fx = [sp.Integer(0)] * n
+    for k, i_col in enumerate(par.base):
+        c = par.columns[i_col]
+        value = {"hand_mass": xddr, "hand_damping": xdr, "hand_stiffness": x, "lumped_mass": xddr,
+                 "lumped_damping": xdr}.get(c.kind)
+        if c.kind == "exogenous":
+            y = sp.Integer(-1)
+        elif value is not None:
+            y = value[c.axis]
+        else:
+            continue
+        fx[c.axis] += y * th[k]
+        grad[k] = y * sv[c.axis]
+    ffb = [-Kd[a] * sv[a] for a in range(n)]
+    tau = [a + b for a, b in zip(fq, mtv(J, [fx[a] + ffb[a] for a in range(n)]))]
+    fff = [a + b for a, b in zip(mtv(Jinv, fq), fx)]
+    outs = [(f"tau[{i}]", e) for i, e in enumerate(tau)] + [(f"grad[{k}]", e) for k, e in enumerate(grad)]
+    outs += [(f"sv[{a}]", e) for a, e in enumerate(sv)] + [(f"ffb[{a}]", e) for a, e in enumerate(ffb)]
+    outs += [(f"fff[{a}]", e) for a, e in enumerate(fff)]
+    return outs, smap
 
 
 def _regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
@@ -501,6 +617,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "funcs": gen["funcs"],
         "ops": gen["ops"],
         "ops_total": sum(gen["ops"].values()),
+        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("task", "closure", "law")),
         "regressor_form": gen["regressor_form"],
         "dev_index": dev_index or [0],
         "hand_cols": hand_cols,

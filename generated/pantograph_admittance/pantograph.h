@@ -11,7 +11,8 @@
  *   - NaN/Inf inputs, positions outside the workspace box, singular Jacobians or a loop closure
  *     that Newton's method cannot solve make pantograph_step return non-zero with tau = 0 and
  *     the state unchanged (still usable for the next sample);
- *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max].
+ *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max];
+ *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
  *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
@@ -19,7 +20,8 @@
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
  *     of positions + exact first-order low-pass);
- *   - closed chains: passive joints by Newton's method warm-started from the previous sample.
+ *   - closed chains: passive joints by Newton's method warm-started from the previous sample
+ *     (plus T times the previous passive velocity), iterated to newton_tol.
  */
 #ifndef PANTOGRAPH_H
 #define PANTOGRAPH_H

@@ -11,7 +11,8 @@
  *   - NaN/Inf inputs, positions outside the workspace box, singular Jacobians or a loop closure
  *     that Newton's method cannot solve make phantom3_step return non-zero with tau = 0 and
  *     the state unchanged (still usable for the next sample);
- *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max].
+ *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max];
+ *   - IEEE 754 arithmetic is required: compiling phantom3.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
  *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
@@ -19,7 +20,8 @@
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from phantom3_velocity_update (backward difference
  *     of positions + exact first-order low-pass);
- *   - closed chains: passive joints by Newton's method warm-started from the previous sample.
+ *   - closed chains: passive joints by Newton's method warm-started from the previous sample
+ *     (plus T times the previous passive velocity), iterated to newton_tol.
  */
 #ifndef PHANTOM3_H
 #define PHANTOM3_H
@@ -44,8 +46,8 @@ typedef struct {
     hg_real Kd[3];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0, 10.0 */
     hg_real Lambda[3];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0, 100.0 */
     hg_real Gamma[29];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 200.0, 1400.0, 1400.0, 200.0, 1400.0, 1400.0, 200.0, 1400.0, 1400.0, 4000.0, 4000.0 */
-    hg_real theta_min[29];  /* [-] lower projection bounds of theta_hat; default -0.0792808505608, -0.0788232505608, -0.0001044, -0.0001044, -0.0002024, -0.0787168505608, -0.00112, -0.560766075432, -0.0803724505608, -6.5e-05, -6.5e-05, -6.5e-05, -0.0796584505608, -0.575046075432, -0.0007, 0.0005, 0.0005, 0.0005, -4.0774719674, 0.0, 0.0, -4.0774719674, 0.0, 0.0, -4.0774719674, 0.0, 0.0, -40.0, -40.0 */
-    hg_real theta_max[29];  /* [-] upper projection bounds of theta_hat; default 0.0811348505608, 0.0818232505608, 0.0001044, 0.0001044, 0.0002024, 0.0817208505608, 0.00112, 0.585966075432, 0.0797244505608, 6.5e-05, 6.5e-05, 6.5e-05, 0.0803084505608, 0.568046075432, 0.0007, 0.002, 0.002, 0.002, 5.0774719674, 20.0, 1000.0, 5.0774719674, 20.0, 1000.0, 5.0774719674, 20.0, 1000.0, 40.0, 40.0 */
+    hg_real theta_min[29];  /* [-] lower projection bounds of theta_hat; default -0.0792808505607, -0.0788232505607, -0.0001044, -0.0001044, -0.0002024, -0.0787168505607, -0.00112, -0.560766075433, -0.0803724505607, -6.5e-05, -6.5e-05, -6.5e-05, -0.0796584505607, -0.575046075433, -0.0007, 0.0005, 0.0005, 0.0005, -4.07747196738, 0.0, 0.0, -4.07747196738, 0.0, 0.0, -4.07747196738, 0.0, 0.0, -40.0, -40.0 */
+    hg_real theta_max[29];  /* [-] upper projection bounds of theta_hat; default 0.0811348505607, 0.0818232505607, 0.0001044, 0.0001044, 0.0002024, 0.0817208505607, 0.00112, 0.585966075433, 0.0797244505607, 6.5e-05, 6.5e-05, 6.5e-05, 0.0803084505607, 0.568046075433, 0.0007, 0.002, 0.002, 0.002, 5.07747196738, 20.0, 1000.0, 5.07747196738, 20.0, 1000.0, 5.07747196738, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[29];  /* [-] initial theta_hat (nominal base parameters); default 0.000927, 0.0015, 0.0, 0.0, 0.0, 0.001502, 0.0, 0.0126, -0.000324, 0.0, 0.0, 0.0, 0.000325, -0.0035, 0.0, 0.001, 0.001, 0.001, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.0, 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
