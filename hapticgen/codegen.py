@@ -13,13 +13,20 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
   reduced in the ring; tried up to :data:`EXPANDED_MAX_TREE` tree coordinates)
   or the recursive Newton–Euler form of :mod:`hapticgen.newton_euler`;
 * ``plant``: ``M_t`` and ``b_t = C_t qd_t + F_t qd_t + G_t`` at the nominal
-  parameters (for the plant simulator).
+  parameters (for the plant simulator);
+* ``law``: the step's adaptive law as one straight-line block (:func:`_law_outputs`):
+  reference velocities and accelerations, the regressor in the chosen form, the
+  torque, the adaptation gradient and the logged signals, with the numeric
+  kinematic matrices of the run-time kinematics (``J``, ``J^-1``, and for closed
+  chains ``S`` and ``Phi_p^-1``) as inputs; identities are constants, so for a
+  serial chain ``S = I`` and for a joint-space device ``J = I`` cost nothing.
 
-The controller (template) projects with ``S = [I; -Phi_p^{-1} Phi_a]``
-numerically: ``Y_q = S^T Y_t`` with ``qd_t = S qd`` and
-``qdd_r_t = S qdd_r + Sdot qd_r``.  For a serial chain ``S = I``.  This keeps
-the closed-chain code small (the reduced numerators over ``det(Phi_p)^4``
-are ~10k operations for the pantograph).
+The run-time part of the template solves the loop closure by Newton's method,
+evaluates ``S = [I; -Phi_p^{-1} Phi_a]`` and ``J = J_t S`` numerically, and
+calls ``law``; the exported regressor and forward dynamics use the per-function
+blocks above (``Y_q = S^T Y_t`` with ``qd_t = S qd`` and
+``qdd_r_t = S qdd_r + Sdot qd_r``).  This keeps the closed-chain code small (the
+reduced numerators over ``det(Phi_p)^4`` are ~10k operations for the pantograph).
 
 The template context is a plain dict of strings, numbers and lists: the
 templates only substitute and loop.
