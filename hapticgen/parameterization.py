@@ -539,30 +539,54 @@ HAND_KINDS = ("hand_mass", "hand_damping", "hand_stiffness", "exogenous")
 
 
 def _column_tables(dyn, col):
-    r"""Joint-form ``(M, G, F)`` of one column as ring matrices / vectors (``None`` where absent).
+    r"""Joint-form ``(M, G, F)`` of one column: ``(numerator, power of det(Phi_p))`` or ``None`` each.
 
     Device columns come from the dynamics stage.  A hand column of axis ``a`` enters the joint
     equations through ``J^T`` with ``xd_r = J qd_r`` and ``xdd_r = J qdd_r + Jdot qd_r``:
     ``hand_mass`` is a point-mass term ``M = J^T e_a e_a^T J`` (whose Christoffel matrix is
     ``J^T e_a e_a^T Jdot``, so M determines the column), ``hand_damping`` ``F = J^T e_a e_a^T J``,
-    ``hand_stiffness`` ``G = J^T e_a x_a`` and ``exogenous`` ``G = -J^T e_a``.  Polynomial only for
-    serial chains with a task map; otherwise (and for Coulomb columns) ``None`` is returned.
+    ``hand_stiffness`` ``G = J^T e_a x_a`` and ``exogenous`` ``G = -J^T e_a``.  For serial chains
+    every power is 0.  Returns ``None`` for columns without a polynomial joint form (Coulomb;
+    hand columns of a device without a task map).  See :func:`_common_tables`.
     """
     if col.kind in ("rigid", "viscous"):
-        return [q.terms.get(col.symbol) for q in (dyn.M, dyn.G, dyn.F)]
-    if col.kind not in HAND_KINDS or dyn.J is None or dyn.kinematics.dependent:
+        return [(q.terms[col.symbol], q.power) if col.symbol in q.terms else None for q in (dyn.M, dyn.G, dyn.F)]
+    if col.kind not in HAND_KINDS or dyn.J is None:
         return None
     ring, n, a = dyn.ring, dyn.n, col.axis
-    Ja = dyn.J.terms[None][a]
+    Ja, pJ = dyn.J.terms[None][a], dyn.J.power
     outer = [[ring.reduce(Ja[i] * Ja[j]) for j in range(n)] for i in range(n)]
     if col.kind == "hand_mass":
-        return [outer, None, None]
+        return [(outer, 2 * pJ), None, None]
     if col.kind == "hand_damping":
-        return [None, None, outer]
+        return [None, None, (outer, 2 * pJ)]
     if col.kind == "hand_stiffness":
         xa = dyn.x.terms[None][a]
-        return [None, [ring.reduce(Ja[i] * xa) for i in range(n)], None]
-    return [None, [-Ja[i] for i in range(n)], None]
+        return [None, ([ring.reduce(Ja[i] * xa) for i in range(n)], pJ + dyn.x.power), None]
+    return [None, ([-Ja[i] for i in range(n)], pJ), None]
+
+
+def _common_tables(dyn, tables: list) -> list:
+    """Numerators of several columns' tables over a common power of ``det(Phi_p)`` per quantity
+    (multiplying by ``det(Phi_p)^k``), so that they compare entry by entry; ``None`` kept."""
+    ring = dyn.ring
+    top = [max((t[e][1] for t in tables if t[e] is not None), default=0) for e in range(3)]
+    out = []
+    for t in tables:
+        row = []
+        for e in range(3):
+            if t[e] is None:
+                row.append(None)
+                continue
+            X, power = t[e]
+            if power == top[e]:
+                row.append(X)
+                continue
+            f = dyn.delta ** (top[e] - power)
+            row.append([[ring.reduce(x * f) for x in r] for r in X] if isinstance(X[0], list)
+                       else [ring.reduce(x * f) for x in X])
+        out.append(row)
+    return out
 
 
 def _motion_coefficients(ring, tables, n_motion):
@@ -593,6 +617,7 @@ def _exact_beta(dyn, cols, j, support, nominal_values):
     tables = [_column_tables(dyn, cols[k]) for k in [j] + list(support)]
     if any(t is None for t in tables):
         return None
+    tables = _common_tables(dyn, tables)
     tj = _motion_coefficients(ring, tables[0], n_motion)
     ti = [_motion_coefficients(ring, t, n_motion) for t in tables[1:]]
     keys = sorted(set(tj).union(*[set(t) for t in ti]))
@@ -629,9 +654,10 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     cols = par.columns
     dependent = [j for j in range(len(cols)) if j not in par.base and cols[j].symbol not in par.info["zero_columns"]]
     exact_ok = None
-    involved = set(dependent) | {i for (i, j) in par.beta}
+    involved = sorted(set(dependent) | {i for (i, j) in par.beta})
     tables = {k: _column_tables(dyn, cols[k]) for k in involved}
     if all(t is not None for t in tables.values()) and not par.info.get("numeric_columns"):
+        tables = dict(zip(involved, _common_tables(dyn, [tables[k] for k in involved])))
         ring = dyn.ring
         exact_ok = True
         for j in dependent:

@@ -151,10 +151,11 @@ def test_closed_chain_regroups_exactly_with_symbolic_lengths(derived):
     assert par.info["numeric_residual"] < 1e-12
 
 
-@pytest.mark.parametrize("name", ["planar2r", "phantom3", "hapkit"])
+@pytest.mark.parametrize("name", ["planar2r", "phantom3", "hapkit", "pantograph"])
 def test_hand_column_relations_are_exact_in_task_space(derived, name):
     """Hand columns that depend on device columns (a tip point mass is a hand mass; f_h* along gravity
-    is a tip weight) are regrouped with exact rational beta and proved in joint form through J^T."""
+    is a tip weight) are regrouped with exact rational beta and proved in joint form through J^T
+    (closed chains: numerators over a common power of det(Phi_p), an identity in the free ring)."""
     par = hapticgen.parameterize(derived(name))
     assert par.space == "task" and not par.info["numeric_columns"]
     assert any(par.columns[j].kind in ("hand_mass", "exogenous") for (_, j) in par.beta)

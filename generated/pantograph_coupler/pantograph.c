@@ -925,10 +925,10 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_min[15] = 0.0;
     p->theta_min[16] = -40.0;
     p->theta_min[17] = -40.0;
-    p->theta_max[0] = 0.029017265608;
-    p->theta_max[1] = 0.0448144;
+    p->theta_max[0] = 0.029318265608;
+    p->theta_max[1] = 0.0452154;
     p->theta_max[2] = 0.0024;
-    p->theta_max[3] = 0.2288;
+    p->theta_max[3] = 0.2298;
     p->theta_max[4] = 0.00377834101493;
     p->theta_max[5] = 9.6e-06;
     p->theta_max[6] = 0.0024;

@@ -996,10 +996,10 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_min[15] = 0.0f;
     p->theta_min[16] = -40.0f;
     p->theta_min[17] = -40.0f;
-    p->theta_max[0] = 0.029017265608f;
-    p->theta_max[1] = 0.0448144f;
+    p->theta_max[0] = 0.029318265608f;
+    p->theta_max[1] = 0.0452154f;
     p->theta_max[2] = 0.0024f;
-    p->theta_max[3] = 0.2288f;
+    p->theta_max[3] = 0.2298f;
     p->theta_max[4] = 0.00377834101493f;
     p->theta_max[5] = 9.6e-06f;
     p->theta_max[6] = 0.0024f;
