@@ -643,13 +643,21 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
     return ctx
 
 
-def _env():
+def template_dir() -> str:
+    """The Jinja2 templates: ``templates/`` of a source checkout, else ``hapticgen/templates`` of a wheel."""
     import os
 
+    here = os.path.dirname(os.path.abspath(__file__))
+    for d in (os.path.join(os.path.dirname(here), "templates"), os.path.join(here, "templates")):
+        if os.path.isfile(os.path.join(d, "source.c.j2")):
+            return d
+    raise FileNotFoundError(f"hapticgen templates not found next to {here} (broken installation?)")
+
+
+def _env():
     import jinja2
 
-    here = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "templates")
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(here), undefined=jinja2.StrictUndefined,
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(template_dir()), undefined=jinja2.StrictUndefined,
                               keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
 
 
