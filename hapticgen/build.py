@@ -96,8 +96,8 @@ class Controller:
         p = ctx["prefix"]
         self._fn = {k: getattr(self.lib, f"{p}_{k}") for k in
                     ("default_params", "init", "step", "control", "kinematics", "regressor", "forward_dynamics",
-                     "velocity_init", "velocity_update")}
-        for k in ("step", "control", "kinematics", "regressor", "forward_dynamics"):
+                     "forward_dynamics_theta", "velocity_init", "velocity_update")}
+        for k in ("step", "control", "kinematics", "regressor", "forward_dynamics", "forward_dynamics_theta"):
             self._fn[k].restype = ctypes.c_int
         self.params = self.Params()
         self._fn["default_params"](ctypes.byref(self.params))
@@ -158,13 +158,18 @@ class Controller:
         rc = self._fn["regressor"](pq, pqd, p1, p2, self._qp, pY)
         return rc, Y.reshape(self.nx, self.np).astype(float)
 
-    def forward_dynamics(self, q, qd, tau, fext):
+    def forward_dynamics(self, q, qd, tau, fext, theta=None):
+        """Plant model: (rc, qdd); ``theta`` (length NTHETA, physical parameters) defaults to nominal."""
         _, pq = self._arr(q, self.nq)
         _, pqd = self._arr(qd, self.nq)
         _, pt = self._arr(tau, self.nq)
         _, pf = self._arr(fext, self.nx)
         qdd, pa = self._out(self.nq)
-        rc = self._fn["forward_dynamics"](pq, pqd, pt, pf, self._qp, pa)
+        if theta is None:
+            rc = self._fn["forward_dynamics"](pq, pqd, pt, pf, self._qp, pa)
+        else:
+            _, pth = self._arr(theta, self.ctx["nth"])
+            rc = self._fn["forward_dynamics_theta"](pq, pqd, pt, pf, pth, self._qp, pa)
         return rc, qdd.astype(float)
 
     def velocity_estimator(self):

@@ -12,8 +12,9 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
   CSE: the expanded polynomials (``M_k qdd_r + C_k qd_r + G_k``, Christoffel sum
   reduced in the ring; tried up to :data:`EXPANDED_MAX_TREE` tree coordinates)
   or the recursive Newton–Euler form of :mod:`hapticgen.newton_euler`;
-* ``plant``: ``M_t`` and ``b_t = C_t qd_t + F_t qd_t + G_t`` at the nominal
-  parameters (for the plant simulator);
+* ``plant``: ``M_t`` and ``b_t = C_t qd_t + F_t qd_t + G_t`` for physical parameters
+  ``theta`` given at run time (the simulated plant may differ from the controller's
+  nominal model); ``b_t`` by the recursive Newton–Euler equations;
 * ``law``: the step's adaptive law as one straight-line block (:func:`_law_outputs`):
   reference velocities and accelerations, the regressor in the chosen form, the
   torque, the adaptation gradient and the logged signals, with the numeric
@@ -42,8 +43,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from .expressions import float_coefficients
-from .newton_euler import tree_regressor
-from .spaces import combine
+from .newton_euler import tree_regressor, tree_torques
 from .symbolic import christoffel
 
 CONTROLLERS = ("admittance", "impedance", "coupler")
@@ -251,23 +251,25 @@ def device_functions(dyn, par) -> dict:
     smap.update(law_smap)
     block("law", outs, "lw", None)   # "basic" is slower to run and prints more operations here
 
-    # plant: M_t and b_t at the nominal parameters
-    nom = dyn.theta_nominal
-
-    Mn = combine(dyn, dyn.tree_M, nom) or [[ring.zero] * nt for _ in range(nt)]
-    Gn = combine(dyn, dyn.tree_G, nom) or [ring.zero] * nt
-    Dn = [[[ring.reduce(ring.diff(Mn[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
-    outs = [(f"M[{i * nt + j}]", _expr(ring, ring.reduce(Mn[i][j]), geo)) for i in range(nt) for j in range(nt)]
-    fv = {j.name: float(j.damping) for j in dyn.device.movable_joints}
+    # plant: M_t and b_t for physical parameters theta[k] (dyn.theta order), so that the simulated plant
+    # can differ from the controller's nominal model; b_t by the recursive Newton-Euler equations
+    pth = [sp.Symbol(f"_pth{k}") for k in range(len(dyn.theta))]
+    smap.update({x: f"theta[{k}]" for k, x in enumerate(pth)})
+    rigid = {sym: pth[k] for k, sym in enumerate(dyn.theta) if sym in dyn.tree_M.terms}
+    outs = []
     for i in range(nt):
-        e = _expr(ring, ring.reduce(Gn[i]), geo) + sp.Rational(repr(fv[kin.tree[i].name])) * qd[i]
         for j in range(nt):
-            for l_ in range(nt):
-                g = christoffel(ring, Dn, i, j, l_)
-                if g != 0:
-                    e += _expr(ring, g, geo) * qd[l_] * qd[j]
-        outs.append((f"b[{i}]", e))
-    block("plant", outs, "p")
+            e = sum((_expr(ring, dyn.tree_M.terms[sym][i][j], geo) * t for sym, t in rigid.items()
+                     if dyn.tree_M.terms[sym][i][j] != 0), sp.Integer(0))
+            outs.append((f"M[{i * nt + j}]", e))
+    b = tree_torques(dyn, rigid, qd, qd, [sp.Integer(0)] * nt, geo)
+    col = {q.name: i for i, q in enumerate(kin.tree)}
+    for k, sym in enumerate(dyn.theta):
+        if sym.name.startswith("fv_"):
+            i = col[sym.name[3:]]
+            b[i] = b[i] + pth[k] * qd[i]
+    outs += [(f"b[{i}]", e) for i, e in enumerate(b)]
+    block("plant", outs, "p", None)
     return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form, "outputs": printed,
             "symbols": smap}
 
@@ -626,6 +628,10 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "ops_total": sum(gen["ops"].values()),
         "ops_step": sum(v for k, v in gen["ops"].items() if k in ("task", "closure", "law")),
         "regressor_form": gen["regressor_form"],
+        "plant_theta_lines": [", ".join(s.name for s in dyn.theta[i:i + 6]) + ("," if i + 6 < len(dyn.theta) else "")
+                              for i in range(0, len(dyn.theta), 6)],
+        "plant_theta_nominal": [lit(dyn.theta_nominal[s]) for s in dyn.theta],
+        "nth": len(dyn.theta),
         "dev_index": dev_index or [0],
         "hand_cols": hand_cols,
         "n_hand": len(hand_cols),

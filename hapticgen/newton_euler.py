@@ -103,26 +103,8 @@ def _num(x, geometry):
     return e.xreplace(geometry) if geometry else e
 
 
-def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
-    r"""Columns of the tree regressor ``Y_t(q, qd, qd_r, qdd_r)`` as unexpanded sympy expressions.
-
-    Parameters
-    ----------
-    dyn : Dynamics
-    columns : sequence of sympy.Symbol
-        Barycentric parameter symbols (``m_<body>``, ``MX_<body>``, ...) whose
-        columns are wanted (viscous friction columns are just ``qd_r``).
-    qd, qdr, qddr : sequence of sympy.Symbol, each of length n_tree
-        Tree velocities, reference velocities and reference accelerations.
-    geometry : dict, optional
-        Geometric parameter symbol -> value substituted into the constants.
-
-    Returns
-    -------
-    list of list of sympy.Expr, shape (n_tree, len(columns))
-        In the ring's sine/cosine symbols (``ring.sin[q]``, ``ring.cos[q]``)
-        and prismatic coordinates.
-    """
+def _forward_pass(dyn, qd, qdr, qddr, geometry):
+    """v, v_r, a_r (with gravity) and the ancestors' joint axes of every body, in link frames."""
     dev = dyn.device
     ring = dyn.ring
     kin = dyn.kinematics
@@ -175,21 +157,74 @@ def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
         else:
             v[j.child], vr[j.child], ar[j.child] = vp, vrp, arp
 
+    return v, vr, ar, axes
+
+
+def _body_force(phi, v, vr, ar):
+    """Christoffel-consistent body wrench ``I a_r + 1/2 (v x* I v_r + I (v x v_r) + v_r x* I v)``."""
+    half = sp.Rational(1, 2)
+    return _add(_inertia_times(phi, _add(ar, _scale(half, _motion_cross(v, vr)))),
+                _scale(half, _add(_force_cross(v, _inertia_times(phi, vr)), _force_cross(vr, _inertia_times(phi, v)))))
+
+
+def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
+    r"""Columns of the tree regressor ``Y_t(q, qd, qd_r, qdd_r)`` as unexpanded sympy expressions.
+
+    Parameters
+    ----------
+    dyn : Dynamics
+    columns : sequence of sympy.Symbol
+        Barycentric parameter symbols (``m_<body>``, ``MX_<body>``, ...) whose
+        columns are wanted (viscous friction columns are just ``qd_r``).
+    qd, qdr, qddr : sequence of sympy.Symbol, each of length n_tree
+        Tree velocities, reference velocities and reference accelerations.
+    geometry : dict, optional
+        Geometric parameter symbol -> value substituted into the constants.
+
+    Returns
+    -------
+    list of list of sympy.Expr, shape (n_tree, len(columns))
+        In the ring's sine/cosine symbols (``ring.sin[q]``, ``ring.cos[q]``)
+        and prismatic coordinates.
+    """
+    dev = dyn.device
+    tree = list(dyn.kinematics.tree)
+    zero = sp.Integer(0)
+    v, vr, ar, axes = _forward_pass(dyn, qd, qdr, qddr, geometry)
     params = {}
     for b in dev.bodies:
         for nm in INERTIAL_NAMES:
             params[sp.Symbol(f"{nm}_{b.name}", real=True)] = (b.name, INERTIAL_NAMES.index(nm))
-    half = sp.Rational(1, 2)
     out = [[zero] * len(columns) for _ in range(len(tree))]
     for cidx, sym in enumerate(columns):
         if sym not in params:
             raise ValueError(f"tree_regressor: {sym} is not a rigid-body (barycentric) parameter")
         body, pidx = params[sym]
         phi = [sp.Integer(1) if i == pidx else zero for i in range(10)]
-        vb, vrb, arb = v[body], vr[body], ar[body]
-        f = _add(_inertia_times(phi, _add(arb, _scale(half, _motion_cross(vb, vrb)))),
-                 _scale(half, _add(_force_cross(vb, _inertia_times(phi, vrb)),
-                                   _force_cross(vrb, _inertia_times(phi, vb)))))
+        f = _body_force(phi, v[body], vr[body], ar[body])
         for k, axis in axes[body]:
             out[k][cidx] = sum((axis[a] * f[a] for a in range(6) if axis[a] != 0), zero)
     return out
+
+
+def tree_torques(dyn, theta: dict, qd, qdr, qddr, geometry=None):
+    r"""``Y_t(q, qd, qd_r, qdd_r) theta`` for symbolic (or numeric) barycentric parameters, shape (n_tree,).
+
+    ``theta`` maps parameter symbols (``m_<body>``, ...) to values or symbols; missing ones are 0.
+    With ``qd_r = qd`` this is the recursive Newton–Euler inverse dynamics ``M qdd + C qd + G``.
+    """
+    dev = dyn.device
+    tree = list(dyn.kinematics.tree)
+    zero = sp.Integer(0)
+    v, vr, ar, axes = _forward_pass(dyn, qd, qdr, qddr, geometry)
+    tau = [zero] * len(tree)
+    for b in dev.bodies:
+        if b.name not in axes or not axes[b.name]:
+            continue
+        phi = [sp.sympify(theta.get(sp.Symbol(f"{nm}_{b.name}", real=True), 0)) for nm in INERTIAL_NAMES]
+        if all(x == 0 for x in phi):
+            continue
+        f = _body_force(phi, v[b.name], vr[b.name], ar[b.name])
+        for k, axis in axes[b.name]:
+            tau[k] += sum((axis[a] * f[a] for a in range(6) if axis[a] != 0), zero)
+    return tau

@@ -459,3 +459,29 @@ def test_urdf_with_generic_rotations_generates_correct_c(tmp_path, rng):
         xdr, xddr = rng.normal(size=3), rng.normal(size=3)
         rc, Y = c.regressor(q, qd, xdr, xddr)
         assert rc == 0 and np.allclose(Y, y.Y(q, qd, xdr, xddr), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("device", ["pantograph", "phantom3", "puma560"])
+def test_perturbed_plant_matches_the_symbolic_model_with_the_same_parameters(derived, device):
+    """forward_dynamics_theta (a plant that differs from the controller's nominal model) against the
+    numeric symbolic model evaluated with the same perturbed physical parameters."""
+    from hapticgen.spaces import JointNumeric
+
+    c, par = built(derived, device, "admittance")
+    dyn = par.dyn
+    rng = np.random.default_rng(21)
+    names = list(dyn.theta)
+    theta = np.array([dyn.theta_nominal[s] for s in names])
+    masses = np.array([s.name.startswith(("m_", "MX", "MY", "MZ", "XX", "YY", "ZZ", "XY", "XZ", "YZ")) for s in names])
+    theta = np.where(masses, theta * 1.2, theta + 0.3)     # 20 % heavier (all inertial terms), more friction
+    f = JointNumeric(dyn, dict(zip(names, theta)))
+    q0 = centre(par)
+    for _ in range(5):
+        q = q0 + 0.03 * rng.normal(size=dyn.n)
+        qd, tau, fext = rng.normal(size=dyn.n), rng.normal(size=dyn.n), rng.normal(size=dyn.n)
+        rc, qdd = c.forward_dynamics(q, qd, tau, fext, theta=theta)
+        J = f.J(q) if dyn.J is not None else np.eye(dyn.n)
+        ref = np.linalg.solve(f.M(q), tau + J.T @ fext - f.C(q, qd) @ qd - f.F(q) @ qd - f.G(q))
+        assert rc == 0 and np.max(np.abs(qdd - ref)) <= 1e-9 * max(np.max(np.abs(ref)), 1.0)
+        rc, qdd_nom = c.forward_dynamics(q, qd, tau, fext)
+        assert np.max(np.abs(qdd_nom - qdd)) > 1e-3 * np.max(np.abs(ref))   # the perturbation matters

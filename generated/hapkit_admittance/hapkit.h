@@ -33,6 +33,7 @@ extern "C" {
 #define HAPKIT_NQ 1   /* joints (independent, actuated): q1 */
 #define HAPKIT_NX 1   /* task coordinates: x */
 #define HAPKIT_NP 7   /* adapted parameters */
+#define HAPKIT_NTHETA 4   /* physical parameters of the plant model (forward_dynamics_theta) */
 
 #ifndef HG_REAL_DEFINED
 #define HG_REAL_DEFINED
@@ -128,6 +129,14 @@ int hapkit_control(hapkit_state *s, const hapkit_params *p,
 int hapkit_forward_dynamics(const hg_real q[HAPKIT_NQ], const hg_real qd[HAPKIT_NQ],
                                   const hg_real tau[HAPKIT_NQ], const hg_real fext[HAPKIT_NX],
                                   hg_real *qp_guess, hg_real qdd[HAPKIT_NQ]);
+
+/* The same for other physical parameters (a perturbed plant): theta[HAPKIT_NTHETA] in the order
+ *   MX_paddle, MY_paddle, ZZ_paddle, fv_q1
+ * (barycentric: mass, first moments, inertia about the link frame; fv_: viscous friction). */
+int hapkit_forward_dynamics_theta(const hg_real q[HAPKIT_NQ], const hg_real qd[HAPKIT_NQ],
+                                        const hg_real tau[HAPKIT_NQ], const hg_real fext[HAPKIT_NX],
+                                        const hg_real theta[HAPKIT_NTHETA], hg_real *qp_guess,
+                                        hg_real qdd[HAPKIT_NQ]);
 
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:

@@ -33,6 +33,7 @@ extern "C" {
 #define PANTOGRAPH_NQ 2   /* joints (independent, actuated): q1, q3 */
 #define PANTOGRAPH_NX 2   /* task coordinates: x, y */
 #define PANTOGRAPH_NP 18   /* adapted parameters */
+#define PANTOGRAPH_NTHETA 14   /* physical parameters of the plant model (forward_dynamics_theta) */
 
 #ifndef HG_REAL_DEFINED
 #define HG_REAL_DEFINED
@@ -130,6 +131,16 @@ int pantograph_control(pantograph_state *s, const pantograph_params *p,
 int pantograph_forward_dynamics(const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
                                   const hg_real tau[PANTOGRAPH_NQ], const hg_real fext[PANTOGRAPH_NX],
                                   hg_real *qp_guess, hg_real qdd[PANTOGRAPH_NQ]);
+
+/* The same for other physical parameters (a perturbed plant): theta[PANTOGRAPH_NTHETA] in the order
+ *   ZZ_prox_left, m_dist_left, MX_dist_left, MY_dist_left, ZZ_dist_left, ZZ_prox_right,
+ *   m_dist_right, MX_dist_right, MY_dist_right, ZZ_dist_right, fv_q1, fv_q2,
+ *   fv_q3, fv_q4
+ * (barycentric: mass, first moments, inertia about the link frame; fv_: viscous friction). */
+int pantograph_forward_dynamics_theta(const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
+                                        const hg_real tau[PANTOGRAPH_NQ], const hg_real fext[PANTOGRAPH_NX],
+                                        const hg_real theta[PANTOGRAPH_NTHETA], hg_real *qp_guess,
+                                        hg_real qdd[PANTOGRAPH_NQ]);
 
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:

@@ -33,6 +33,7 @@ extern "C" {
 #define PHANTOM3_NQ 3   /* joints (independent, actuated): q1, q2, q3 */
 #define PHANTOM3_NX 3   /* task coordinates: x, y, z */
 #define PHANTOM3_NP 29   /* adapted parameters */
+#define PHANTOM3_NTHETA 22   /* physical parameters of the plant model (forward_dynamics_theta) */
 
 #ifndef HG_REAL_DEFINED
 #define HG_REAL_DEFINED
@@ -128,6 +129,17 @@ int phantom3_control(phantom3_state *s, const phantom3_params *p,
 int phantom3_forward_dynamics(const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],
                                   const hg_real tau[PHANTOM3_NQ], const hg_real fext[PHANTOM3_NX],
                                   hg_real *qp_guess, hg_real qdd[PHANTOM3_NQ]);
+
+/* The same for other physical parameters (a perturbed plant): theta[PHANTOM3_NTHETA] in the order
+ *   ZZ_turret, MY_upper_arm, MZ_upper_arm, XX_upper_arm, XY_upper_arm, XZ_upper_arm,
+ *   YY_upper_arm, YZ_upper_arm, ZZ_upper_arm, m_forearm, MX_forearm, MY_forearm,
+ *   MZ_forearm, XX_forearm, XY_forearm, XZ_forearm, YY_forearm, YZ_forearm,
+ *   ZZ_forearm, fv_q1, fv_q2, fv_q3
+ * (barycentric: mass, first moments, inertia about the link frame; fv_: viscous friction). */
+int phantom3_forward_dynamics_theta(const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],
+                                        const hg_real tau[PHANTOM3_NQ], const hg_real fext[PHANTOM3_NX],
+                                        const hg_real theta[PHANTOM3_NTHETA], hg_real *qp_guess,
+                                        hg_real qdd[PHANTOM3_NQ]);
 
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:

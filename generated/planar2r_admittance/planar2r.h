@@ -33,6 +33,7 @@ extern "C" {
 #define PLANAR2R_NQ 2   /* joints (independent, actuated): q1, q2 */
 #define PLANAR2R_NX 2   /* task coordinates: x, y */
 #define PLANAR2R_NP 13   /* adapted parameters */
+#define PLANAR2R_NTHETA 9   /* physical parameters of the plant model (forward_dynamics_theta) */
 
 #ifndef HG_REAL_DEFINED
 #define HG_REAL_DEFINED
@@ -128,6 +129,15 @@ int planar2r_control(planar2r_state *s, const planar2r_params *p,
 int planar2r_forward_dynamics(const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],
                                   const hg_real tau[PLANAR2R_NQ], const hg_real fext[PLANAR2R_NX],
                                   hg_real *qp_guess, hg_real qdd[PLANAR2R_NQ]);
+
+/* The same for other physical parameters (a perturbed plant): theta[PLANAR2R_NTHETA] in the order
+ *   m_link1, MX_link1, ZZ_link1, m_link2, MX_link2, MY_link2,
+ *   ZZ_link2, fv_q1, fv_q2
+ * (barycentric: mass, first moments, inertia about the link frame; fv_: viscous friction). */
+int planar2r_forward_dynamics_theta(const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],
+                                        const hg_real tau[PLANAR2R_NQ], const hg_real fext[PLANAR2R_NX],
+                                        const hg_real theta[PLANAR2R_NTHETA], hg_real *qp_guess,
+                                        hg_real qdd[PLANAR2R_NQ]);
 
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:

@@ -33,6 +33,7 @@ extern "C" {
 #define PUMA560_NQ 6   /* joints (independent, actuated): q1, q2, q3, q4, q5, q6 */
 #define PUMA560_NX 6   /* task coordinates: q1, q2, q3, q4, q5, q6 */
 #define PUMA560_NP 42   /* adapted parameters */
+#define PUMA560_NTHETA 57   /* physical parameters of the plant model (forward_dynamics_theta) */
 
 #ifndef HG_REAL_DEFINED
 #define HG_REAL_DEFINED
@@ -128,6 +129,23 @@ int puma560_control(puma560_state *s, const puma560_params *p,
 int puma560_forward_dynamics(const hg_real q[PUMA560_NQ], const hg_real qd[PUMA560_NQ],
                                   const hg_real tau[PUMA560_NQ], const hg_real fext[PUMA560_NX],
                                   hg_real *qp_guess, hg_real qdd[PUMA560_NQ]);
+
+/* The same for other physical parameters (a perturbed plant): theta[PUMA560_NTHETA] in the order
+ *   YY_link1, m_link2, MX_link2, MY_link2, MZ_link2, XX_link2,
+ *   XY_link2, XZ_link2, YY_link2, YZ_link2, ZZ_link2, m_link3,
+ *   MX_link3, MY_link3, MZ_link3, XX_link3, XY_link3, XZ_link3,
+ *   YY_link3, YZ_link3, ZZ_link3, m_link4, MX_link4, MY_link4,
+ *   MZ_link4, XX_link4, XY_link4, XZ_link4, YY_link4, YZ_link4,
+ *   ZZ_link4, m_link5, MX_link5, MY_link5, MZ_link5, XX_link5,
+ *   XY_link5, XZ_link5, YY_link5, YZ_link5, ZZ_link5, m_link6,
+ *   MX_link6, MY_link6, MZ_link6, XX_link6, XY_link6, XZ_link6,
+ *   YY_link6, YZ_link6, ZZ_link6, fv_q1, fv_q2, fv_q3,
+ *   fv_q4, fv_q5, fv_q6
+ * (barycentric: mass, first moments, inertia about the link frame; fv_: viscous friction). */
+int puma560_forward_dynamics_theta(const hg_real q[PUMA560_NQ], const hg_real qd[PUMA560_NQ],
+                                        const hg_real tau[PUMA560_NQ], const hg_real fext[PUMA560_NX],
+                                        const hg_real theta[PUMA560_NTHETA], hg_real *qp_guess,
+                                        hg_real qdd[PUMA560_NQ]);
 
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
