@@ -193,10 +193,14 @@ class Controller:
         return np.array(v[:], dtype=float) if hasattr(v, "__len__") else v
 
 
-def build(files: dict, ctx: dict, out_dir: str | None = None, extra_flags: list | None = None) -> Controller:
-    """Write (to ``out_dir`` or a temporary directory), compile and load a generated controller."""
+def build(files: dict, ctx: dict, out_dir: str | None = None, extra_flags: list | None = None,
+          extra_sources: list | None = None) -> Controller:
+    """Write (to ``out_dir`` or a temporary directory), compile and load a generated controller.
+
+    ``extra_sources``: names in ``files`` compiled into the same library (e.g. the simulator driver).
+    """
     workdir = out_dir or tempfile.mkdtemp(prefix="hapticgen-build-")
     write_files(files, workdir)
-    src = os.path.join(workdir, f"{ctx['prefix']}.c")
-    lib = compile_shared([src], os.path.join(workdir, f"lib{ctx['prefix']}.so"), extra_flags, include=workdir)
+    srcs = [os.path.join(workdir, f"{ctx['prefix']}.c")] + [os.path.join(workdir, f) for f in (extra_sources or [])]
+    lib = compile_shared(srcs, os.path.join(workdir, f"lib{ctx['prefix']}.so"), extra_flags, include=workdir)
     return Controller(lib, ctx, workdir)

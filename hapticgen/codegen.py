@@ -620,6 +620,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "ind_index": ind,
         "dep_index": dep or [0],
         "revolute": revolute,
+        "revolute_independent": [revolute[t] for t in ind],
         "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
         "has_task": kin.task is not None,
         "closed": bool(dep),
@@ -670,6 +671,11 @@ def _env():
 def render_example(ctx: dict) -> str:
     """``example_main.c``: the controller in a fixed-rate loop against the generated plant."""
     return _env().get_template("example_main.c.j2").render(**ctx)
+
+
+def render_sim(ctx: dict) -> dict:
+    """``<prefix>_sim.c``: the closed-loop simulator driver (not part of the embeddable output)."""
+    return {f"{ctx['prefix']}_sim.c": _env().get_template("sim.c.j2").render(**ctx)}
 
 
 def render(ctx: dict) -> dict:

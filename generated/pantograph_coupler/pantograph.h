@@ -142,6 +142,15 @@ int pantograph_forward_dynamics_theta(const hg_real q[PANTOGRAPH_NQ], const hg_r
                                         const hg_real theta[PANTOGRAPH_NTHETA], hg_real *qp_guess,
                                         hg_real qdd[PANTOGRAPH_NQ]);
 
+/* The plant's terms at (q, qd) for physical parameters theta: M (NQ x NQ, row-major), b = C qd + F qd + G,
+ * task position x, task Jacobian J (NX x NQ) and Jdot qd, for simulators that couple further dynamics
+ * (e.g. a hand model, M + J^T M_H J).  Returns 0 = ok, 1 = non-finite input, 3 = singular. */
+int pantograph_plant_terms(const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
+                            const hg_real theta[PANTOGRAPH_NTHETA], hg_real *qp_guess,
+                            hg_real M[PANTOGRAPH_NQ * PANTOGRAPH_NQ], hg_real b[PANTOGRAPH_NQ],
+                            hg_real x[PANTOGRAPH_NX], hg_real J[PANTOGRAPH_NX * PANTOGRAPH_NQ],
+                            hg_real Jdot_qd[PANTOGRAPH_NX]);
+
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
  *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).

@@ -141,6 +141,15 @@ int phantom3_forward_dynamics_theta(const hg_real q[PHANTOM3_NQ], const hg_real 
                                         const hg_real theta[PHANTOM3_NTHETA], hg_real *qp_guess,
                                         hg_real qdd[PHANTOM3_NQ]);
 
+/* The plant's terms at (q, qd) for physical parameters theta: M (NQ x NQ, row-major), b = C qd + F qd + G,
+ * task position x, task Jacobian J (NX x NQ) and Jdot qd, for simulators that couple further dynamics
+ * (e.g. a hand model, M + J^T M_H J).  Returns 0 = ok, 1 = non-finite input, 3 = singular. */
+int phantom3_plant_terms(const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],
+                            const hg_real theta[PHANTOM3_NTHETA], hg_real *qp_guess,
+                            hg_real M[PHANTOM3_NQ * PHANTOM3_NQ], hg_real b[PHANTOM3_NQ],
+                            hg_real x[PHANTOM3_NX], hg_real J[PHANTOM3_NX * PHANTOM3_NQ],
+                            hg_real Jdot_qd[PHANTOM3_NX]);
+
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
  *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).

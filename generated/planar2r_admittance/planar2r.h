@@ -139,6 +139,15 @@ int planar2r_forward_dynamics_theta(const hg_real q[PLANAR2R_NQ], const hg_real 
                                         const hg_real theta[PLANAR2R_NTHETA], hg_real *qp_guess,
                                         hg_real qdd[PLANAR2R_NQ]);
 
+/* The plant's terms at (q, qd) for physical parameters theta: M (NQ x NQ, row-major), b = C qd + F qd + G,
+ * task position x, task Jacobian J (NX x NQ) and Jdot qd, for simulators that couple further dynamics
+ * (e.g. a hand model, M + J^T M_H J).  Returns 0 = ok, 1 = non-finite input, 3 = singular. */
+int planar2r_plant_terms(const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],
+                            const hg_real theta[PLANAR2R_NTHETA], hg_real *qp_guess,
+                            hg_real M[PLANAR2R_NQ * PLANAR2R_NQ], hg_real b[PLANAR2R_NQ],
+                            hg_real x[PLANAR2R_NX], hg_real J[PLANAR2R_NX * PLANAR2R_NQ],
+                            hg_real Jdot_qd[PLANAR2R_NX]);
+
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
  *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).

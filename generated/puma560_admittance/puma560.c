@@ -2930,33 +2930,57 @@ int puma560_forward_dynamics(const hg_real q[NQ], const hg_real qd[NQ], const hg
     return puma560_forward_dynamics_theta(q, qd, tau, fext, plant_theta_nominal, qp_guess, qdd);
 }
 
-int puma560_forward_dynamics_theta(const hg_real q[NQ], const hg_real qd[NQ], const hg_real tau[NQ],
-                                        const hg_real fext[NX], const hg_real theta[PUMA560_NTHETA],
-                                        hg_real *qp_guess, hg_real qdd[NQ])
+int puma560_plant_terms(const hg_real q[NQ], const hg_real qd[NQ], const hg_real theta[PUMA560_NTHETA],
+                            hg_real *qp_guess, hg_real M[NQ * NQ], hg_real b[NQ], hg_real x[NX],
+                            hg_real J[NX * NQ], hg_real Jdot_qd[NX])
 {
     kin_t k;
-    hg_real qd_t[NT], sd[NT], Mt[NT * NT], bt[NT], M[NQ * NQ], r[NQ];
+    hg_real qd_t[NT], sd[NT], Mt[NT * NT], bt[NT], jd[NX];
+    if (!all_finite(q, NQ) || !all_finite(qd, NQ)) return 1;
     if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
     tree_vel(&k, qd, qd_t);
     if (sdot(&k, qd_t, qd_t, sd)) return 3;
     dev_plant(k.qt, k.s, k.c, qd_t, theta, Mt, bt);
-    /* M_ind = S^T M_t S;  r = tau + J^T fext - S^T (b_t + M_t Sdot qd) */
+    /* M = S^T M_t S;  b = S^T (b_t + M_t Sdot qd);  Jdot qd = Jdot_t (S qd) + J_t Sdot qd */
     for (int t = 0; t < NT; ++t) {
         hg_real acc = HG_R(0.0);
         for (int u = 0; u < NT; ++u) acc += Mt[t * NT + u] * sd[u];
         bt[t] += acc;
     }
     for (int i = 0; i < NQ; ++i) {
-        hg_real acc = tau[i];
-        for (int a = 0; a < NX; ++a) acc += k.J[a * NQ + i] * fext[a];
-        for (int t = 0; t < NT; ++t) acc -= k.S[t * NQ + i] * bt[t];
-        r[i] = acc;
+        hg_real acc = HG_R(0.0);
+        for (int t = 0; t < NT; ++t) acc += k.S[t * NQ + i] * bt[t];
+        b[i] = acc;
         for (int j = 0; j < NQ; ++j) {
             hg_real m = HG_R(0.0);
             for (int t = 0; t < NT; ++t)
                 for (int u = 0; u < NT; ++u) m += k.S[t * NQ + i] * Mt[t * NT + u] * k.S[u * NQ + j];
             M[i * NQ + j] = m;
         }
+    }
+    dev_task_dot(k.qt, k.s, k.c, qd_t, qd_t, jd);
+    for (int a = 0; a < NX; ++a) {
+        hg_real acc = jd[a];
+        for (int t = 0; t < NT; ++t) acc += k.Jt[a * NT + t] * sd[t];
+        Jdot_qd[a] = acc;
+        x[a] = k.x[a];
+    }
+    for (int i = 0; i < NX * NQ; ++i) J[i] = k.J[i];
+    return 0;
+}
+
+int puma560_forward_dynamics_theta(const hg_real q[NQ], const hg_real qd[NQ], const hg_real tau[NQ],
+                                        const hg_real fext[NX], const hg_real theta[PUMA560_NTHETA],
+                                        hg_real *qp_guess, hg_real qdd[NQ])
+{
+    hg_real M[NQ * NQ], r[NQ], x[NX], J[NX * NQ], jdqd[NX];
+    int rc = puma560_plant_terms(q, qd, theta, qp_guess, M, r, x, J, jdqd);
+    if (rc) return rc == 1 ? 1 : 3;
+    /* qdd = M^-1 (tau + J^T fext - b) */
+    for (int i = 0; i < NQ; ++i) {
+        hg_real acc = tau[i] - r[i];
+        for (int a = 0; a < NX; ++a) acc += J[a * NQ + i] * fext[a];
+        r[i] = acc;
     }
     if (!(solve(NQ, M, r, 1) > HG_R(0.0))) return 3;
     for (int i = 0; i < NQ; ++i) qdd[i] = r[i];

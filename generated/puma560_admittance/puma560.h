@@ -147,6 +147,15 @@ int puma560_forward_dynamics_theta(const hg_real q[PUMA560_NQ], const hg_real qd
                                         const hg_real theta[PUMA560_NTHETA], hg_real *qp_guess,
                                         hg_real qdd[PUMA560_NQ]);
 
+/* The plant's terms at (q, qd) for physical parameters theta: M (NQ x NQ, row-major), b = C qd + F qd + G,
+ * task position x, task Jacobian J (NX x NQ) and Jdot qd, for simulators that couple further dynamics
+ * (e.g. a hand model, M + J^T M_H J).  Returns 0 = ok, 1 = non-finite input, 3 = singular. */
+int puma560_plant_terms(const hg_real q[PUMA560_NQ], const hg_real qd[PUMA560_NQ],
+                            const hg_real theta[PUMA560_NTHETA], hg_real *qp_guess,
+                            hg_real M[PUMA560_NQ * PUMA560_NQ], hg_real b[PUMA560_NQ],
+                            hg_real x[PUMA560_NX], hg_real J[PUMA560_NX * PUMA560_NQ],
+                            hg_real Jdot_qd[PUMA560_NX]);
+
 /* Optional velocity estimator for position-only sensing (e.g. encoder counts): backward difference
  * and a first-order low-pass of bandwidth wc [rad/s], discretized exactly:
  *   qd <- qd + (1 - exp(-wc T)) ((q - q_prev) / T - qd).

@@ -1,0 +1,165 @@
+r"""Simulation stage: the generated controller in closed loop with a separately parameterized plant.
+
+The loop runs in C (``templates/sim.c.j2`` compiled with the generated controller): per sample the
+sensors read the plant (encoder quantization, backward-difference velocity with a first-order
+low-pass, force-sensor noise and resolution), ``<prefix>_step`` computes the torque, which is held
+(zero-order hold, optionally one sample late) while fixed-step RK4 integrates
+
+.. math::
+
+    (M + J^T M_H J)\,\ddot q = \tau - C\dot q - F\dot q - G
+        + J^T\,(f_h^* - M_H \dot J\dot q - F_{dH}\dot x - K_H (x - x_{H0})),
+
+the device with the hand of eq. (2) attached to the handle.  The plant's physical parameters are
+separate from the controller's nominal ones (``plant_theta``).  The measured hand force is the force
+between hand and device, ``f_h = f_h^* - M_H \ddot x - F_{dH}\dot x - K_H (x - x_{H0})``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Hand:
+    """Hand model of eq. (2), per task axis: mass [kg], damping [N s/m], stiffness [N/m]."""
+
+    mass: tuple = (0.1, 0.1)
+    damping: tuple = (2.0, 2.0)
+    stiffness: tuple = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensing and implementation effects.
+
+    Attributes
+    ----------
+    counts_per_rev : float
+        Encoder resolution of revolute joints (<= 0: none).
+    velocity_bandwidth : float
+        Low-pass bandwidth of the velocity estimate [rad/s].
+    exact_velocity : bool
+        Give the controller the plant's exact qd instead of the estimate.
+    force_noise, force_resolution : float
+        Force-sensor noise (standard deviation) and resolution [N].
+    delay : int
+        Computation delay in samples (0 or 1).
+    seed : int
+        Noise seed (results are reproducible).
+    """
+
+    counts_per_rev: float = 20000.0
+    velocity_bandwidth: float = 2 * np.pi * 100.0
+    exact_velocity: bool = False
+    force_noise: float = 0.0
+    force_resolution: float = 0.0
+    delay: int = 1
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Logged signals, one row per sample (task coordinates unless noted)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    xe: np.ndarray
+    fh: np.ndarray
+    tau: np.ndarray
+    f_ff: np.ndarray
+    f_fb: np.ndarray
+    theta_hat: np.ndarray
+    rc: np.ndarray
+    info: dict = field(default_factory=dict, compare=False)
+
+
+def _config_type(ctx: dict):
+    nq, nx, nd = ctx["nq"], ctx["nx"], max(ctx["nd"], 1)
+    d = ctypes.c_double
+    return type("SimConfig", (ctypes.Structure,), {"_fields_": [
+        ("n_samples", ctypes.c_int), ("substeps", ctypes.c_int), ("delay", ctypes.c_int),
+        ("exact_velocity", ctypes.c_int), ("counts_per_rev", d), ("vel_wc", d), ("force_noise", d),
+        ("force_resolution", d), ("seed", ctypes.c_ulonglong), ("hand_M", d * nx), ("hand_B", d * nx),
+        ("hand_K", d * nx), ("hand_x0", d * nx), ("fstar", ctypes.POINTER(d)), ("theta", ctypes.POINTER(d)),
+        ("q0", d * nq), ("qd0", d * nq), ("qp0", d * nd)]})
+
+
+def _log_type():
+    p = ctypes.POINTER(ctypes.c_double)
+    return type("SimLog", (ctypes.Structure,), {"_fields_": [
+        ("x", p), ("xd", p), ("xe", p), ("fh", p), ("tau", p), ("f_ff", p), ("f_fb", p), ("theta_hat", p),
+        ("rc", ctypes.POINTER(ctypes.c_int))]})
+
+
+class Simulator:
+    """A compiled controller with its simulator driver.
+
+    Parameters
+    ----------
+    files, ctx : dict
+        Output of :func:`hapticgen.codegen.generate` (the controller).
+    """
+
+    def __init__(self, files: dict, ctx: dict):
+        from .build import build
+        from .codegen import render_sim
+
+        self.ctx = ctx
+        sim_files = render_sim(ctx)
+        self.controller = build({**files, **sim_files}, ctx, extra_sources=list(sim_files))
+        self._run = getattr(self.controller.lib, f"{ctx['prefix']}_simulate")
+        self._run.restype = ctypes.c_int
+        self.Config = _config_type(ctx)
+        self.Log = _log_type()
+
+    def run(self, fstar: np.ndarray, q0, plant_theta=None, hand: Hand = Hand(), sensors: Sensors = Sensors(),
+            substeps: int = 4, qd0=None) -> SimResult:
+        """Simulate ``len(fstar)`` samples from rest at ``q0`` (controller state as it is now).
+
+        ``fstar``: (n, NX) exogenous hand force per sample; ``plant_theta``: physical parameters
+        of the plant (default: the nominal ones, ``ctx['plant_theta_nominal']``).
+        """
+        ctx, c = self.ctx, self.controller
+        nq, nx, npar = ctx["nq"], ctx["nx"], ctx["np"]
+        fstar = np.ascontiguousarray(np.asarray(fstar, dtype=float).reshape(-1, nx))
+        n = fstar.shape[0]
+        theta = np.ascontiguousarray(
+            np.array([float(v.rstrip("f")) for v in ctx["plant_theta_nominal"]]) if plant_theta is None
+            else np.asarray(plant_theta, dtype=float))
+        if theta.shape != (ctx["nth"],):
+            raise ValueError(f"plant_theta: expected {ctx['nth']} physical parameters, found {theta.shape}")
+        cfg = self.Config()
+        cfg.n_samples, cfg.substeps, cfg.delay = n, int(substeps), int(sensors.delay)
+        cfg.exact_velocity = int(sensors.exact_velocity)
+        cfg.counts_per_rev, cfg.vel_wc = sensors.counts_per_rev, sensors.velocity_bandwidth
+        cfg.force_noise, cfg.force_resolution, cfg.seed = sensors.force_noise, sensors.force_resolution, sensors.seed
+        q0 = np.asarray(q0, dtype=float)
+        rc, x0, _ = c.kinematics(q0)
+        if rc:
+            raise ValueError(f"q0 = {q0}: outside the device's assembly (kinematics returned {rc})")
+        for a in range(nx):
+            cfg.hand_M[a], cfg.hand_B[a], cfg.hand_K[a] = hand.mass[a], hand.damping[a], hand.stiffness[a]
+            cfg.hand_x0[a] = x0[a]
+        for i in range(nq):
+            cfg.q0[i] = q0[i]
+            cfg.qd0[i] = 0.0 if qd0 is None else float(qd0[i])
+        for i in range(max(ctx["nd"], 1)):
+            cfg.qp0[i] = c._qp[i]
+        cfg.fstar = fstar.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        cfg.theta = theta.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        out = {k: np.zeros((n, w)) for k, w in (("x", nx), ("xd", nx), ("xe", nx), ("fh", nx), ("tau", nq),
+                                                ("f_ff", nx), ("f_fb", nx), ("theta_hat", npar))}
+        rcs = np.zeros(n, dtype=np.int32)
+        log = self.Log(**{k: v.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for k, v in out.items()},
+                       rc=rcs.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        status = self._run(ctypes.byref(cfg), ctypes.byref(c.params), ctypes.byref(c.state), ctypes.byref(log))
+        if status:
+            raise RuntimeError("simulation stopped: the plant could not be evaluated (left the assembly?)")
+        T = float(c.params.T)
+        return SimResult(t=np.arange(n) * T, rc=rcs, info={"substeps": substeps, "sensors": sensors, "hand": hand},
+                         **out)
