@@ -1,4 +1,4 @@
-"""Command-line interface: ``hapticgen devices | verify | generate``."""
+"""Command-line interface: ``hapticgen devices | verify | generate | simulate | regenerate``."""
 
 from __future__ import annotations
 
@@ -106,6 +106,88 @@ def cmd_regenerate(args) -> int:
     return 0
 
 
+def cmd_simulate(args) -> int:
+    import os
+
+    import numpy as np
+
+    from . import experiments as ex
+    from .simulate import Hand, Sensors
+
+    if args.scenario not in ex.SCENARIOS:
+        raise ValueError(f"unknown scenario {args.scenario!r}: expected one of {', '.join(ex.SCENARIOS)}")
+    sc = ex.SCENARIOS[args.scenario]
+    t0 = time.perf_counter()
+    sim = ex.simulator(args.device, sc.controller, args.model)
+    overrides = {k: v for k, v in (("k_wall", args.k_wall), ("b_wall", args.b_wall)) if v is not None}
+    hand = sc.hand if args.hand_mass is None else Hand((args.hand_mass,) * sim.ctx["nx"], sc.hand.damping,
+                                                        sc.hand.stiffness)
+    sensors = Sensors(counts_per_rev=args.counts, exact_velocity=args.exact_velocity, delay=args.delay,
+                      force_noise=args.force_noise)
+    theta = None
+    if args.plant_mass_scale != 1.0:
+        names = sim.ctx["plant_theta_names_flat"]
+        nominal = [float(v.rstrip("f")) for v in sim.ctx["plant_theta_nominal"]]
+        theta = [v if n.startswith("fv_") else v * args.plant_mass_scale for n, v in zip(names, nominal)]
+    res, m = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, plant_theta=theta,
+                    duration=args.duration)
+    os.makedirs(args.output, exist_ok=True)
+    csv = os.path.join(args.output, f"{sc.name}.csv")
+    cols, names = [res.t[:, None]], ["t"]
+    for key in ("x", "xd", "xe", "fh", "f_ff", "f_fb", "tau", "theta_hat"):
+        a = getattr(res, key)
+        cols.append(a)
+        names += [f"{key}_{i}" for i in range(a.shape[1])]
+    cols.append(res.rc[:, None])
+    names.append("rc")
+    np.savetxt(csv, np.hstack(cols), delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    png = os.path.join(args.output, f"{sc.name}.png")
+    plot(res, sim, sc, png)
+    print(f"scenario    {sc.name}: {sc.description}")
+    print(f"controller  {sc.controller}, model {sim.ctx['model']}, device {sim.ctx['device']}")
+    for k, v in m.items():
+        print(f"  {k:20s} {v:.6g}" if isinstance(v, float) else f"  {k:20s} {v}")
+    print(f"wrote       {csv}\nwrote       {png}")
+    print(f"time        {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+def plot(res, sim, sc, path: str) -> None:
+    """Position against the wall, forces, feedforward/feedback parts and theta_hat (Figs. 5-11 style)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    c = sim.controller
+    nx = res.x.shape[1]
+    n = np.array([c.params.wall_normal[a] for a in range(nx)])
+    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    ax[0].plot(res.t, 1e3 * (res.x @ n), label="device x . n")
+    ax[0].plot(res.t, 1e3 * (res.xe @ n), "--", label="tool x_e . n")
+    ax[0].axhline(1e3 * c.params.wall_offset, color="k", lw=0.8, label="wall")
+    ax[0].set_ylabel("mm")
+    ax[0].legend(loc="best")
+    ax[1].plot(res.t, res.fh @ n, label="measured hand force . n")
+    ax[1].set_ylabel("N")
+    ax[1].legend(loc="best")
+    ax[2].plot(res.t, res.f_ff @ n, label="feedforward Y theta_hat . n")
+    ax[2].plot(res.t, res.f_fb @ n, label="feedback -K_d s . n")
+    ax[2].set_ylabel("N")
+    ax[2].legend(loc="best")
+    lo = np.array([c.params.theta_min[j] for j in range(res.theta_hat.shape[1])])
+    hi = np.array([c.params.theta_max[j] for j in range(res.theta_hat.shape[1])])
+    ax[3].plot(res.t, (res.theta_hat - lo) / np.maximum(hi - lo, 1e-300))
+    ax[3].set_ylabel("theta_hat in its bounds")
+    ax[3].set_ylim(-0.05, 1.05)
+    ax[3].set_xlabel("t [s]")
+    fig.suptitle(f"{sc.name}: {sc.description}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def example_program(ctx: dict) -> str:
     """A small fixed-rate embedding example: the controller against the generated plant model."""
     from .codegen import render_example
@@ -135,6 +217,21 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--example", action="store_true", help="also write example_main.c (fixed-rate loop vs plant)")
     g.add_argument("--compile", action="store_true", help="compile the generated source as a check")
     g.set_defaults(func=cmd_generate)
+    s = sub.add_parser("simulate", help="run one of the paper's experiments in closed loop (CSV, PNG, metrics)")
+    s.add_argument("scenario", help="free, wall, constraint, tapping, sliding, double_mass, impedance, coupler")
+    s.add_argument("--device", default="pantograph")
+    s.add_argument("--model", choices=["full", "lumped"], default="full")
+    s.add_argument("--duration", type=float, help="seconds (default: the scenario's)")
+    s.add_argument("--k-wall", type=float)
+    s.add_argument("--b-wall", type=float)
+    s.add_argument("--hand-mass", type=float, help="hand mass per axis [kg] (default: the scenario's, 0.1)")
+    s.add_argument("--delay", type=int, choices=[0, 1], default=1, help="computation delay in samples")
+    s.add_argument("--counts", type=float, default=20000.0, help="encoder counts/rev (0: no quantization)")
+    s.add_argument("--exact-velocity", action="store_true", help="controller gets the plant's exact velocity")
+    s.add_argument("--force-noise", type=float, default=0.0, help="force-sensor noise std [N]")
+    s.add_argument("--plant-mass-scale", type=float, default=1.0, help="plant inertial parameters x this factor")
+    s.add_argument("-o", "--output", default="sim_out")
+    s.set_defaults(func=cmd_simulate)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", default="generated")
     r.set_defaults(func=cmd_regenerate)

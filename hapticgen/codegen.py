@@ -450,6 +450,11 @@ def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=No
         F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
+        F("adapt_deadzone", "real", 0, "m/s", "dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) "
+          "(0: off)", 0.0),
+        F("adapt_sigma", "real", 0, "-", "sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off)",
+          0.0),
+        F("adapt_e", "real", 0, "s/m", "e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off)", 0.0),
         F("m_tool", "real", 0, "kg", "virtual tool mass (admittance VE)", 0.35),
         F("b_tool", "real", 0, "N s/m", "virtual tool damping (admittance VE)", 0.0),
         F("A", "real", 0, "m/(N s)", "impedance-VE reference gain A (eq. 13)", 0.01),
@@ -632,6 +637,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "plant_theta_lines": [", ".join(s.name for s in dyn.theta[i:i + 6]) + ("," if i + 6 < len(dyn.theta) else "")
                               for i in range(0, len(dyn.theta), 6)],
         "plant_theta_nominal": [lit(dyn.theta_nominal[s]) for s in dyn.theta],
+        "plant_theta_names_flat": [s.name for s in dyn.theta],
         "nth": len(dyn.theta),
         "dev_index": dev_index or [0],
         "hand_cols": hand_cols,

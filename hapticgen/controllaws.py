@@ -12,7 +12,8 @@ as the generated code (see the generated header):
   filters ``f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar)`` after the law;
 * coupler: ``tau = J^T f_wall(x, xd)``;
 * law: ``f_u = Y_r theta_hat - K_d s``, ``tau = J^T f_u`` saturated,
-  ``theta_hat <- clamp(theta_hat - T Gamma Y_r^T s)``.
+  ``theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)))``
+  with the dead-zone weight ``w = max(0, 1 - dz / |s|)`` (``w = 1`` without dead zone).
 """
 
 from __future__ import annotations
@@ -82,7 +83,12 @@ class ReferenceController:
         w["f_fb"] = -p["Kd"] * sv
         w["s"] = sv
         tau = J.T @ (w["f_ff"] + w["f_fb"])
-        w["theta_hat"] = np.clip(th - p["T"] * p["Gamma"] * (Y.T @ sv), p["theta_min"], p["theta_max"])
+        sn = float(np.sqrt(sv @ sv))
+        dz = p["adapt_deadzone"]
+        scale = (max(0.0, 1.0 - dz / sn) if sn > 0 else 0.0) if dz > 0 else 1.0
+        leak = (p["adapt_sigma"] + p["adapt_e"] * sn) * (th - p["theta0"])
+        w["theta_hat"] = np.clip(th - p["T"] * p["Gamma"] * (scale * (Y.T @ sv) + leak), p["theta_min"],
+                                 p["theta_max"])
         w["x"] = x
         return tau
 

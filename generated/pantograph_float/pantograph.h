@@ -15,7 +15,8 @@
  *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
- *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
+ *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
+ *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, all off by default);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
@@ -50,6 +51,9 @@ typedef struct {
     hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866f, 0.0031904f, -0.0024f, 0.0192f, 0.00158079147739f, -0.0016144f, -0.0024f, 0.001f, 0.00025f, 0.001f, 0.00025f, -1.0f, 0.0f, 0.0f, 0.0f, 0.0f, -40.0f, -40.0f */
     hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.029318265608f, 0.0452154f, 0.0024f, 0.2298f, 0.00377834101493f, 9.6e-06f, 0.0024f, 0.004f, 0.001f, 0.004f, 0.001f, 1.0f, 20.0f, 1000.0f, 20.0f, 1000.0f, 40.0f, 40.0f */
     hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762f, 0.008f, 0.0f, 0.044f, 0.00267f, -0.0008f, 0.0f, 0.002f, 0.0005f, 0.002f, 0.0005f, 0.0f, 2.0f, 0.0f, 2.0f, 0.0f, 0.0f, 0.0f */
+    hg_real adapt_deadzone;  /* [m/s] dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) (0: off); default 0.0f */
+    hg_real adapt_sigma;  /* [-] sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off); default 0.0f */
+    hg_real adapt_e;  /* [s/m] e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off); default 0.0f */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35f */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0f */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01f */

@@ -15,7 +15,8 @@
  *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
- *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
+ *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
+ *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, all off by default);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
@@ -50,6 +51,9 @@ typedef struct {
     hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -1.0, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
     hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.029318265608, 0.0452154, 0.0024, 0.2298, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 1.0, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
+    hg_real adapt_deadzone;  /* [m/s] dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) (0: off); default 0.0 */
+    hg_real adapt_sigma;  /* [-] sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off); default 0.0 */
+    hg_real adapt_e;  /* [s/m] e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */

@@ -15,7 +15,8 @@
  *   - IEEE 754 arithmetic is required: compiling phantom3.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
- *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma Y_r^T s, theta_min, theta_max);
+ *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
+ *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, all off by default);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from phantom3_velocity_update (backward difference
@@ -50,6 +51,9 @@ typedef struct {
     hg_real theta_min[29];  /* [-] lower projection bounds of theta_hat; default -0.0792808505607, -0.0788232505607, -0.0001044, -0.0001044, -0.0002024, -0.0787168505607, -0.00112, -0.560766075433, -0.0803724505607, -6.5e-05, -6.5e-05, -6.5e-05, -0.0796584505607, -0.575046075433, -0.0007, 0.0005, 0.0005, 0.0005, -4.07747196738, 0.0, 0.0, -4.07747196738, 0.0, 0.0, -4.07747196738, 0.0, 0.0, -40.0, -40.0 */
     hg_real theta_max[29];  /* [-] upper projection bounds of theta_hat; default 0.0811348505607, 0.0818232505607, 0.0001044, 0.0001044, 0.0002024, 0.0817208505607, 0.00112, 0.585966075433, 0.0797244505607, 6.5e-05, 6.5e-05, 6.5e-05, 0.0803084505607, 0.568046075433, 0.0007, 0.002, 0.002, 0.002, 5.07747196738, 20.0, 1000.0, 5.07747196738, 20.0, 1000.0, 5.07747196738, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[29];  /* [-] initial theta_hat (nominal base parameters); default 0.000927, 0.0015, 0.0, 0.0, 0.0, 0.001502, 0.0, 0.0126, -0.000324, 0.0, 0.0, 0.0, 0.000325, -0.0035, 0.0, 0.001, 0.001, 0.001, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.1, 2.0, 0.0, 0.0, 0.0 */
+    hg_real adapt_deadzone;  /* [m/s] dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) (0: off); default 0.0 */
+    hg_real adapt_sigma;  /* [-] sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off); default 0.0 */
+    hg_real adapt_e;  /* [s/m] e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */

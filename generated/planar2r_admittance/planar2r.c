@@ -17,6 +17,7 @@
 #define HG_COS cos
 #define HG_FABS fabs
 #define HG_EXP exp
+#define HG_SQRT sqrt
 #define HG_NEWTON_TOL HG_R(1e-14)
 #define NQ 2
 #define NX 2
@@ -626,9 +627,17 @@ static int adaptive_law(planar2r_state *s, const planar2r_params *p, const kin_t
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
+    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    hg_real sn = HG_R(0.0);
+    for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
+    sn = HG_SQRT(sn);
+    const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
+                                                                               : HG_R(0.0)) : HG_R(1.0);
+    const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
+        const hg_real th = s->theta_hat[j]
+                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -893,6 +902,9 @@ void planar2r_default_params(planar2r_params *p)
     p->theta0[10] = 0.0;
     p->theta0[11] = 0.0;
     p->theta0[12] = 0.0;
+    p->adapt_deadzone = 0.0;
+    p->adapt_sigma = 0.0;
+    p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;

@@ -1,0 +1,191 @@
+r"""The paper's experiments as simulation scenarios, and the metrics that judge them.
+
+A scenario fixes the controller, the virtual environment and the exogenous hand force ``f_h*(t)``
+(the hand model of eq. 2 and the sensors are options of the run).  Defaults are Table 1 of the
+paper: m_tool 0.35 kg, K_d 10, Lambda 100, Gamma (200, 1400, 4000) for the lumped model; the walls
+of each experiment; 2048 Hz; the wall 0.02 m from the workspace centre along +x.
+
+Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n . x``):
+
+* ``penetration_max``, ``penetration_steady``: largest and final-second mean of ``x_n - offset``;
+* ``oscillation``: peak-to-peak of ``x_n`` over the last second; ``chatter``: RMS of the
+  sample-to-sample torque change over the last second, relative to ``tau_max`` (a limit cycle at
+  the sample rate barely moves the device but shows here); ``saturated_fraction``: fraction of the
+  last second's samples with a joint torque at ``tau_max``.  A contact run is **stable** when it
+  did not fault, ``saturated_fraction < 1 %`` and ``oscillation < 0.1 mm`` (a sustained
+  oscillation larger than that is felt as buzzing; the encoder quantum at the pantograph's link
+  length is about 0.03 mm).  Free-motion runs are judged by faults and saturation only.  Chatter
+  is reported, not judged: with quantized encoders it is dominated by velocity noise through
+  ``Lambda`` and ``K_d`` (bounded roughness, not a growing oscillation);
+* ``perceived_mass``, ``perceived_damping``: least-squares fit of the measured hand force to
+  ``m xdd + b xd`` along x (free motion);
+* ``tracking_error``: largest ``|x - x_e|`` after the first 0.5 s;
+* ``theta_at_bounds``: parameters whose final estimate is within 1e-9 (relative) of a bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .simulate import Hand, Sensors, SimResult, Simulator
+
+DEFAULT_SENSORS = Sensors()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment: controller, VE settings (params overrides) and the hand force profile."""
+
+    name: str
+    controller: str
+    description: str
+    duration: float
+    force: str                     # profile name, see force_profile()
+    amplitude: float               # N
+    params: dict = field(default_factory=dict)
+    hand: Hand = Hand(mass=(0.1, 0.1), damping=(2.0, 2.0), stiffness=(0.0, 0.0))
+
+
+SCENARIOS = {
+    "free": Scenario("free", "admittance", "free motion: 1 Hz sine push against a compliant hand (100 N/m)", 6.0,
+                     "sine", 0.5, {"ve_mode": 0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
+    "wall": Scenario("wall", "admittance", "case 1: ramp-and-hold push into a spring-damper wall "
+                     "(10 000 N/m, 300 N s/m)", 4.0, "push", 5.0, {"ve_mode": 1, "k_wall": 10000.0, "b_wall": 300.0}),
+    "constraint": Scenario("constraint", "admittance", "case 2: constraint-based rigid wall, ramp-and-hold push",
+                           4.0, "push", 5.0, {"ve_mode": 2}),
+    "tapping": Scenario("tapping", "admittance", "case 2: tapping the constraint-based wall (5 N pulses)", 4.0,
+                        "tap", 5.0, {"ve_mode": 2}),
+    "sliding": Scenario("sliding", "admittance", "case 2: pushing (3 N) into the constraint wall and sliding "
+                        "along it (2 N, 0.5 Hz, against a hand stiffness of 100 N/m along y)", 6.0, "slide", 3.0,
+                        {"ve_mode": 2}, Hand((0.1, 0.1), (2.0, 2.0), (0.0, 100.0))),
+    "double_mass": Scenario("double_mass", "admittance", "case 3: plastic impact with a double mass-spring-damper",
+                            4.0, "push", 5.0, {"ve_mode": 3}),
+    "impedance": Scenario("impedance", "impedance", "impedance-type VE: push into a spring-damper wall "
+                          "(1000 N/m, 20 N s/m)", 4.0, "push", 5.0, {"k_wall": 1000.0, "b_wall": 20.0}),
+    "coupler": Scenario("coupler", "coupler", "conventional spring-damper coupling (4000 N/m, 40 N s/m), the "
+                        "paper's baseline", 4.0, "push", 5.0, {"k_wall": 4000.0, "b_wall": 40.0}),
+}
+
+
+def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.ndarray:
+    """Exogenous hand force ``f_h*`` (n, nx): ``push`` ramps along +x from 0.5 s to 1 s and holds;
+    ``tap`` gives 0.2 s pulses every 0.7 s; ``slide`` pushes and adds 2 N (0.5 Hz) along y;
+    ``sine`` is a 1 Hz sine along x (0.7 Hz, 70 % along y)."""
+    f = np.zeros((len(t), nx))
+    ramp = np.clip((t - 0.5) / 0.5, 0.0, 1.0)
+    if kind == "push":
+        f[:, 0] = amplitude * ramp
+    elif kind == "tap":
+        f[:, 0] = amplitude * (((t - 0.5) % 0.7) < 0.2) * (t > 0.5)
+    elif kind == "slide":
+        f[:, 0] = amplitude * ramp
+        if nx > 1:
+            f[:, 1] = 2.0 * np.sin(2 * np.pi * 0.5 * np.maximum(t - 1.0, 0.0))
+    elif kind == "sine":
+        f[:, 0] = amplitude * np.sin(2 * np.pi * 1.0 * t)
+        if nx > 1:
+            f[:, 1] = 0.7 * amplitude * np.sin(2 * np.pi * 0.7 * t)
+    else:
+        raise ValueError(f"unknown force profile {kind!r}: expected push, tap, slide or sine")
+    return f
+
+
+def metrics(res: SimResult, params) -> dict:
+    """The metrics of the module docstring for one run (``params``: the controller's params struct)."""
+    nx = res.x.shape[1]
+    normal = np.array([params.wall_normal[a] for a in range(nx)])
+    xn = res.x @ normal
+    pen = xn - params.wall_offset
+    T = res.t[1] - res.t[0]
+    last = res.t >= res.t[-1] - 1.0
+    tau_max = np.array([params.tau_max[i] for i in range(res.tau.shape[1])])
+    saturated = np.mean(np.any(np.abs(res.tau) >= tau_max * (1 - 1e-12), axis=1)[last])
+    osc = float(np.ptp(xn[last]))
+    dtau = np.diff(res.tau[last], axis=0) / tau_max
+    chatter = float(np.sqrt(np.mean(dtau ** 2))) if len(dtau) else 0.0
+    contact = bool(np.any(pen[last] > 0))
+    out = {
+        "faults": int(np.count_nonzero(res.rc)),
+        "penetration_max": float(max(pen.max(), 0.0)),
+        "penetration_steady": float(pen[last].mean()),
+        "oscillation": osc,
+        "saturated_fraction": float(saturated),
+        "chatter": chatter,
+        "contact": contact,
+        "stable": bool(not np.any(res.rc) and saturated < 0.01 and (osc < 1e-4 or not contact)),
+        "tracking_error": float(np.max(np.linalg.norm((res.x - res.xe)[res.t >= 0.5], axis=1))),
+    }
+    # perceived mass and damping along x: f_h ~ m xdd + b xd (central differences of the logged velocity)
+    xdd = np.gradient(res.xd[:, 0], T)
+    A = np.stack([xdd, res.xd[:, 0]], axis=1)[res.t >= 0.5]
+    coef, *_ = np.linalg.lstsq(A, res.fh[res.t >= 0.5, 0], rcond=None)
+    out["perceived_mass"], out["perceived_damping"] = float(coef[0]), float(coef[1])
+    lo = np.array([params.theta_min[j] for j in range(res.theta_hat.shape[1])])
+    hi = np.array([params.theta_max[j] for j in range(res.theta_hat.shape[1])])
+    th = res.theta_hat[-1]
+    tol = 1e-9 * np.maximum(np.abs(hi - lo), 1e-300)
+    out["theta_at_bounds"] = int(np.count_nonzero((th - lo <= tol) | (hi - th <= tol)))
+    return out
+
+
+def simulator(device="pantograph", controller: str = "admittance", model: str = "full", **par_kwargs) -> Simulator:
+    """Generate and compile ``controller`` for ``device`` with its simulator driver."""
+    from .codegen import generate
+
+    files, ctx, _ = generate(device, controller=controller, model=model, **par_kwargs)
+    return Simulator(files, ctx)
+
+
+def run(scenario: Scenario | str, sim: Simulator | None = None, device="pantograph", model: str = "full",
+        overrides: dict | None = None, hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS,
+        plant_theta=None, duration: float | None = None, substeps: int = 4):
+    """Run one scenario: returns (SimResult, metrics).  ``overrides``: params fields to set."""
+    sc = SCENARIOS[scenario] if isinstance(scenario, str) else scenario
+    if sim is None:
+        sim = simulator(device, sc.controller, model)
+    elif sim.ctx["controller"] != sc.controller:
+        raise ValueError(f"scenario {sc.name!r} needs the {sc.controller} controller, the simulator has "
+                         f"{sim.ctx['controller']}")
+    c = sim.controller
+    c._fn["default_params"](__import__("ctypes").byref(c.params))
+    for k, v in {**sc.params, **(overrides or {})}.items():
+        if not hasattr(c.params, k):
+            raise ValueError(f"unknown controller parameter {k!r}")
+        setattr(c.params, k, v)
+    c.init()
+    T = float(c.params.T)
+    n = int(round((duration or sc.duration) / T))
+    t = np.arange(n) * T
+    fstar = force_profile(sc.force, sc.amplitude, t, sim.ctx["nx"])
+    res = sim.run(fstar, sim.ctx["start"], plant_theta=plant_theta, hand=hand or sc.hand, sensors=sensors,
+                  substeps=substeps)
+    return res, metrics(res, c.params)
+
+
+def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0, k_hi: float = 200000.0,
+                             iterations: int = 10, scenario: str = "wall", **run_kwargs) -> float:
+    """Bisection (in log k) for the largest wall stiffness at damping ``b_wall`` whose push is stable.
+
+    Assumes one stability boundary in [k_lo, k_hi]; returns k_lo if even k_lo is unstable and k_hi if
+    k_hi is stable.
+    """
+    sc = SCENARIOS[scenario]
+    if sim.ctx["controller"] != sc.controller:
+        sc = Scenario(sc.name, sim.ctx["controller"], sc.description, sc.duration, sc.force, sc.amplitude,
+                      {k: v for k, v in sc.params.items() if k not in ("k_wall", "b_wall")}, sc.hand)
+
+    def stable(k):
+        _, m = run(sc, sim, overrides={"k_wall": k, "b_wall": b_wall}, duration=3.0, **run_kwargs)
+        return m["stable"]
+
+    if not stable(k_lo):
+        return k_lo
+    if stable(k_hi):
+        return k_hi
+    lo, hi = np.log(k_lo), np.log(k_hi)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(np.exp(mid)) else (lo, mid)
+    return float(np.exp(lo))

@@ -1,0 +1,47 @@
+"""Scenarios and metrics of the simulated experiments (physics that must hold; the paper's claims are
+examined in the notes, not asserted here until the simulator reproduces them)."""
+
+import numpy as np
+import pytest
+
+from hapticgen import experiments as ex
+from hapticgen.simulate import Hand, Sensors
+
+IDEAL = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
+NO_HAND = Hand((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+_SIM = {}
+
+
+def sim(controller="admittance"):
+    if controller not in _SIM:
+        _SIM[controller] = ex.simulator("pantograph", controller)
+    return _SIM[controller]
+
+
+def test_free_motion_renders_the_virtual_tool_mass():
+    """Ideal sensing: the hand feels m_tool (0.35 kg) and no damping; the device follows the tool."""
+    res, m = ex.run("free", sim(), sensors=IDEAL)
+    assert m["faults"] == 0 and m["stable"]
+    assert abs(m["perceived_mass"] - 0.35) < 0.01 * 0.35 and abs(m["perceived_damping"]) < 0.05
+    assert m["tracking_error"] < 1e-4
+
+
+def test_spring_damper_wall_without_hand_is_stable_with_quantized_sensing():
+    """20 000 counts/rev, velocity estimate, one-sample delay; no hand mass behind the sensor: the
+    10 000 N/m wall holds the 5 N push at 5 N / 10 000 N/m = 0.5 mm steady penetration."""
+    res, m = ex.run("wall", sim(), hand=NO_HAND)
+    assert m["faults"] == 0 and m["contact"] and m["saturated_fraction"] == 0.0
+    assert abs(m["penetration_steady"] - 5e-4) < 0.1 * 5e-4
+    assert m["oscillation"] < 2e-4
+
+
+def test_force_profiles_and_bad_names():
+    t = np.arange(0, 2, 1 / 2048)
+    f = ex.force_profile("push", 5.0, t, 2)
+    assert f[0, 0] == 0.0 and f[-1, 0] == 5.0 and not f[:, 1].any()
+    with pytest.raises(ValueError, match="unknown force profile 'kick'"):
+        ex.force_profile("kick", 1.0, t, 2)
+    with pytest.raises(ValueError, match="unknown controller parameter 'k_wal'"):
+        ex.run("wall", sim(), overrides={"k_wal": 1.0}, duration=0.01)
+    with pytest.raises(ValueError, match="needs the coupler controller"):
+        ex.run("coupler", sim(), duration=0.01)
