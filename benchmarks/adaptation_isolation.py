@@ -24,6 +24,18 @@ GROUPS = {
 }
 
 
+def simplified_ve_radius(hand_mass: float, m_tool=0.35, k=10000.0, b=300.0, T=1.0 / 2048.0) -> float:
+    """Spectral radius of the admittance VE at the wall with the hand's inertial force in the sensor,
+    the device following the tool one sample late: a_k = -(M_H a_{k-1} + b v_k + k x_k) / m_tool,
+    v_{k+1} = v_k + T a_k, x_{k+1} = x_k + T v_{k+1} (semi-implicit Euler, as the generated VE)."""
+    a = np.array([-k, -b, -hand_mass]) / m_tool
+    A = np.zeros((3, 3))
+    A[1] = np.array([0.0, 1.0, 0.0]) + T * a
+    A[0] = np.array([1.0, 0.0, 0.0]) + T * A[1]
+    A[2] = a
+    return float(max(abs(np.linalg.eigvals(A))))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--hand-mass", type=float, default=0.1)
@@ -33,6 +45,8 @@ def main() -> None:
     hand = Hand((args.hand_mass,) * 2, (2.0, 2.0), (0.0, 0.0))
     print(f"{'model':7s} {'adapted':26s} {'saturated':>9s} {'chatter':>8s} {'osc. mm':>8s} {'stable':>6s} "
           f"{'pen. steady mm':>14s}")
+    print("simplified VE loop (no adaptation), spectral radius per hand mass: "
+          + ", ".join(f"{mh:.2f} kg: {simplified_ve_radius(mh):.4f}" for mh in (0.0, 0.1, 0.2, 0.25, 0.3)))
     for model in (["full", "lumped"] if args.model == "both" else [args.model]):
         sim = ex.simulator("pantograph", "admittance", model)
         c, npar, kinds = sim.controller, sim.ctx["np"], sim.ctx["theta_kinds"]
