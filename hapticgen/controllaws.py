@@ -7,8 +7,9 @@ as the generated code (see the generated header):
 
 * admittance (eqs. 8, 11, 19): ``xd_r = xd_e - Lambda (x - x_e)``,
   ``xdd_r = xdd_e - Lambda (xd - xd_e)``;
-* impedance (eqs. 13-15): ``xd_r = A (fh_bar - fe_bar) + (1 - beta) xd_bar``,
-  ``xdd_r = AC (fh - fh_bar) - AC (fe - fe_bar) + (1 - beta) C (xd - xd_bar)``,
+* impedance (eqs. 13-15): ``xd_r = A (fh_bar + fe_bar) + (1 - beta) xd_bar``,
+  ``xdd_r = AC (fh - fh_bar) + AC (fe - fe_bar) + (1 - beta) C (xd - xd_bar)``, with ``fe`` the
+  force of the environment on the device (the paper's ``f_e`` is the force on the environment),
   filters ``f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar)`` after the law;
 * coupler: ``tau = J^T f_wall(x, xd)``;
 * law: ``f_u = Y_r theta_hat - K_d s``, ``tau = J^T f_u`` saturated,
@@ -178,8 +179,9 @@ class ReferenceController:
             if not self.s["initialized"]:
                 w["fh_bar"], w["fe_bar"], w["xd_bar"] = fh.copy(), fe.copy(), xd.copy()
             A, C, om = p["A"], p["C"], 1.0 - p["beta"]
-            xdr = A * (w["fh_bar"] - w["fe_bar"]) + om * w["xd_bar"]
-            xddr = A * C * (fh - w["fh_bar"]) - A * C * (fe - w["fe_bar"]) + om * C * (xd - w["xd_bar"])
+            # fe: force of the environment on the device (the paper's f_e is the force on the environment, -fe)
+            xdr = A * (w["fh_bar"] + w["fe_bar"]) + om * w["xd_bar"]
+            xddr = A * C * (fh - w["fh_bar"]) + A * C * (fe - w["fe_bar"]) + om * C * (xd - w["xd_bar"])
             w["f_e"] = fe
             tau = self._law(w, q, qd, x, J, xd, xdr, xddr)
             g = 1.0 - math.exp(-C * p["T"])

@@ -45,3 +45,12 @@ def test_force_profiles_and_bad_names():
         ex.run("wall", sim(), overrides={"k_wal": 1.0}, duration=0.01)
     with pytest.raises(ValueError, match="needs the coupler controller"):
         ex.run("coupler", sim(), duration=0.01)
+
+
+def test_impedance_ve_wall_pushes_back():
+    """Regression: the impedance-type VE once used the environment force with the wrong sign (eq. 13
+    takes the force on the environment) and drove the device through the wall; the reference had the
+    same sign, so only a closed-loop run shows it.  5 N into 1000 N/m holds at 5 mm."""
+    res, m = ex.run("impedance", sim("impedance"), hand=NO_HAND, sensors=IDEAL)
+    assert m["faults"] == 0 and m["stable"]
+    assert abs(m["penetration_steady"] - 5e-3) < 0.05 * 5e-3

@@ -868,15 +868,17 @@ static int finish_step(const pantograph_params *p, pantograph_state *s, const pa
     return 0;
 }
 
-/* Impedance-type VE (eqs. 13-15): reference from filtered hand force, environment force and velocity. */
+/* Impedance-type VE (eqs. 13-15): reference from filtered hand force, environment force and velocity.
+ * fe is the force of the environment on the device (a wall pushes back: negative along its normal),
+ * the paper's f_e is the force on the environment, -fe: eq. 13 reads xd_r = A (fh_bar + fe_bar) + ... */
 static int impedance_core(pantograph_state *w, const pantograph_params *p, const kin_t *k, const hg_real *qd,
                           const hg_real *xd, const hg_real *fh, const hg_real *fe, hg_real *tau)
 {
     hg_real xdr[NX], xddr[NX];
     const hg_real AC = p->A * p->C, om = HG_R(1.0) - p->beta, g = HG_R(1.0) - HG_EXP(-p->C * p->T);
     for (int a = 0; a < NX; ++a) {
-        xdr[a] = p->A * (w->fh_bar[a] - w->fe_bar[a]) + om * w->xd_bar[a];                       /* eq. 13 */
-        xddr[a] = AC * (fh[a] - w->fh_bar[a]) - AC * (fe[a] - w->fe_bar[a]) + om * p->C * (xd[a] - w->xd_bar[a]);
+        xdr[a] = p->A * (w->fh_bar[a] + w->fe_bar[a]) + om * w->xd_bar[a];                       /* eq. 13 */
+        xddr[a] = AC * (fh[a] - w->fh_bar[a]) + AC * (fe[a] - w->fe_bar[a]) + om * p->C * (xd[a] - w->xd_bar[a]);
         w->f_e[a] = fe[a];
     }
     int rc = adaptive_law(w, p, k, qd, xdr, xddr, tau);

@@ -125,7 +125,8 @@ int pantograph_step(pantograph_state *s, const pantograph_params *p,
 
 /* Controller only, for users who run their own VE simulator (the separation of control and
  * simulation the paper argues for).  ve: admittance -> [x_e, xd_e, xdd_e] (3 NX values);
- * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e). */
+ * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e).  f_e is the force of
+ * the environment on the device (a wall pushes back: negative along its normal). */
 int pantograph_control(pantograph_state *s, const pantograph_params *p,
                          const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
                          const hg_real fh[PANTOGRAPH_NX], const hg_real *ve, hg_real tau[PANTOGRAPH_NQ]);

@@ -123,7 +123,8 @@ int planar2r_step(planar2r_state *s, const planar2r_params *p,
 
 /* Controller only, for users who run their own VE simulator (the separation of control and
  * simulation the paper argues for).  ve: admittance -> [x_e, xd_e, xdd_e] (3 NX values);
- * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e). */
+ * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e).  f_e is the force of
+ * the environment on the device (a wall pushes back: negative along its normal). */
 int planar2r_control(planar2r_state *s, const planar2r_params *p,
                          const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],
                          const hg_real fh[PLANAR2R_NX], const hg_real *ve, hg_real tau[PLANAR2R_NQ]);
