@@ -140,7 +140,7 @@ def simulator(device="pantograph", controller: str = "admittance", model: str = 
 
 def run(scenario: Scenario | str, sim: Simulator | None = None, device="pantograph", model: str = "full",
         overrides: dict | None = None, hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS,
-        plant_theta=None, duration: float | None = None, substeps: int = 4):
+        plant_theta=None, duration: float | None = None, substeps: int = 4, effects=None):
     """Run one scenario: returns (SimResult, metrics).  ``overrides``: params fields to set."""
     sc = SCENARIOS[scenario] if isinstance(scenario, str) else scenario
     if sim is None:
@@ -159,8 +159,9 @@ def run(scenario: Scenario | str, sim: Simulator | None = None, device="pantogra
     n = int(round((duration or sc.duration) / T))
     t = np.arange(n) * T
     fstar = force_profile(sc.force, sc.amplitude, t, sim.ctx["nx"])
+    kw = {} if effects is None else {"effects": effects}
     res = sim.run(fstar, sim.ctx["start"], plant_theta=plant_theta, hand=hand or sc.hand, sensors=sensors,
-                  substeps=substeps)
+                  substeps=substeps, **kw)
     return res, metrics(res, c.params)
 
 
@@ -177,7 +178,10 @@ def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0,
                       {k: v for k, v in sc.params.items() if k not in ("k_wall", "b_wall")}, sc.hand)
 
     def stable(k):
-        _, m = run(sc, sim, overrides={"k_wall": k, "b_wall": b_wall}, duration=3.0, **run_kwargs)
+        try:
+            _, m = run(sc, sim, overrides={"k_wall": k, "b_wall": b_wall}, duration=3.0, **run_kwargs)
+        except RuntimeError:   # the device left its assembly: unstable
+            return False
         return m["stable"]
 
     if not stable(k_lo):

@@ -10,7 +10,8 @@ low-pass, force-sensor noise and resolution), ``<prefix>_step`` computes the tor
     (M + J^T M_H J)\,\ddot q = \tau - C\dot q - F\dot q - G
         + J^T\,(f_h^* - M_H \dot J\dot q - F_{dH}\dot x - K_H (x - x_{H0})),
 
-the device with the hand of eq. (2) attached to the handle.  The plant's physical parameters are
+the device with the hand of eq. (2) attached to the handle (rigidly; or through a compliant handle,
+a structural mode, and with first-order amplifier dynamics: :class:`PlantEffects`).  The plant's physical parameters are
 separate from the controller's nominal ones (``plant_theta``).  The measured hand force is the force
 between hand and device, ``f_h = f_h^* - M_H \ddot x - F_{dH}\dot x - K_H (x - x_{H0})``.
 """
@@ -62,6 +63,26 @@ class Sensors:
 
 
 @dataclass(frozen=True)
+class PlantEffects:
+    """Effects the rigid plant lacks (all off by default).
+
+    Attributes
+    ----------
+    amplifier_tau : float
+        First-order amplifier time constant [s] between commanded and applied torque (0: ideal).
+    handle_mass, handle_stiffness, handle_damping : float
+        A compliant handle (structural mode): a mass [kg] on a spring-damper [N/m, N s/m] between
+        the device tip and the hand; the force sensor measures the spring-damper force
+        (``handle_stiffness = 0``: the hand holds the device tip rigidly).
+    """
+
+    amplifier_tau: float = 0.0
+    handle_mass: float = 0.02
+    handle_stiffness: float = 0.0
+    handle_damping: float = 0.0
+
+
+@dataclass(frozen=True)
 class SimResult:
     """Logged signals, one row per sample (task coordinates unless noted)."""
 
@@ -86,7 +107,8 @@ def _config_type(ctx: dict):
         ("exact_velocity", ctypes.c_int), ("counts_per_rev", d), ("vel_wc", d), ("force_noise", d),
         ("force_resolution", d), ("seed", ctypes.c_ulonglong), ("hand_M", d * nx), ("hand_B", d * nx),
         ("hand_K", d * nx), ("hand_x0", d * nx), ("fstar", ctypes.POINTER(d)), ("theta", ctypes.POINTER(d)),
-        ("q0", d * nq), ("qd0", d * nq), ("qp0", d * nd)]})
+        ("q0", d * nq), ("qd0", d * nq), ("qp0", d * nd), ("amp_tau", d), ("handle_mass", d), ("handle_k", d),
+        ("handle_b", d)]})
 
 
 def _log_type():
@@ -118,7 +140,7 @@ class Simulator:
         self.Log = _log_type()
 
     def run(self, fstar: np.ndarray, q0, plant_theta=None, hand: Hand = Hand(), sensors: Sensors = Sensors(),
-            substeps: int = 4, qd0=None) -> SimResult:
+            substeps: int = 4, qd0=None, effects: PlantEffects = PlantEffects()) -> SimResult:
         """Simulate ``len(fstar)`` samples from rest at ``q0`` (controller state as it is now).
 
         ``fstar``: (n, NX) exogenous hand force per sample; ``plant_theta``: physical parameters
@@ -138,6 +160,10 @@ class Simulator:
         cfg.exact_velocity = int(sensors.exact_velocity)
         cfg.counts_per_rev, cfg.vel_wc = sensors.counts_per_rev, sensors.velocity_bandwidth
         cfg.force_noise, cfg.force_resolution, cfg.seed = sensors.force_noise, sensors.force_resolution, sensors.seed
+        cfg.amp_tau, cfg.handle_mass = effects.amplifier_tau, effects.handle_mass
+        cfg.handle_k, cfg.handle_b = effects.handle_stiffness, effects.handle_damping
+        if effects.handle_stiffness > 0 and effects.handle_mass + min(hand.mass) <= 0:
+            raise ValueError("a compliant handle needs handle_mass + hand mass > 0")
         q0 = np.asarray(q0, dtype=float)
         rc, x0, _ = c.kinematics(q0)
         if rc:
@@ -161,5 +187,6 @@ class Simulator:
         if status:
             raise RuntimeError("simulation stopped: the plant could not be evaluated (left the assembly?)")
         T = float(c.params.T)
-        return SimResult(t=np.arange(n) * T, rc=rcs, info={"substeps": substeps, "sensors": sensors, "hand": hand},
+        return SimResult(t=np.arange(n) * T, rc=rcs, info={"substeps": substeps, "sensors": sensors, "hand": hand,
+                                                           "effects": effects},
                          **out)

@@ -92,3 +92,33 @@ def test_bad_plant_parameters_are_a_clear_error(derived):
     sim, _ = simulator(derived, "pantograph")
     with pytest.raises(ValueError, match="plant_theta: expected 14"):
         sim.run(np.zeros((10, 2)), sim.ctx["start"], plant_theta=np.ones(3))
+
+
+def test_plant_effects_reduce_to_the_rigid_plant_in_their_limits(derived):
+    """Open loop, a very stiff, well-damped handle behaves as a rigid one carrying the handle's mass in
+    the hand's; closed loop, a 10 us amplifier behaves as an ideal one (same inputs)."""
+    from hapticgen.simulate import PlantEffects
+
+    sim, par = simulator(derived, "pantograph")
+    n = 1024
+    fstar = np.zeros((n, 2))
+    fstar[:, 0] = np.minimum(np.arange(n) / 512.0, 1.0)
+    ideal = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
+    q0 = sim.ctx["start"]
+    _zero_torque(sim)
+    rigid = sim.run(fstar, q0, hand=Hand((0.15, 0.15), (2.0, 2.0), (0.0, 0.0)), sensors=ideal, substeps=8)
+    stiff = sim.run(fstar, q0, hand=Hand((0.1, 0.1), (2.0, 2.0), (0.0, 0.0)), sensors=ideal, substeps=8,
+                    effects=PlantEffects(handle_mass=0.05, handle_stiffness=1e6, handle_damping=400.0))
+    travel = np.ptp(rigid.x[:, 0])
+    assert travel > 1e-3 and np.max(np.abs(stiff.x - rigid.x)) < 0.01 * travel
+    sim, par = simulator(derived, "pantograph")   # default parameters again: closed loop
+    no_hand = Hand((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))   # (a hand mass behind the sensor makes the loop marginal)
+    base = sim.run(fstar, q0, hand=no_hand, sensors=ideal, substeps=64)
+    sim.controller.init()
+    # amplifier 20x faster than the sample (substeps resolve it: the input is not smooth at sample instants)
+    fast = sim.run(fstar, q0, hand=no_hand, sensors=ideal, substeps=64,
+                   effects=PlantEffects(amplifier_tau=sim.controller.params.T / 20))
+    assert np.max(np.abs(fast.x - base.x)) < 0.02 * np.ptp(base.x[:, 0])
+    sim.controller.init()
+    slow = sim.run(fstar, q0, hand=no_hand, sensors=ideal, substeps=64, effects=PlantEffects(amplifier_tau=5e-3))
+    assert np.max(np.abs(slow.x - base.x)) > 0.01 * np.ptp(base.x[:, 0])   # the option does something
