@@ -193,3 +193,35 @@ def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0,
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if stable(np.exp(mid)) else (lo, mid)
     return float(np.exp(lo))
+
+
+def true_parameters(par, hand: Hand, fstar, x0, plant_values: dict | None = None) -> np.ndarray:
+    r"""The base parameters the controller should converge to for a simulated plant and hand, shape (p,).
+
+    ``plant_values``: physical parameter symbol -> value (default: nominal).  The hand of eq. (2)
+    with rest position ``x0`` and constant exogenous force ``fstar`` appears in the regressor as
+    ``M_H xdd_r + B_H xd_r + K_H x - f_h*`` with ``f_h* = fstar + K_H x0``.
+    """
+    import sympy as sp
+
+    dyn = par.dyn
+    vals = dict(dyn.theta_nominal if plant_values is None else plant_values)
+    vals.update(dyn.device.parameter_values())
+    fh = np.asarray(fstar, dtype=float) + np.asarray(hand.stiffness) * np.asarray(x0, dtype=float)
+    per_kind = {"hand_mass": hand.mass, "hand_damping": hand.damping, "hand_stiffness": hand.stiffness,
+                "exogenous": fh}
+    for col in par.columns:
+        if col.kind in per_kind:
+            vals[col.symbol] = float(per_kind[col.kind][col.axis])
+    return np.array([float(sp.sympify(par.base_expressions[s]).xreplace(vals)) for s in par.theta])
+
+
+def lyapunov(res: SimResult, par, hand: Hand, theta_true, gamma) -> np.ndarray:
+    r"""The Lyapunov function of eq. (17) along a run, shape (n,):
+    ``V = 1/2 s^T (M_x(q) + M_H) s + 1/2 (theta_hat - theta)^T Gamma^-1 (theta_hat - theta)``
+    (task space, the hand attached rigidly)."""
+    tn = par.dyn.task.numeric()
+    MH = np.diag(hand.mass)
+    th = res.theta_hat - np.asarray(theta_true)
+    vs = np.array([s @ (tn.M(q) + MH) @ s for q, s in zip(res.q, res.s)])
+    return 0.5 * vs + 0.5 * np.sum(th * th / np.asarray(gamma), axis=1)

@@ -84,7 +84,8 @@ class PlantEffects:
 
 @dataclass(frozen=True)
 class SimResult:
-    """Logged signals, one row per sample (task coordinates unless noted)."""
+    """Logged signals, one row per sample (task coordinates unless noted; ``theta_hat`` and ``s`` after
+    the sample's controller step, the rest at the sampling instant; ``q``, ``qd`` the plant's joints)."""
 
     t: np.ndarray
     x: np.ndarray
@@ -95,6 +96,9 @@ class SimResult:
     f_ff: np.ndarray
     f_fb: np.ndarray
     theta_hat: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    s: np.ndarray
     rc: np.ndarray
     info: dict = field(default_factory=dict, compare=False)
 
@@ -115,7 +119,7 @@ def _log_type():
     p = ctypes.POINTER(ctypes.c_double)
     return type("SimLog", (ctypes.Structure,), {"_fields_": [
         ("x", p), ("xd", p), ("xe", p), ("fh", p), ("tau", p), ("f_ff", p), ("f_fb", p), ("theta_hat", p),
-        ("rc", ctypes.POINTER(ctypes.c_int))]})
+        ("q", p), ("qd", p), ("s", p), ("rc", ctypes.POINTER(ctypes.c_int))]})
 
 
 class Simulator:
@@ -179,7 +183,8 @@ class Simulator:
         cfg.fstar = fstar.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         cfg.theta = theta.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         out = {k: np.zeros((n, w)) for k, w in (("x", nx), ("xd", nx), ("xe", nx), ("fh", nx), ("tau", nq),
-                                                ("f_ff", nx), ("f_fb", nx), ("theta_hat", npar))}
+                                                ("f_ff", nx), ("f_fb", nx), ("theta_hat", npar), ("q", nq), ("qd", nq),
+                                                ("s", nx))}
         rcs = np.zeros(n, dtype=np.int32)
         log = self.Log(**{k: v.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for k, v in out.items()},
                        rc=rcs.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))

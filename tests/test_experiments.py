@@ -54,3 +54,33 @@ def test_impedance_ve_wall_pushes_back():
     res, m = ex.run("impedance", sim("impedance"), hand=NO_HAND, sensors=IDEAL)
     assert m["faults"] == 0 and m["stable"]
     assert abs(m["penetration_steady"] - 5e-3) < 0.05 * 5e-3
+
+
+def test_lyapunov_function_does_not_increase_in_the_continuous_time_limit():
+    """Eq. (17) along a smooth run (free-space VE, compliant hand, constant push; 20 kHz, exact
+    sensing, the plant equal to the model): V never increases beyond round-off, and s decays."""
+
+    from hapticgen import codegen
+    from hapticgen.simulate import Simulator
+
+    files, ctx, par = codegen.generate("pantograph", "admittance")
+    s = Simulator(files, ctx)
+    c = s.controller
+    c.params.T, c.params.ve_mode = 1.0 / 20000.0, 0
+    c.init()
+    hand = Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))
+    n = 20000
+    fstar = np.zeros((n, 2))
+    fstar[:, 0] = 0.5
+    res = s.run(fstar, ctx["start"], hand=hand, sensors=IDEAL, substeps=2)
+    gamma = np.array([c.params.Gamma[j] for j in range(ctx["np"])])
+    theta = ex.true_parameters(par, hand, fstar[0], res.x[0])
+    lo = np.array([c.params.theta_min[j] for j in range(ctx["np"])])
+    hi = np.array([c.params.theta_max[j] for j in range(ctx["np"])])
+    assert np.all((lo <= theta) & (theta <= hi))
+    V = ex.lyapunov(res, par, hand, theta, gamma)
+    dV = np.diff(V)
+    assert not res.rc.any() and dV.max() < 1e-12 * V[0]
+    assert V[-1] < V[0]
+    s_norm = np.linalg.norm(res.s, axis=1)
+    assert s_norm[-2000:].max() < 0.05 * s_norm.max()
