@@ -466,6 +466,7 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
     # values exact by coefficient matching where the ring form is canonical (serial chains)
     beta = {}
     exact_cols, numeric_cols = [], []
+    lift_cache: dict = {}   # products of hand tables with powers of det(Phi_p), shared by the exact checks
     if dependent:
         W_nom = W_at(nominal_values)
         B = np.linalg.lstsq(W_nom[:, keep], W_nom[:, dependent], rcond=None)[0]
@@ -477,7 +478,7 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
             # numerators in the free ring is sufficient (it then holds on the constraint manifold);
             # relations that hold only on the manifold fall back to least squares
             # (hand columns: serial chains with a task map, see _column_tables)
-            sol = _exact_beta(dyn, cols, j, support, nominal_values)
+            sol = _exact_beta(dyn, cols, j, support, nominal_values, lift_cache)
             if sol is not None:
                 exact_cols.append(j)
                 beta.update({(i, j): v for i, v in sol.items()})
@@ -531,7 +532,7 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
               "exact_columns": [cols[j].symbol for j in exact_cols],
               "numeric_columns": [cols[j].symbol for j in numeric_cols]},
     )
-    verification = _verify_grouping(par, rng)
+    verification = _verify_grouping(par, rng, lift_cache)
     return _replace(par, verification)
 
 
@@ -566,13 +567,15 @@ def _column_tables(dyn, col):
     return [None, ([-Ja[i] for i in range(n)], pJ), None]
 
 
-def _common_tables(dyn, tables: list) -> list:
+def _common_tables(dyn, tables: list, keys: list | None = None, cache: dict | None = None) -> list:
     """Numerators of several columns' tables over a common power of ``det(Phi_p)`` per quantity
-    (multiplying by ``det(Phi_p)^k``), so that they compare entry by entry; ``None`` kept."""
+    (multiplying by ``det(Phi_p)^k``), so that they compare entry by entry; ``None`` kept.
+
+    ``keys`` (one hashable per table, e.g. the column symbol) and ``cache`` memoize the products."""
     ring = dyn.ring
     top = [max((t[e][1] for t in tables if t[e] is not None), default=0) for e in range(3)]
     out = []
-    for t in tables:
+    for i, t in enumerate(tables):
         row = []
         for e in range(3):
             if t[e] is None:
@@ -582,9 +585,16 @@ def _common_tables(dyn, tables: list) -> list:
             if power == top[e]:
                 row.append(X)
                 continue
+            key = None if keys is None or cache is None else (keys[i], e, top[e])
+            if key is not None and key in cache:
+                row.append(cache[key])
+                continue
             f = dyn.delta ** (top[e] - power)
-            row.append([[ring.reduce(x * f) for x in r] for r in X] if isinstance(X[0], list)
-                       else [ring.reduce(x * f) for x in X])
+            lifted = ([[ring.reduce(x * f) for x in r] for r in X] if isinstance(X[0], list)
+                      else [ring.reduce(x * f) for x in X])
+            if key is not None:
+                cache[key] = lifted
+            row.append(lifted)
         out.append(row)
     return out
 
@@ -605,7 +615,7 @@ def _motion_coefficients(ring, tables, n_motion):
     return out
 
 
-def _exact_beta(dyn, cols, j, support, nominal_values):
+def _exact_beta(dyn, cols, j, support, nominal_values, cache: dict | None = None):
     """Solve column j = sum_{i in support} beta_i column i exactly by coefficient matching.
 
     Works in the normal form of the ring (serial chains), with coefficients in
@@ -617,7 +627,7 @@ def _exact_beta(dyn, cols, j, support, nominal_values):
     tables = [_column_tables(dyn, cols[k]) for k in [j] + list(support)]
     if any(t is None for t in tables):
         return None
-    tables = _common_tables(dyn, tables)
+    tables = _common_tables(dyn, tables, [cols[k].symbol for k in [j] + list(support)], cache)
     tj = _motion_coefficients(ring, tables[0], n_motion)
     ti = [_motion_coefficients(ring, t, n_motion) for t in tables[1:]]
     keys = sorted(set(tj).union(*[set(t) for t in ti]))
@@ -648,7 +658,7 @@ def _replace(par: Parameterization, verification: str) -> Parameterization:
     return Parameterization(**d)
 
 
-def _verify_grouping(par: Parameterization, rng) -> str:
+def _verify_grouping(par: Parameterization, rng, cache: dict | None = None) -> str:
     """Check ``W_dep = W_base beta`` exactly (serial, device columns) or numerically."""
     dyn = par.dyn
     cols = par.columns
@@ -657,7 +667,8 @@ def _verify_grouping(par: Parameterization, rng) -> str:
     involved = sorted(set(dependent) | {i for (i, j) in par.beta})
     tables = {k: _column_tables(dyn, cols[k]) for k in involved}
     if all(t is not None for t in tables.values()) and not par.info.get("numeric_columns"):
-        tables = dict(zip(involved, _common_tables(dyn, [tables[k] for k in involved])))
+        tables = dict(zip(involved, _common_tables(dyn, [tables[k] for k in involved],
+                                                   [cols[k].symbol for k in involved], cache)))
         ring = dyn.ring
         exact_ok = True
         for j in dependent:
