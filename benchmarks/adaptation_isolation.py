@@ -50,7 +50,7 @@ def main() -> None:
     for model in (["full", "lumped"] if args.model == "both" else [args.model]):
         sim = ex.simulator("pantograph", "admittance", model)
         c, npar, kinds = sim.controller, sim.ctx["np"], sim.ctx["theta_kinds"]
-        gamma = np.array([c.params.Gamma[j] for j in range(npar)])
+        gamma = c.get(c.params, "Gamma")
         cases = {"all": gamma, "none": np.zeros(npar)}
         for name, group in GROUPS[model].items():
             cases[name + " only"] = np.where([k in group for k in kinds], gamma, 0.0)

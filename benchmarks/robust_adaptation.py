@@ -45,9 +45,9 @@ def main() -> None:
     for hname, hand in HANDS.items():
         for sname, over in SETTINGS.items():
             res, m = ex.run("sliding", sim, overrides=over, hand=hand, duration=args.duration)
-            lo = np.array([c.params.theta_min[j] for j in range(sim.ctx["np"])])
-            hi = np.array([c.params.theta_max[j] for j in range(sim.ctx["np"])])
-            th0 = np.array([c.params.theta0[j] for j in range(sim.ctx["np"])])
+            lo = c.get(c.params, "theta_min")
+            hi = c.get(c.params, "theta_max")
+            th0 = c.get(c.params, "theta0")
             dmax = float(np.max(np.abs(res.theta_hat - th0) / np.maximum(hi - lo, 1e-300)))
             rows[f"{hname} / {sname}"] = {**m, "max_theta_excursion": dmax}
             print(f"{hname:14s} {sname:28s} {m['theta_at_bounds']:9d} {dmax:12.3f} {m['chatter']:8.3f} "

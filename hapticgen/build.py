@@ -100,7 +100,7 @@ class Controller:
         for k in ("step", "control", "kinematics", "regressor", "forward_dynamics", "forward_dynamics_theta"):
             self._fn[k].restype = ctypes.c_int
         self.params = self.Params()
-        self._fn["default_params"](ctypes.byref(self.params))
+        self.default_params()
         self.state = self.State()
         self.init()
         self.nq, self.nx, self.np = ctx["nq"], ctx["nx"], ctx["np"]
@@ -118,6 +118,10 @@ class Controller:
     def _out(self, n):
         a = np.zeros(n, dtype=self.np_real)
         return a, a.ctypes.data_as(ctypes.POINTER(self.real))
+
+    def default_params(self):
+        """Reset ``params`` to the generated defaults (``NAME_default_params``)."""
+        self._fn["default_params"](ctypes.byref(self.params))
 
     def init(self):
         self._fn["init"](ctypes.byref(self.state), ctypes.byref(self.params))

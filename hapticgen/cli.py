@@ -127,8 +127,7 @@ def cmd_simulate(args) -> int:
     theta = None
     if args.plant_mass_scale != 1.0:
         names = sim.ctx["plant_theta_names_flat"]
-        nominal = [float(v.rstrip("f")) for v in sim.ctx["plant_theta_nominal"]]
-        theta = [v if n.startswith("fv_") else v * args.plant_mass_scale for n, v in zip(names, nominal)]
+        theta = [v if n.startswith("fv_") else v * args.plant_mass_scale for n, v in zip(names, sim.nominal_theta)]
     res, m = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, plant_theta=theta,
                     duration=args.duration)
     os.makedirs(args.output, exist_ok=True)
@@ -161,8 +160,7 @@ def plot(res, sim, sc, path: str) -> None:
     import numpy as np
 
     c = sim.controller
-    nx = res.x.shape[1]
-    n = np.array([c.params.wall_normal[a] for a in range(nx)])
+    n = c.get(c.params, "wall_normal")
     fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     ax[0].plot(res.t, 1e3 * (res.x @ n), label="device x . n")
     ax[0].plot(res.t, 1e3 * (res.xe @ n), "--", label="tool x_e . n")
@@ -176,8 +174,8 @@ def plot(res, sim, sc, path: str) -> None:
     ax[2].plot(res.t, res.f_fb @ n, label="feedback -K_d s . n")
     ax[2].set_ylabel("N")
     ax[2].legend(loc="best")
-    lo = np.array([c.params.theta_min[j] for j in range(res.theta_hat.shape[1])])
-    hi = np.array([c.params.theta_max[j] for j in range(res.theta_hat.shape[1])])
+    lo = c.get(c.params, "theta_min")
+    hi = c.get(c.params, "theta_max")
     ax[3].plot(res.t, (res.theta_hat - lo) / np.maximum(hi - lo, 1e-300))
     ax[3].set_ylabel("theta_hat in its bounds")
     ax[3].set_ylim(-0.05, 1.05)

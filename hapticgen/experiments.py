@@ -94,13 +94,12 @@ def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.nda
 
 def metrics(res: SimResult, params) -> dict:
     """The metrics of the module docstring for one run (``params``: the controller's params struct)."""
-    nx = res.x.shape[1]
-    normal = np.array([params.wall_normal[a] for a in range(nx)])
+    normal = np.array(params.wall_normal[:], dtype=float)
     xn = res.x @ normal
     pen = xn - params.wall_offset
     T = res.t[1] - res.t[0]
     last = res.t >= res.t[-1] - 1.0
-    tau_max = np.array([params.tau_max[i] for i in range(res.tau.shape[1])])
+    tau_max = np.array(params.tau_max[:], dtype=float)
     saturated = np.mean(np.any(np.abs(res.tau) >= tau_max * (1 - 1e-12), axis=1)[last])
     osc = float(np.ptp(xn[last]))
     dtau = np.diff(res.tau[last], axis=0) / tau_max
@@ -122,8 +121,8 @@ def metrics(res: SimResult, params) -> dict:
     A = np.stack([xdd, res.xd[:, 0]], axis=1)[res.t >= 0.5]
     coef, *_ = np.linalg.lstsq(A, res.fh[res.t >= 0.5, 0], rcond=None)
     out["perceived_mass"], out["perceived_damping"] = float(coef[0]), float(coef[1])
-    lo = np.array([params.theta_min[j] for j in range(res.theta_hat.shape[1])])
-    hi = np.array([params.theta_max[j] for j in range(res.theta_hat.shape[1])])
+    lo = np.array(params.theta_min[:], dtype=float)
+    hi = np.array(params.theta_max[:], dtype=float)
     th = res.theta_hat[-1]
     tol = 1e-9 * np.maximum(np.abs(hi - lo), 1e-300)
     out["theta_at_bounds"] = int(np.count_nonzero((th - lo <= tol) | (hi - th <= tol)))
@@ -149,7 +148,7 @@ def run(scenario: Scenario | str, sim: Simulator | None = None, device="pantogra
         raise ValueError(f"scenario {sc.name!r} needs the {sc.controller} controller, the simulator has "
                          f"{sim.ctx['controller']}")
     c = sim.controller
-    c._fn["default_params"](__import__("ctypes").byref(c.params))
+    c.default_params()
     for k, v in {**sc.params, **(overrides or {})}.items():
         if not hasattr(c.params, k):
             raise ValueError(f"unknown controller parameter {k!r}")

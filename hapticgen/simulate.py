@@ -142,6 +142,8 @@ class Simulator:
         self._run.restype = ctypes.c_int
         self.Config = _config_type(ctx)
         self.Log = _log_type()
+        #: nominal physical parameters of the plant (NTHETA), as printed in the generated code
+        self.nominal_theta = np.array([float(v.rstrip("f")) for v in ctx["plant_theta_nominal"]])
 
     def run(self, fstar: np.ndarray, q0, plant_theta=None, hand: Hand = Hand(), sensors: Sensors = Sensors(),
             substeps: int = 4, qd0=None, effects: PlantEffects = PlantEffects()) -> SimResult:
@@ -154,9 +156,8 @@ class Simulator:
         nq, nx, npar = ctx["nq"], ctx["nx"], ctx["np"]
         fstar = np.ascontiguousarray(np.asarray(fstar, dtype=float).reshape(-1, nx))
         n = fstar.shape[0]
-        theta = np.ascontiguousarray(
-            np.array([float(v.rstrip("f")) for v in ctx["plant_theta_nominal"]]) if plant_theta is None
-            else np.asarray(plant_theta, dtype=float))
+        theta = np.ascontiguousarray(self.nominal_theta if plant_theta is None
+                                     else np.asarray(plant_theta, dtype=float))
         if theta.shape != (ctx["nth"],):
             raise ValueError(f"plant_theta: expected {ctx['nth']} physical parameters, found {theta.shape}")
         cfg = self.Config()

@@ -23,7 +23,7 @@ def built(derived, device, controller="admittance", model="full", scalar="double
         files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar)
         _BUILT[key] = (build(files, ctx), par)
     c, par = _BUILT[key]
-    c._fn["default_params"](__import__("ctypes").byref(c.params))
+    c.default_params()
     c.init()
     return c, par
 

@@ -73,10 +73,10 @@ def test_lyapunov_function_does_not_increase_in_the_continuous_time_limit():
     fstar = np.zeros((n, 2))
     fstar[:, 0] = 0.5
     res = s.run(fstar, ctx["start"], hand=hand, sensors=IDEAL, substeps=2)
-    gamma = np.array([c.params.Gamma[j] for j in range(ctx["np"])])
+    gamma = c.get(c.params, "Gamma")
     theta = ex.true_parameters(par, hand, fstar[0], res.x[0])
-    lo = np.array([c.params.theta_min[j] for j in range(ctx["np"])])
-    hi = np.array([c.params.theta_max[j] for j in range(ctx["np"])])
+    lo = c.get(c.params, "theta_min")
+    hi = c.get(c.params, "theta_max")
     assert np.all((lo <= theta) & (theta <= hi))
     V = ex.lyapunov(res, par, hand, theta, gamma)
     dV = np.diff(V)

@@ -17,7 +17,7 @@ def simulator(derived, device):
         _SIMS[device] = (Simulator(files, ctx), par)
     sim, par = _SIMS[device]
     c = sim.controller
-    c._fn["default_params"](__import__("ctypes").byref(c.params))
+    c.default_params()
     c.init()
     return sim, par
 
