@@ -104,6 +104,7 @@ static double median(double *v, int n)
 int main(void) {
     %(prefix)s_params p; %(prefix)s_state s;
     %(prefix)s_default_params(&p);
+    p.adapt_deadzone = 0.0; p.adapt_sigma = 0.0;   /* the CasADi law is the plain projection of eq. 19 */
     double q[NQ], qd[NQ], fh[NX], ve[3 * NX], tau[NQ], tau_c[NQ], th[NP], th_c[NP], qp[ND > 0 ? ND : 1], qp_c[ND > 0 ? ND : 1];
     const double *arg[12] = { q, qd, ve, th, qp, &p.T, p.Kd, p.Lambda, p.Gamma, p.theta_min, p.theta_max, p.tau_max };
     double *res[3] = { tau_c, th_c, qp_c };

@@ -428,6 +428,16 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+#: Defaults of the robust adaptation options, chosen by measurement
+#: (``python benchmarks/robust_adaptation.py``: 60 s push-and-slide on the pantograph's constraint
+#: wall, 20 000 counts/rev, 100 Hz velocity filter, one-sample delay).  Velocity quantization noise
+#: ``n`` enters both ``s`` (+n) and ``xdd_r`` (-Lambda n), so the plain gradient of a mass parameter
+#: has the bias ``Gamma Lambda E[n^2] > 0`` and pushes it onto its upper bound within a second; the
+#: dead zone (about twice the RMS noise of s) removes most of that bias and the leak brings back
+#: what remains.
+ROBUST_DEFAULTS = {"adapt_deadzone": 0.03, "adapt_sigma": 1.0}
+
+
 def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=None) -> list:
     """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies).
 
@@ -450,17 +460,22 @@ def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=No
         F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
-        F("adapt_deadzone", "real", 0, "m/s", "dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) "
+        F("adapt_deadzone", "real", 0, "m/s", "dead zone on |s| for the physical parameters: their gradient is "
+          "scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README)",
+          ROBUST_DEFAULTS["adapt_deadzone"]),
+        F("adapt_sigma", "real", 0, "1/s", "sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the "
+          "physical parameters, not on f_h* (0: off; default measured, see README)", ROBUST_DEFAULTS["adapt_sigma"]),
+        F("adapt_e", "real", 0, "1/m", "e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters "
           "(0: off)", 0.0),
-        F("adapt_sigma", "real", 0, "-", "sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off)",
-          0.0),
-        F("adapt_e", "real", 0, "s/m", "e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off)", 0.0),
         F("m_tool", "real", 0, "kg", "virtual tool mass (admittance VE)", 0.35),
         F("b_tool", "real", 0, "N s/m", "virtual tool damping (admittance VE)", 0.0),
         F("A", "real", 0, "m/(N s)", "impedance-VE reference gain A (eq. 13)", 0.01),
         F("C", "real", 0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)", 400.0),
         F("beta", "real", 0, "-", "impedance-VE velocity weight beta (eq. 13; not legible in the paper, "
                                   "chosen: damping A^-1 beta = 5 N s/m)", 0.05),
+        F("imp_velocity", "int", 0, "-", "velocity fed back in eq. 13: 0 the filtered device velocity (the paper), "
+          "1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on "
+          "s or on the velocity estimate's lag; default, see README)", 1),
         F("k_wall", "real", 0, "N/m", "wall stiffness", wall[0]),
         F("b_wall", "real", 0, "N s/m", "wall damping", wall[1]),
         F("wall_normal", "real", nx, "-", "unit wall normal; contact where dot(wall_normal, x) > wall_offset",
@@ -644,6 +659,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "n_hand": len(hand_cols),
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
+        "robust_mask": [0 if k == "exogenous" else 1 for k in base_kinds],
         "params": with_defaults(params_fields(dyn, par, controller, scalar, task_box)),
         "state": with_defaults(state_fields(dyn, par)),
         "joint_names": [q.name for q in kin.independent],

@@ -46,6 +46,7 @@ class ReferenceController:
         self.f = self.reg.jn
         self.n = self.dyn.n
         self.task = self.dyn.J is not None
+        self.robust = np.array([par.columns[i].kind != "exogenous" for i in par.base])
         self.init()
 
     def init(self):
@@ -88,8 +89,8 @@ class ReferenceController:
         dz = p["adapt_deadzone"]
         scale = (max(0.0, 1.0 - dz / sn) if sn > 0 else 0.0) if dz > 0 else 1.0
         leak = (p["adapt_sigma"] + p["adapt_e"] * sn) * (th - p["theta0"])
-        w["theta_hat"] = np.clip(th - p["T"] * p["Gamma"] * (scale * (Y.T @ sv) + leak), p["theta_min"],
-                                 p["theta_max"])
+        step = np.where(self.robust, p["Gamma"] * scale * (Y.T @ sv) + leak, p["Gamma"] * (Y.T @ sv))
+        w["theta_hat"] = np.clip(th - p["T"] * step, p["theta_min"], p["theta_max"])
         w["x"] = x
         return tau
 
@@ -181,13 +182,14 @@ class ReferenceController:
             A, C, om = p["A"], p["C"], 1.0 - p["beta"]
             # fe: force of the environment on the device (the paper's f_e is the force on the environment, -fe)
             xdr = A * (w["fh_bar"] + w["fe_bar"]) + om * w["xd_bar"]
-            xddr = A * C * (fh - w["fh_bar"]) + A * C * (fe - w["fe_bar"]) + om * C * (xd - w["xd_bar"])
+            vf = xdr if p["imp_velocity"] else xd   # the velocity fed back: device (eq. 13) or reference
+            xddr = A * C * (fh - w["fh_bar"]) + A * C * (fe - w["fe_bar"]) + om * C * (vf - w["xd_bar"])
             w["f_e"] = fe
             tau = self._law(w, q, qd, x, J, xd, xdr, xddr)
             g = 1.0 - math.exp(-C * p["T"])
             w["fh_bar"] = w["fh_bar"] + g * (fh - w["fh_bar"])
             w["fe_bar"] = w["fe_bar"] + g * (fe - w["fe_bar"])
-            w["xd_bar"] = w["xd_bar"] + g * (xd - w["xd_bar"])
+            w["xd_bar"] = w["xd_bar"] + g * (vf - w["xd_bar"])
         else:
             fe = self._wall(x, xd) if ve is None else np.asarray(ve, dtype=float)
             tau = J.T @ fe

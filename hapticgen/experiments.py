@@ -18,7 +18,8 @@ Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n
   is reported, not judged: with quantized encoders it is dominated by velocity noise through
   ``Lambda`` and ``K_d`` (bounded roughness, not a growing oscillation);
 * ``perceived_mass``, ``perceived_damping``: least-squares fit of the measured hand force to
-  ``m xdd + b xd`` along x (free motion);
+  ``m xdd + b xd`` along x (free motion), after a zero-phase 20 Hz low-pass of force and velocity
+  (``FIT_BANDWIDTH``);
 * ``tracking_error``: largest ``|x - x_e|`` after the first 0.5 s;
 * ``theta_at_bounds``: parameters whose final estimate is within 1e-9 (relative) of a bound.
 """
@@ -32,6 +33,10 @@ import numpy as np
 from .simulate import Hand, Sensors, SimResult, Simulator
 
 DEFAULT_SENSORS = Sensors()
+
+#: Bandwidth [Hz] of the zero-phase low-pass applied before fitting the perceived mass and damping
+#: (the human motion band: users move at a few Hz).
+FIT_BANDWIDTH = 20.0
 
 
 @dataclass(frozen=True)
@@ -116,10 +121,16 @@ def metrics(res: SimResult, params) -> dict:
         "stable": bool(not np.any(res.rc) and saturated < 0.01 and (osc < 1e-4 or not contact)),
         "tracking_error": float(np.max(np.linalg.norm((res.x - res.xe)[res.t >= 0.5], axis=1))),
     }
-    # perceived mass and damping along x: f_h ~ m xdd + b xd (central differences of the logged velocity)
-    xdd = np.gradient(res.xd[:, 0], T)
-    A = np.stack([xdd, res.xd[:, 0]], axis=1)[res.t >= 0.5]
-    coef, *_ = np.linalg.lstsq(A, res.fh[res.t >= 0.5, 0], rcond=None)
+    # perceived mass and damping along x: f_h ~ m xdd + b xd, both sides low-passed without phase
+    # (the relation is linear, so it survives the filter), because sample-rate jitter from velocity
+    # quantization in xdd would otherwise bias the least-squares mass toward zero (errors in variables)
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(4, FIT_BANDWIDTH, fs=1.0 / T, output="sos")
+    v = sosfiltfilt(sos, res.xd[:, 0])
+    f = sosfiltfilt(sos, res.fh[:, 0])
+    A = np.stack([np.gradient(v, T), v], axis=1)[res.t >= 0.5]
+    coef, *_ = np.linalg.lstsq(A, f[res.t >= 0.5], rcond=None)
     out["perceived_mass"], out["perceived_damping"] = float(coef[0]), float(coef[1])
     lo = np.array(params.theta_min[:], dtype=float)
     hi = np.array(params.theta_max[:], dtype=float)

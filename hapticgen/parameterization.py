@@ -43,8 +43,12 @@ from .spaces import JointNumeric, PolyEvaluator, _flatten
 #: Order in which a body's parameters are offered as base columns.
 COLUMN_ORDER = ("ZZ", "YZ", "XZ", "YY", "XY", "XX", "MZ", "MY", "MX", "m")
 
-#: Default bounds of the hand model and the exogenous force (per task axis).
-HAND_BOUNDS = {"MH": (0.0, 1.0), "BH": (0.0, 20.0), "KH": (0.0, 1000.0), "fh": (-40.0, 40.0)}
+#: Default bounds of the hand model and the exogenous force (per task axis).  The hand-mass bound
+#: is the largest hand mass the admittance loop is designed for (see ``hand_mass_max`` of
+#: :func:`parameterize`): the hand's inertial force reaches the VE through the force sensor, and the
+#: loop gain ``M_hat M_H / ((M + M_H) m_tool)`` must stay below 1, so a mass estimate allowed to
+#: grow without bound destabilizes contact (SPEC section 6).
+HAND_BOUNDS = {"MH": (0.0, 0.2), "BH": (0.0, 20.0), "KH": (0.0, 1000.0), "fh": (-40.0, 40.0)}
 
 #: Default Gamma of the lumped model (paper, Table 1): M, B, f_h*.
 LUMPED_GAMMA = (200.0, 1400.0, 4000.0)
@@ -258,7 +262,7 @@ class RegressorNumeric:
 
 
 def _physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, friction: bool, coulomb: bool,
-                      uncertainty: float) -> list:
+                      uncertainty: float, hand_mass_max: float) -> list:
     dev = dyn.device
     cols = []
     n = dyn.n
@@ -279,8 +283,9 @@ def _physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, frictio
         for a in range(n):
             lo, hi, mid = diag[:, a].min(), diag[:, a].max(), np.median(diag[:, a])
             name = axis_names[a]
+            # per axis, from the model's own workspace bounds m1 <= M_aa <= m2 (SPEC section 6)
             cols.append(Column(sp.Symbol(f"M_{name}", real=True), "lumped_mass", float(mid + hand_m[a]),
-                               float(0.8 * lo), float(1.2 * hi + 2 * hand_m[a] + 0.5), a))
+                               float(0.8 * lo), float(hi + hand_mass_max), a))
             b = float(np.median(fdiag[:, a]) + hand_b[a])
             cols.append(Column(sp.Symbol(f"B_{name}", real=True), "lumped_damping", b, 0.0,
                                float(2 * b + 10.0), a))
@@ -330,7 +335,10 @@ def _physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, frictio
             for key, kind, nom in (("MH", "hand_mass", h.mass[a] if h else 0.0),
                                    ("BH", "hand_damping", h.damping[a] if h else 0.0),
                                    ("KH", "hand_stiffness", h.stiffness[a] if h else 0.0)):
-                cols.append(Column(sp.Symbol(f"{key}_{name}", real=True), kind, float(nom), *HAND_BOUNDS[key], a))
+                lo_b, hi_b = HAND_BOUNDS[key]
+                if key == "MH":
+                    hi_b = hand_mass_max
+                cols.append(Column(sp.Symbol(f"{key}_{name}", real=True), kind, float(nom), lo_b, hi_b, a))
     if hand:  # the exogenous hand force f_h* belongs to the hand model
         for a in range(n):
             cols.append(Column(sp.Symbol(f"fh_{axis_names[a]}", real=True), "exogenous", 0.0, *HAND_BOUNDS["fh"], a))
@@ -388,7 +396,8 @@ def _rational(x: float, max_den: int = 10**6) -> sp.Rational:
 
 def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = None, friction: bool = True,
                  coulomb: bool = False, model: str = "full", uncertainty: float = 0.2, seed: int = 0,
-                 base: bool = True) -> Parameterization:
+                 base: bool = True, hand_mass_max: float | None = None,
+                 gamma_mass: float = LUMPED_GAMMA[0], gamma_damping: float = LUMPED_GAMMA[1]) -> Parameterization:
     """Build the linear parameterization of a derived device.
 
     Parameters
@@ -413,6 +422,18 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
         Seed of the random samples (results are reproducible).
     base : bool
         Reduce to base parameters (otherwise every non-zero column is kept).
+    hand_mass_max : float, optional
+        Upper bound [kg] of the adapted hand mass per axis, and the margin the lumped mass bounds
+        allow above the device's own workspace maximum of ``M_aa``: lumped ``M_a`` is bounded by
+        ``[0.8 m1_a, m2_a + hand_mass_max]``.  Default ``max(0.2, 1.5 * nominal hand mass)``.
+    gamma_mass, gamma_damping : float
+        Adaptation gains of the paper's lumped mass and damping (Table 1: 200, 1400).  The full
+        model's rigid-body and friction parameters get gains of the same effect: parameter ``k``
+        with task-space inertia sensitivity ``mu_k`` (RMS over the workspace of
+        ``||Y_k(q, 0, 0, e_a)||`` over the unit accelerations ``e_a``) gets
+        ``Gamma_k = gamma_mass / (N mu_k^2)``, ``N`` the number of such parameters, so that the
+        rendered mass they adapt together moves as fast as the lumped mass does; friction
+        parameters likewise with ``Y_k(q, 0, e_a, 0)`` and ``gamma_damping``.
 
     Returns
     -------
@@ -431,7 +452,12 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
     if model == "device":
         hand = False
     rng = np.random.default_rng(seed)
-    cols = _physical_columns(dyn, space, model, hand, friction, coulomb, uncertainty)
+    if hand_mass_max is None:
+        nominal_hand = max(dyn.device.hand.mass) if dyn.device.hand is not None else 0.0
+        hand_mass_max = max(HAND_BOUNDS["MH"][1], 1.5 * nominal_hand)
+    if not hand_mass_max >= 0:
+        raise ValueError(f"hand_mass_max must be >= 0, found {hand_mass_max!r}")
+    cols = _physical_columns(dyn, space, model, hand, friction, coulomb, uncertainty, float(hand_mass_max))
     P = len(cols)
     shell = Parameterization(dyn=dyn, space=space, model=model, columns=tuple(cols), base=tuple(range(P)),
                              beta={}, theta=(), theta_nominal=np.zeros(0), theta_min=np.zeros(0),
@@ -532,8 +558,38 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
               "exact_columns": [cols[j].symbol for j in exact_cols],
               "numeric_columns": [cols[j].symbol for j in numeric_cols]},
     )
+    if model != "lumped":
+        par = _with_scaled_gamma(par, gamma_mass, gamma_damping)
     verification = _verify_grouping(par, rng, lift_cache)
     return _replace(par, verification)
+
+
+def _with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: float) -> Parameterization:
+    """``Gamma_k = gamma / (N mu_k^2)`` for rigid-body and friction parameters (see :func:`parameterize`)."""
+    from .properties import workspace_samples
+
+    dyn = par.dyn
+    rn = par.numeric()
+    qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), 25)
+    n, p = dyn.n, par.p
+    zero = np.zeros(n)
+    mass2, damp2 = np.zeros(p), np.zeros(p)
+    for q in qs:
+        for a in range(n):
+            e = np.eye(n)[a]
+            mass2 += np.sum(rn.Y(q, zero, zero, e) ** 2, axis=0)
+            damp2 += np.sum(rn.Y(q, zero, e, zero) ** 2, axis=0)
+    mass2 /= len(qs)
+    damp2 /= len(qs)
+    kinds = [par.columns[i].kind for i in par.base]
+    gamma = np.array(par.gamma, dtype=float)
+    for kind, mu2, g in (("rigid", mass2, gamma_mass), ("viscous", damp2, gamma_damping)):
+        idx = [k for k in range(p) if kinds[k] == kind and mu2[k] > 1e-12 * max(mu2.max(), 1e-300)]
+        for k in idx:
+            gamma[k] = float(f"{g / (len(idx) * mu2[k]):.6g}")
+    d = {f: getattr(par, f) for f in par.__dataclass_fields__}
+    d["gamma"] = gamma
+    return Parameterization(**d)
 
 
 HAND_KINDS = ("hand_mass", "hand_damping", "hand_stiffness", "exogenous")

@@ -48,7 +48,8 @@ class Sensors:
     force_noise, force_resolution : float
         Force-sensor noise (standard deviation) and resolution [N].
     delay : int
-        Computation delay in samples (0 or 1).
+        Computation delay in whole samples (0 to 8): the torque computed at sample k is applied
+        from sample k + delay on.
     seed : int
         Noise seed (results are reproducible).
     """
@@ -167,6 +168,8 @@ class Simulator:
         cfg.force_noise, cfg.force_resolution, cfg.seed = sensors.force_noise, sensors.force_resolution, sensors.seed
         cfg.amp_tau, cfg.handle_mass = effects.amplifier_tau, effects.handle_mass
         cfg.handle_k, cfg.handle_b = effects.handle_stiffness, effects.handle_damping
+        if not (isinstance(sensors.delay, (int, np.integer)) and 0 <= sensors.delay <= 8):
+            raise ValueError(f"sensors.delay: expected a whole number of samples 0 to 8, found {sensors.delay!r}")
         if effects.handle_stiffness > 0 and effects.handle_mass + min(hand.mass) <= 0:
             raise ValueError("a compliant handle needs handle_mass + hand mass > 0")
         q0 = np.asarray(q0, dtype=float)

@@ -489,25 +489,29 @@ def test_perturbed_plant_matches_the_symbolic_model_with_the_same_parameters(der
 
 @pytest.mark.parametrize("device", ["pantograph", "planar2r"])
 def test_robust_adaptation_options_match_reference(derived, device):
-    """Dead zone, sigma- and e-modification: compiled step against the reference, and the leak pulls an
-    estimate displaced from theta0 back toward it when the gradient is switched off by the dead zone."""
+    """Dead zone, sigma- and e-modification: compiled step against the reference; the leak (rate sigma,
+    1/s) pulls a displaced physical estimate back toward theta0 when the dead zone switches its gradient
+    off, and leaves the exogenous force f_h* alone (it keeps the plain gradient, zero at rest)."""
     c, par = built(derived, device, "admittance")
     c.params.adapt_deadzone, c.params.adapt_sigma, c.params.adapt_e = 0.02, 0.5, 5.0
     wt, wth, _, _ = run_pair(c, par, "admittance", steps=150)
     assert wt < 1e-10 and wth < 1e-10
     c.init()
     c.params.adapt_deadzone, c.params.adapt_sigma, c.params.adapt_e = 1e6, 1.0, 0.0
-    j = int(np.argmax(par.gamma))
-    th0 = c.params.theta0[j]
+    kinds = [par.columns[i].kind for i in par.base]
+    j = next(k for k in range(par.p) if kinds[k] == "rigid")
+    e = kinds.index("exogenous")
+    th0, e0 = c.params.theta0[j], c.params.theta0[e]
     c.state.theta_hat[j] = th0 + 0.5 * (par.theta_max[j] - th0)
+    c.state.theta_hat[e] = e0 + 1.0
     q0 = centre(par)
     before = abs(c.state.theta_hat[j] - th0)
     for _ in range(20):
         rc, _ = c.step(q0, np.zeros(dyn_n(par)), np.zeros(dyn_n(par)))
         assert rc == 0
     after = abs(c.state.theta_hat[j] - th0)
-    rate = c.params.T * par.gamma[j] * 1.0
-    assert after == pytest.approx(before * (1 - rate) ** 20, rel=1e-9)
+    assert after == pytest.approx(before * (1 - c.params.T * 1.0) ** 20, rel=1e-9)
+    assert c.state.theta_hat[e] == pytest.approx(e0 + 1.0, abs=1e-12)
 
 
 def dyn_n(par):

@@ -67,6 +67,7 @@ def test_lyapunov_function_does_not_increase_in_the_continuous_time_limit():
     s = Simulator(files, ctx)
     c = s.controller
     c.params.T, c.params.ve_mode = 1.0 / 20000.0, 0
+    c.params.adapt_deadzone = c.params.adapt_sigma = 0.0   # eq. (19) as proved: plain projection
     c.init()
     hand = Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))
     n = 20000

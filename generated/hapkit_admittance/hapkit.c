@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 0 };
 static const int is_revolute[NT] = { 1 };
 static const hg_real assembly[NT] = { 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1 };
 /* nominal physical parameters of the plant model, in the order of HAPKIT_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[4] = { 0.0, 0.0024, 0.000112, 0.0003 };
 static const int hand_index[NH] = { 4, 5, 6 };
@@ -529,7 +531,9 @@ static int adaptive_law(hapkit_state *s, const hapkit_params *p, const kin_t *k,
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -538,8 +542,9 @@ static int adaptive_law(hapkit_state *s, const hapkit_params *p, const kin_t *k,
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -750,10 +755,10 @@ void hapkit_default_params(hapkit_params *p)
     p->T = 0.00048828125;
     p->Kd[0] = 10.0;
     p->Lambda[0] = 100.0;
-    p->Gamma[0] = 1.0;
-    p->Gamma[1] = 1.0;
-    p->Gamma[2] = 1.0;
-    p->Gamma[3] = 1.0;
+    p->Gamma[0] = 0.00371593;
+    p->Gamma[1] = 0.0683133;
+    p->Gamma[2] = 0.0056112;
+    p->Gamma[3] = 0.0780345;
     p->Gamma[4] = 200.0;
     p->Gamma[5] = 1400.0;
     p->Gamma[6] = 1400.0;
@@ -768,7 +773,7 @@ void hapkit_default_params(hapkit_params *p)
     p->theta_max[1] = 0.00288;
     p->theta_max[2] = 0.367452477064;
     p->theta_max[3] = 0.0006;
-    p->theta_max[4] = 1.0;
+    p->theta_max[4] = 0.2;
     p->theta_max[5] = 20.0;
     p->theta_max[6] = 1000.0;
     p->theta0[0] = 0.000112;
@@ -778,14 +783,15 @@ void hapkit_default_params(hapkit_params *p)
     p->theta0[4] = 0.05;
     p->theta0[5] = 1.0;
     p->theta0[6] = 0.0;
-    p->adapt_deadzone = 0.0;
-    p->adapt_sigma = 0.0;
+    p->adapt_deadzone = 0.03;
+    p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;
     p->beta = 0.05;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0;
     p->b_wall = 300.0;
     p->wall_normal[0] = 1.0;

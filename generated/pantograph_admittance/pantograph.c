@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 1, 3 };
 static const int is_revolute[NT] = { 1, 1, 1, 1 };
 static const hg_real assembly[NT] = { 2.39, -1.56, 0.75, 1.56 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0 };
 /* nominal physical parameters of the plant model, in the order of PANTOGRAPH_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[14] = { 0.00132, 0.12, 0.012, 0.0, 0.0016, 0.00132, 0.12, 0.012, 0.0, 0.0016, 0.002, 0.0005, 0.002, 0.0005 };
 static const int hand_index[NH] = { 11, 12, 13, 14, 15, 16, 17 };
@@ -776,7 +778,9 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -785,8 +789,9 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -999,17 +1004,17 @@ void pantograph_default_params(pantograph_params *p)
     p->Kd[1] = 10.0;
     p->Lambda[0] = 100.0;
     p->Lambda[1] = 100.0;
-    p->Gamma[0] = 1.0;
-    p->Gamma[1] = 1.0;
-    p->Gamma[2] = 1.0;
-    p->Gamma[3] = 1.0;
-    p->Gamma[4] = 1.0;
-    p->Gamma[5] = 1.0;
-    p->Gamma[6] = 1.0;
-    p->Gamma[7] = 1.0;
-    p->Gamma[8] = 1.0;
-    p->Gamma[9] = 1.0;
-    p->Gamma[10] = 1.0;
+    p->Gamma[0] = 0.0105804;
+    p->Gamma[1] = 0.0334394;
+    p->Gamma[2] = 0.434736;
+    p->Gamma[3] = 2.17668;
+    p->Gamma[4] = 0.0105804;
+    p->Gamma[5] = 0.0334394;
+    p->Gamma[6] = 0.434736;
+    p->Gamma[7] = 0.12961;
+    p->Gamma[8] = 0.042895;
+    p->Gamma[9] = 0.12961;
+    p->Gamma[10] = 0.042895;
     p->Gamma[11] = 200.0;
     p->Gamma[12] = 1400.0;
     p->Gamma[13] = 1400.0;
@@ -1028,17 +1033,17 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_min[8] = 0.00025;
     p->theta_min[9] = 0.001;
     p->theta_min[10] = 0.00025;
-    p->theta_min[11] = -1.0;
+    p->theta_min[11] = -0.2;
     p->theta_min[12] = 0.0;
     p->theta_min[13] = 0.0;
     p->theta_min[14] = 0.0;
     p->theta_min[15] = 0.0;
     p->theta_min[16] = -40.0;
     p->theta_min[17] = -40.0;
-    p->theta_max[0] = 0.029318265608;
-    p->theta_max[1] = 0.0452154;
+    p->theta_max[0] = 0.011077465608;
+    p->theta_max[1] = 0.0128946;
     p->theta_max[2] = 0.0024;
-    p->theta_max[3] = 0.2298;
+    p->theta_max[3] = 0.069;
     p->theta_max[4] = 0.00377834101493;
     p->theta_max[5] = 9.6e-06;
     p->theta_max[6] = 0.0024;
@@ -1046,7 +1051,7 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_max[8] = 0.001;
     p->theta_max[9] = 0.004;
     p->theta_max[10] = 0.001;
-    p->theta_max[11] = 1.0;
+    p->theta_max[11] = 0.2;
     p->theta_max[12] = 20.0;
     p->theta_max[13] = 1000.0;
     p->theta_max[14] = 20.0;
@@ -1071,14 +1076,15 @@ void pantograph_default_params(pantograph_params *p)
     p->theta0[15] = 0.0;
     p->theta0[16] = 0.0;
     p->theta0[17] = 0.0;
-    p->adapt_deadzone = 0.0;
-    p->adapt_sigma = 0.0;
+    p->adapt_deadzone = 0.03;
+    p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;
     p->beta = 0.05;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0;
     p->b_wall = 300.0;
     p->wall_normal[0] = 1.0;

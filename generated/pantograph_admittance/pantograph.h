@@ -15,8 +15,9 @@
  *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
- *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
- *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, all off by default);
+ *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T (w Gamma Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
+ *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, see adapt_*), for the
+ *     physical parameters; the exogenous force f_h* always adapts by the plain gradient (w = 1, no leak);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
@@ -47,18 +48,19 @@ typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125 */
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0 */
-    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 4000.0, 4000.0 */
-    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -1.0, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
-    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.029318265608, 0.0452154, 0.0024, 0.2298, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 1.0, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
+    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 4000.0, 4000.0 */
+    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -0.2, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
+    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.011077465608, 0.0128946, 0.0024, 0.069, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 0.2, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
-    hg_real adapt_deadzone;  /* [m/s] dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) (0: off); default 0.0 */
-    hg_real adapt_sigma;  /* [-] sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off); default 0.0 */
-    hg_real adapt_e;  /* [s/m] e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off); default 0.0 */
+    hg_real adapt_deadzone;  /* [m/s] dead zone on |s| for the physical parameters: their gradient is scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README); default 0.03 */
+    hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); default 1.0 */
+    hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
     hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); default 400.0 */
     hg_real beta;  /* [-] impedance-VE velocity weight beta (eq. 13; not legible in the paper, chosen: damping A^-1 beta = 5 N s/m); default 0.05 */
+    int imp_velocity;  /* [-] velocity fed back in eq. 13: 0 the filtered device velocity (the paper), 1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on s or on the velocity estimate's lag; default, see README); default 1 */
     hg_real k_wall;  /* [N/m] wall stiffness; default 10000.0 */
     hg_real b_wall;  /* [N s/m] wall damping; default 300.0 */
     hg_real wall_normal[2];  /* [-] unit wall normal; contact where dot(wall_normal, x) > wall_offset; default 1.0, 0.0 */

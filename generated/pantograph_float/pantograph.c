@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 1, 3 };
 static const int is_revolute[NT] = { 1, 1, 1, 1 };
 static const hg_real assembly[NT] = { 2.39f, -1.56f, 0.75f, 1.56f };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0 };
 /* nominal physical parameters of the plant model, in the order of PANTOGRAPH_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[14] = { 0.00132f, 0.12f, 0.012f, 0.0f, 0.0016f, 0.00132f, 0.12f, 0.012f, 0.0f, 0.0016f, 0.002f, 0.0005f, 0.002f, 0.0005f };
 static const int hand_index[NH] = { 11, 12, 13, 14, 15, 16, 17 };
@@ -776,7 +778,9 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -785,8 +789,9 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -999,17 +1004,17 @@ void pantograph_default_params(pantograph_params *p)
     p->Kd[1] = 10.0f;
     p->Lambda[0] = 100.0f;
     p->Lambda[1] = 100.0f;
-    p->Gamma[0] = 1.0f;
-    p->Gamma[1] = 1.0f;
-    p->Gamma[2] = 1.0f;
-    p->Gamma[3] = 1.0f;
-    p->Gamma[4] = 1.0f;
-    p->Gamma[5] = 1.0f;
-    p->Gamma[6] = 1.0f;
-    p->Gamma[7] = 1.0f;
-    p->Gamma[8] = 1.0f;
-    p->Gamma[9] = 1.0f;
-    p->Gamma[10] = 1.0f;
+    p->Gamma[0] = 0.0105804f;
+    p->Gamma[1] = 0.0334394f;
+    p->Gamma[2] = 0.434736f;
+    p->Gamma[3] = 2.17668f;
+    p->Gamma[4] = 0.0105804f;
+    p->Gamma[5] = 0.0334394f;
+    p->Gamma[6] = 0.434736f;
+    p->Gamma[7] = 0.12961f;
+    p->Gamma[8] = 0.042895f;
+    p->Gamma[9] = 0.12961f;
+    p->Gamma[10] = 0.042895f;
     p->Gamma[11] = 200.0f;
     p->Gamma[12] = 1400.0f;
     p->Gamma[13] = 1400.0f;
@@ -1028,17 +1033,17 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_min[8] = 0.00025f;
     p->theta_min[9] = 0.001f;
     p->theta_min[10] = 0.00025f;
-    p->theta_min[11] = -1.0f;
+    p->theta_min[11] = -0.2f;
     p->theta_min[12] = 0.0f;
     p->theta_min[13] = 0.0f;
     p->theta_min[14] = 0.0f;
     p->theta_min[15] = 0.0f;
     p->theta_min[16] = -40.0f;
     p->theta_min[17] = -40.0f;
-    p->theta_max[0] = 0.029318265608f;
-    p->theta_max[1] = 0.0452154f;
+    p->theta_max[0] = 0.011077465608f;
+    p->theta_max[1] = 0.0128946f;
     p->theta_max[2] = 0.0024f;
-    p->theta_max[3] = 0.2298f;
+    p->theta_max[3] = 0.069f;
     p->theta_max[4] = 0.00377834101493f;
     p->theta_max[5] = 9.6e-06f;
     p->theta_max[6] = 0.0024f;
@@ -1046,7 +1051,7 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_max[8] = 0.001f;
     p->theta_max[9] = 0.004f;
     p->theta_max[10] = 0.001f;
-    p->theta_max[11] = 1.0f;
+    p->theta_max[11] = 0.2f;
     p->theta_max[12] = 20.0f;
     p->theta_max[13] = 1000.0f;
     p->theta_max[14] = 20.0f;
@@ -1071,14 +1076,15 @@ void pantograph_default_params(pantograph_params *p)
     p->theta0[15] = 0.0f;
     p->theta0[16] = 0.0f;
     p->theta0[17] = 0.0f;
-    p->adapt_deadzone = 0.0f;
-    p->adapt_sigma = 0.0f;
+    p->adapt_deadzone = 0.03f;
+    p->adapt_sigma = 1.0f;
     p->adapt_e = 0.0f;
     p->m_tool = 0.35f;
     p->b_tool = 0.0f;
     p->A = 0.01f;
     p->C = 400.0f;
     p->beta = 0.05f;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0f;
     p->b_wall = 300.0f;
     p->wall_normal[0] = 1.0f;

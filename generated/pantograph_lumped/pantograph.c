@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 1, 3 };
 static const int is_revolute[NT] = { 1, 1, 1, 1 };
 static const hg_real assembly[NT] = { 2.39, -1.56, 0.75, 1.56 };
 static const int dev_index[NPD1] = { 0 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 0, 1, 1, 0 };
 /* nominal physical parameters of the plant model, in the order of PANTOGRAPH_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[14] = { 0.00132, 0.12, 0.012, 0.0, 0.0016, 0.00132, 0.12, 0.012, 0.0, 0.0016, 0.002, 0.0005, 0.002, 0.0005 };
 static const int hand_index[NH] = { 0, 1, 2, 3, 4, 5 };
@@ -639,7 +641,9 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -648,8 +652,9 @@ static int adaptive_law(pantograph_state *s, const pantograph_params *p, const k
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -874,10 +879,10 @@ void pantograph_default_params(pantograph_params *p)
     p->theta_min[3] = 0.17383609658;
     p->theta_min[4] = 0.0;
     p->theta_min[5] = -40.0;
-    p->theta_max[0] = 1.03610075347;
+    p->theta_max[0] = 0.480083961228;
     p->theta_max[1] = 14.1764705129;
     p->theta_max[2] = 40.0;
-    p->theta_max[3] = 1.10787594021;
+    p->theta_max[3] = 0.539896616845;
     p->theta_max[4] = 14.3185676916;
     p->theta_max[5] = 40.0;
     p->theta0[0] = 0.309450025187;
@@ -886,14 +891,15 @@ void pantograph_default_params(pantograph_params *p)
     p->theta0[3] = 0.329343707781;
     p->theta0[4] = 2.15928384581;
     p->theta0[5] = 0.0;
-    p->adapt_deadzone = 0.0;
-    p->adapt_sigma = 0.0;
+    p->adapt_deadzone = 0.03;
+    p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;
     p->beta = 0.05;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0;
     p->b_wall = 300.0;
     p->wall_normal[0] = 1.0;

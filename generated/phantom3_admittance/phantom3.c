@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 0 };
 static const int is_revolute[NT] = { 1, 1, 1 };
 static const hg_real assembly[NT] = { 0.0, 0.0, 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0 };
 /* nominal physical parameters of the plant model, in the order of PHANTOM3_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[22] = { 0.0006, 0.0056, 0.0, 0.000522, 0.0, 0.0, 2e-06, 0.0, 0.000522, 0.05, 0.0, 0.0, -0.0035, 0.000325, 0.0, 0.0, 0.000325, 0.0, 1e-06, 0.001, 0.001, 0.001 };
 static const int hand_index[NH] = { 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28 };
@@ -878,7 +880,9 @@ static int adaptive_law(phantom3_state *s, const phantom3_params *p, const kin_t
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -887,8 +891,9 @@ static int adaptive_law(phantom3_state *s, const phantom3_params *p, const kin_t
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -1103,24 +1108,24 @@ void phantom3_default_params(phantom3_params *p)
     p->Lambda[0] = 100.0;
     p->Lambda[1] = 100.0;
     p->Lambda[2] = 100.0;
-    p->Gamma[0] = 1.0;
-    p->Gamma[1] = 1.0;
-    p->Gamma[2] = 1.0;
-    p->Gamma[3] = 1.0;
-    p->Gamma[4] = 1.0;
-    p->Gamma[5] = 1.0;
-    p->Gamma[6] = 1.0;
-    p->Gamma[7] = 1.0;
-    p->Gamma[8] = 1.0;
-    p->Gamma[9] = 1.0;
-    p->Gamma[10] = 1.0;
-    p->Gamma[11] = 1.0;
-    p->Gamma[12] = 1.0;
-    p->Gamma[13] = 1.0;
-    p->Gamma[14] = 1.0;
-    p->Gamma[15] = 1.0;
-    p->Gamma[16] = 1.0;
-    p->Gamma[17] = 1.0;
+    p->Gamma[0] = 0.000686659;
+    p->Gamma[1] = 0.000947746;
+    p->Gamma[2] = 0.00136068;
+    p->Gamma[3] = 0.00176724;
+    p->Gamma[4] = 0.0102149;
+    p->Gamma[5] = 0.00235369;
+    p->Gamma[6] = 0.00404028;
+    p->Gamma[7] = 0.000770407;
+    p->Gamma[8] = 0.00138677;
+    p->Gamma[9] = 0.000841589;
+    p->Gamma[10] = 0.00209315;
+    p->Gamma[11] = 0.00537629;
+    p->Gamma[12] = 0.00235369;
+    p->Gamma[13] = 0.00163802;
+    p->Gamma[14] = 0.000948752;
+    p->Gamma[15] = 0.024033;
+    p->Gamma[16] = 0.0823791;
+    p->Gamma[17] = 0.00882922;
     p->Gamma[18] = 200.0;
     p->Gamma[19] = 1400.0;
     p->Gamma[20] = 1400.0;
@@ -1179,13 +1184,13 @@ void phantom3_default_params(phantom3_params *p)
     p->theta_max[15] = 0.002;
     p->theta_max[16] = 0.002;
     p->theta_max[17] = 0.002;
-    p->theta_max[18] = 5.07747196738;
+    p->theta_max[18] = 4.27747196738;
     p->theta_max[19] = 20.0;
     p->theta_max[20] = 1000.0;
-    p->theta_max[21] = 5.07747196738;
+    p->theta_max[21] = 4.27747196738;
     p->theta_max[22] = 20.0;
     p->theta_max[23] = 1000.0;
-    p->theta_max[24] = 5.07747196738;
+    p->theta_max[24] = 4.27747196738;
     p->theta_max[25] = 20.0;
     p->theta_max[26] = 1000.0;
     p->theta_max[27] = 40.0;
@@ -1219,14 +1224,15 @@ void phantom3_default_params(phantom3_params *p)
     p->theta0[26] = 0.0;
     p->theta0[27] = 0.0;
     p->theta0[28] = 0.0;
-    p->adapt_deadzone = 0.0;
-    p->adapt_sigma = 0.0;
+    p->adapt_deadzone = 0.03;
+    p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;
     p->beta = 0.05;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0;
     p->b_wall = 300.0;
     p->wall_normal[0] = 1.0;

@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 0 };
 static const int is_revolute[NT] = { 1, 1 };
 static const hg_real assembly[NT] = { 0.0, 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0 };
 /* nominal physical parameters of the plant model, in the order of PLANAR2R_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[9] = { 1.0, -0.15, 0.0302, 0.8, -0.1, 0.0, 0.0169, 0.02, 0.02 };
 static const int hand_index[NH] = { 6, 7, 8, 9, 10, 11, 12 };
@@ -627,7 +629,9 @@ static int adaptive_law(planar2r_state *s, const planar2r_params *p, const kin_t
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -636,8 +640,9 @@ static int adaptive_law(planar2r_state *s, const planar2r_params *p, const kin_t
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -850,12 +855,12 @@ void planar2r_default_params(planar2r_params *p)
     p->Kd[1] = 10.0;
     p->Lambda[0] = 100.0;
     p->Lambda[1] = 100.0;
-    p->Gamma[0] = 1.0;
-    p->Gamma[1] = 1.0;
-    p->Gamma[2] = 1.0;
-    p->Gamma[3] = 1.0;
-    p->Gamma[4] = 1.0;
-    p->Gamma[5] = 1.0;
+    p->Gamma[0] = 0.0323729;
+    p->Gamma[1] = 0.0156119;
+    p->Gamma[2] = 0.335481;
+    p->Gamma[3] = 0.408097;
+    p->Gamma[4] = 0.453221;
+    p->Gamma[5] = 0.0287552;
     p->Gamma[6] = 200.0;
     p->Gamma[7] = 1400.0;
     p->Gamma[8] = 1400.0;
@@ -864,25 +869,25 @@ void planar2r_default_params(planar2r_params *p)
     p->Gamma[11] = 4000.0;
     p->Gamma[12] = 4000.0;
     p->theta_min[0] = 0.04576;
-    p->theta_min[1] = -0.10898;
+    p->theta_min[1] = -0.05898;
     p->theta_min[2] = -0.02;
     p->theta_min[3] = 0.04;
     p->theta_min[4] = 0.01;
     p->theta_min[5] = 0.01;
-    p->theta_min[6] = -1.0;
+    p->theta_min[6] = -0.2;
     p->theta_min[7] = 0.0;
     p->theta_min[8] = 0.0;
     p->theta_min[9] = 0.0;
     p->theta_min[10] = 0.0;
     p->theta_min[11] = -40.0;
     p->theta_min[12] = -40.0;
-    p->theta_max[0] = 0.24864;
+    p->theta_max[0] = 0.17664;
     p->theta_max[1] = -0.01972;
     p->theta_max[2] = 0.02;
-    p->theta_max[3] = 0.41;
+    p->theta_max[3] = 0.21;
     p->theta_max[4] = 0.04;
     p->theta_max[5] = 0.04;
-    p->theta_max[6] = 1.0;
+    p->theta_max[6] = 0.2;
     p->theta_max[7] = 20.0;
     p->theta_max[8] = 1000.0;
     p->theta_max[9] = 20.0;
@@ -902,14 +907,15 @@ void planar2r_default_params(planar2r_params *p)
     p->theta0[10] = 0.0;
     p->theta0[11] = 0.0;
     p->theta0[12] = 0.0;
-    p->adapt_deadzone = 0.0;
-    p->adapt_sigma = 0.0;
+    p->adapt_deadzone = 0.03;
+    p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;
     p->beta = 0.05;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0;
     p->b_wall = 300.0;
     p->wall_normal[0] = 1.0;

@@ -39,6 +39,8 @@ static const int dep_index[ND1] = { 0 };
 static const int is_revolute[NT] = { 1, 1, 1, 1, 1, 1 };
 static const hg_real assembly[NT] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41 };
+/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
+static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 };
 /* nominal physical parameters of the plant model, in the order of PUMA560_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[57] = { 0.35, 17.4, -6.33012, 0.1044, 3.9585, 1.03118515, 0.03798072, 1.4401023, 3.727456406, -0.023751, 2.842524056, 4.8, -0.09744, -0.06768, 0.336, 0.090474288, -0.001373904, 0.0068208, 0.111498032, 0.0047376, 0.02543232, 0.82, 0.0, 0.01558, 0.0, 0.00209602, 0.0, 0.0, 0.0013, 0.0, 0.00209602, 0.34, 0.0, 0.0, 0.0, 0.0003, 0.0, 0.0, 0.0004, 0.0, 0.0003, 0.09, 0.0, 0.0, 0.00288, 0.00024216, 0.0, 0.0, 0.00024216, 0.0, 4e-05, 1.0, 1.0, 0.5, 0.1, 0.1, 0.05 };
 static const int hand_index[1] = { 0 };
@@ -2436,7 +2438,9 @@ static int adaptive_law(puma560_state *s, const puma560_params *p, const kin_t *
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
             grad, s->s, s->f_fb, s->f_ff);
-    /* robust modifications (all off at 0): dead zone on |s|, sigma- and e-modification toward theta0 */
+    /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
+     * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
+     * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
     for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
     sn = HG_SQRT(sn);
@@ -2445,8 +2449,9 @@ static int adaptive_law(puma560_state *s, const puma560_params *p, const kin_t *
     const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
     /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = s->theta_hat[j]
-                           - p->T * p->Gamma[j] * (dz * grad[j] + leak * (s->theta_hat[j] - p->theta0[j]));
+        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
+                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
+                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
         s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
     }
     for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
@@ -2667,48 +2672,48 @@ void puma560_default_params(puma560_params *p)
     p->Lambda[3] = 100.0;
     p->Lambda[4] = 100.0;
     p->Lambda[5] = 100.0;
-    p->Gamma[0] = 1.0;
-    p->Gamma[1] = 1.0;
-    p->Gamma[2] = 1.0;
-    p->Gamma[3] = 1.0;
-    p->Gamma[4] = 1.0;
-    p->Gamma[5] = 1.0;
-    p->Gamma[6] = 1.0;
-    p->Gamma[7] = 1.0;
-    p->Gamma[8] = 1.0;
-    p->Gamma[9] = 1.0;
-    p->Gamma[10] = 1.0;
-    p->Gamma[11] = 1.0;
-    p->Gamma[12] = 1.0;
-    p->Gamma[13] = 1.0;
-    p->Gamma[14] = 1.0;
-    p->Gamma[15] = 1.0;
-    p->Gamma[16] = 1.0;
-    p->Gamma[17] = 1.0;
-    p->Gamma[18] = 1.0;
-    p->Gamma[19] = 1.0;
-    p->Gamma[20] = 1.0;
-    p->Gamma[21] = 1.0;
-    p->Gamma[22] = 1.0;
-    p->Gamma[23] = 1.0;
-    p->Gamma[24] = 1.0;
-    p->Gamma[25] = 1.0;
-    p->Gamma[26] = 1.0;
-    p->Gamma[27] = 1.0;
-    p->Gamma[28] = 1.0;
-    p->Gamma[29] = 1.0;
-    p->Gamma[30] = 1.0;
-    p->Gamma[31] = 1.0;
-    p->Gamma[32] = 1.0;
-    p->Gamma[33] = 1.0;
-    p->Gamma[34] = 1.0;
-    p->Gamma[35] = 1.0;
-    p->Gamma[36] = 1.0;
-    p->Gamma[37] = 1.0;
-    p->Gamma[38] = 1.0;
-    p->Gamma[39] = 1.0;
-    p->Gamma[40] = 1.0;
-    p->Gamma[41] = 1.0;
+    p->Gamma[0] = 5.55556;
+    p->Gamma[1] = 5.55556;
+    p->Gamma[2] = 4.70808;
+    p->Gamma[3] = 6.7751;
+    p->Gamma[4] = 12.6709;
+    p->Gamma[5] = 9.16446;
+    p->Gamma[6] = 0.0234557;
+    p->Gamma[7] = 0.0163099;
+    p->Gamma[8] = 20.6596;
+    p->Gamma[9] = 3.7834;
+    p->Gamma[10] = 14.1447;
+    p->Gamma[11] = 1.38889;
+    p->Gamma[12] = 2.19449;
+    p->Gamma[13] = 0.00763004;
+    p->Gamma[14] = 0.0130459;
+    p->Gamma[15] = 3.17027;
+    p->Gamma[16] = 1.69125;
+    p->Gamma[17] = 1.51849;
+    p->Gamma[18] = 2.77346;
+    p->Gamma[19] = 1.44598;
+    p->Gamma[20] = 0.0140624;
+    p->Gamma[21] = 0.0141527;
+    p->Gamma[22] = 2.41003;
+    p->Gamma[23] = 0.816622;
+    p->Gamma[24] = 1.38395;
+    p->Gamma[25] = 1.06871;
+    p->Gamma[26] = 0.975614;
+    p->Gamma[27] = 0.00923796;
+    p->Gamma[28] = 0.00636674;
+    p->Gamma[29] = 0.884354;
+    p->Gamma[30] = 0.723454;
+    p->Gamma[31] = 0.546737;
+    p->Gamma[32] = 2.19252;
+    p->Gamma[33] = 0.970784;
+    p->Gamma[34] = 0.00544571;
+    p->Gamma[35] = 0.00923301;
+    p->Gamma[36] = 233.333;
+    p->Gamma[37] = 233.333;
+    p->Gamma[38] = 233.333;
+    p->Gamma[39] = 233.333;
+    p->Gamma[40] = 233.333;
+    p->Gamma[41] = 233.333;
     p->theta_min[0] = 0.9422909049;
     p->theta_min[1] = -3.1497051188;
     p->theta_min[2] = -0.7692422812;
@@ -2835,14 +2840,15 @@ void puma560_default_params(puma560_params *p)
     p->theta0[39] = 0.1;
     p->theta0[40] = 0.1;
     p->theta0[41] = 0.05;
-    p->adapt_deadzone = 0.0;
-    p->adapt_sigma = 0.0;
+    p->adapt_deadzone = 0.03;
+    p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;
     p->beta = 0.05;
+    p->imp_velocity = 1;
     p->k_wall = 10000.0;
     p->b_wall = 300.0;
     p->wall_normal[0] = 1.0;

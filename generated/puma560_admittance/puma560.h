@@ -15,8 +15,9 @@
  *   - IEEE 754 arithmetic is required: compiling puma560.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
- *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
- *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, all off by default);
+ *   - adaptation (eq. 19): theta_hat <- clamp(theta_hat - T (w Gamma Y_r^T s + (sigma + e |s|)(theta_hat - theta0)),
+ *     theta_min, theta_max), w = max(0, 1 - adapt_deadzone / |s|) (robust options, see adapt_*), for the
+ *     physical parameters; the exogenous force f_h* always adapts by the plain gradient (w = 1, no leak);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from puma560_velocity_update (backward difference
@@ -47,18 +48,19 @@ typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125 */
     hg_real Kd[6];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0, 10.0, 10.0, 10.0, 10.0 */
     hg_real Lambda[6];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0, 100.0, 100.0, 100.0, 100.0 */
-    hg_real Gamma[42];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0 */
+    hg_real Gamma[42];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 5.55556, 5.55556, 4.70808, 6.7751, 12.6709, 9.16446, 0.0234557, 0.0163099, 20.6596, 3.7834, 14.1447, 1.38889, 2.19449, 0.00763004, 0.0130459, 3.17027, 1.69125, 1.51849, 2.77346, 1.44598, 0.0140624, 0.0141527, 2.41003, 0.816622, 1.38395, 1.06871, 0.975614, 0.00923796, 0.00636674, 0.884354, 0.723454, 0.546737, 2.19252, 0.970784, 0.00544571, 0.00923301, 233.333, 233.333, 233.333, 233.333, 233.333, 233.333 */
     hg_real theta_min[42];  /* [-] lower projection bounds of theta_hat; default 0.9422909049, -3.1497051188, -0.7692422812, -2.0899665718, -4.0414492, -0.7075105612, -1.161624, 0.504424, -0.4116414958, -0.0175620064, -0.0154788064, 0.2857183916, -0.0236637664, 0.713064, -0.066388, -0.001509, -0.000419204, -0.000419204, 0.001294524, -0.000419204, -0.003116001, -0.003116, -0.000450592, -8e-05, -8e-05, 0.000513728, -8e-05, 0.002303999, -1e-09, -8.432e-06, -4.8432e-05, -4.8432e-05, -9.6864e-05, -4.8432e-05, -0.000576, -0.000576, 0.5, 0.5, 0.25, 0.05, 0.05, 0.025 */
     hg_real theta_max[42];  /* [-] upper projection bounds of theta_hat; default 2.81239527335, 0.0901900748, 0.7217402812, 0.7091838848, 0.689428556, 0.7834720012, 1.370424, 7.086756, -0.2217429652, 0.0270372064, 0.0291204064, 0.4306056194, 0.0236637664, 1.069596, 0.117138, 0.00042468, 0.000419204, 0.000419204, 0.002389796, 0.000419204, 0.003116001, 0.003116, -3.3728e-05, 8e-05, 8e-05, 0.000770592, 8e-05, 0.003456001, 1e-09, 8.8432e-05, 4.8432e-05, 4.8432e-05, 9.6864e-05, 4.8432e-05, 0.000576, 0.000576, 2.0, 2.0, 1.0, 0.2, 0.2, 0.1 */
     hg_real theta0[42];  /* [-] initial theta_hat (nominal base parameters); default 1.87734308913, -1.529757522, -0.023751, -0.6903913435, -1.676010322, 0.03798072, 0.1044, 3.79559, -0.3166922305, 0.0047376, 0.0068208, 0.3581620055, 0.0, 0.89133, 0.025375, -0.00054216, 0.0, 0.0, 0.00184216, 0.0, 0.0, 0.0, -0.00024216, 0.0, 0.0, 0.00064216, 0.0, 0.00288, 0.0, 4e-05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.5, 0.1, 0.1, 0.05 */
-    hg_real adapt_deadzone;  /* [m/s] dead zone on |s|: the gradient is scaled by max(0, 1 - dz/|s|) (0: off); default 0.0 */
-    hg_real adapt_sigma;  /* [-] sigma-modification: theta_dot += -Gamma sigma (theta_hat - theta0) (0: off); default 0.0 */
-    hg_real adapt_e;  /* [s/m] e-modification: theta_dot += -Gamma e |s| (theta_hat - theta0) (0: off); default 0.0 */
+    hg_real adapt_deadzone;  /* [m/s] dead zone on |s| for the physical parameters: their gradient is scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README); default 0.03 */
+    hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); default 1.0 */
+    hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
     hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); default 400.0 */
     hg_real beta;  /* [-] impedance-VE velocity weight beta (eq. 13; not legible in the paper, chosen: damping A^-1 beta = 5 N s/m); default 0.05 */
+    int imp_velocity;  /* [-] velocity fed back in eq. 13: 0 the filtered device velocity (the paper), 1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on s or on the velocity estimate's lag; default, see README); default 1 */
     hg_real k_wall;  /* [N/m] wall stiffness; default 10000.0 */
     hg_real b_wall;  /* [N s/m] wall damping; default 300.0 */
     hg_real wall_normal[6];  /* [-] unit wall normal; contact where dot(wall_normal, x) > wall_offset; default 1.0, 0.0, 0.0, 0.0, 0.0, 0.0 */
