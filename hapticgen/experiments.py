@@ -8,15 +8,17 @@ of each experiment; 2048 Hz; the wall 0.02 m from the workspace centre along +x.
 Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n . x``):
 
 * ``penetration_max``, ``penetration_steady``: largest and final-second mean of ``x_n - offset``;
-* ``oscillation``: peak-to-peak of ``x_n`` over the last second; ``chatter``: RMS of the
-  sample-to-sample torque change over the last second, relative to ``tau_max`` (a limit cycle at
-  the sample rate barely moves the device but shows here); ``saturated_fraction``: fraction of the
-  last second's samples with a joint torque at ``tau_max``.  A contact run is **stable** when it
-  did not fault, ``saturated_fraction < 1 %`` and ``oscillation < 0.1 mm`` (a sustained
-  oscillation larger than that is felt as buzzing; the encoder quantum at the pantograph's link
-  length is about 0.03 mm).  Free-motion runs are judged by faults and saturation only.  Chatter
-  is reported, not judged: with quantized encoders it is dominated by velocity noise through
-  ``Lambda`` and ``K_d`` (bounded roughness, not a growing oscillation);
+* ``oscillation``: peak-to-peak of ``x_n`` over the last 0.5 s, ``oscillation_ratio`` its ratio to
+  the 0.5 s before; ``chatter``: RMS of the sample-to-sample torque change over the last second,
+  relative to ``tau_max`` (a limit cycle at the sample rate barely moves the device but shows here);
+  ``saturated_fraction``: fraction of the last second's samples with a joint torque at ``tau_max``.
+  A contact run is **stable** when it did not fault, ``saturated_fraction < 1 %`` and its oscillation
+  is not sustained: below 0.1 mm peak-to-peak (``OSC_LIMIT``; felt as buzzing above that, and the
+  encoder quantum at the pantograph's link length is about 0.03 mm) or decaying (less than 0.7 times
+  the previous half second's, ``DECAY_RATIO``: a lightly damped wall that still rings is stable, a
+  limit cycle or a growing oscillation is not).  Free-motion runs are judged by faults and saturation
+  only.  Chatter is reported, not judged: with quantized encoders it is dominated by velocity noise
+  through ``Lambda`` and ``K_d`` (bounded roughness, not a growing oscillation);
 * ``perceived_mass``, ``perceived_damping``: least-squares fit of the measured hand force to
   ``m xdd + b xd`` along x (free motion), after a zero-phase 20 Hz low-pass of force and velocity
   (``FIT_BANDWIDTH``);
@@ -33,6 +35,11 @@ import numpy as np
 from .simulate import Hand, Sensors, SimResult, Simulator
 
 DEFAULT_SENSORS = Sensors()
+
+#: Stability criterion: an oscillation is sustained when its peak-to-peak over the last 0.5 s is at
+#: least OSC_LIMIT [m] and at least DECAY_RATIO times that of the 0.5 s before (not decaying).
+OSC_LIMIT = 1e-4
+DECAY_RATIO = 0.7
 
 #: Bandwidth [Hz] of the zero-phase low-pass applied before fitting the perceived mass and damping
 #: (the human motion band: users move at a few Hz).
@@ -67,6 +74,9 @@ SCENARIOS = {
                         {"ve_mode": 2}, Hand((0.1, 0.1), (2.0, 2.0), (0.0, 100.0))),
     "double_mass": Scenario("double_mass", "admittance", "case 3: plastic impact with a double mass-spring-damper",
                             4.0, "push", 5.0, {"ve_mode": 3}),
+    "impedance_free": Scenario("impedance_free", "impedance", "impedance-type VE in free motion (the wall moved out "
+                               "of reach): 1 Hz sine push against a compliant hand (100 N/m)", 6.0, "sine", 0.5,
+                               {"wall_offset": 10.0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
     "impedance": Scenario("impedance", "impedance", "impedance-type VE: push into a spring-damper wall "
                           "(1000 N/m, 20 N s/m)", 4.0, "push", 5.0, {"k_wall": 1000.0, "b_wall": 20.0}),
     "coupler": Scenario("coupler", "coupler", "conventional spring-damper coupling (4000 N/m, 40 N s/m), the "
@@ -106,7 +116,11 @@ def metrics(res: SimResult, params) -> dict:
     last = res.t >= res.t[-1] - 1.0
     tau_max = np.array(params.tau_max[:], dtype=float)
     saturated = np.mean(np.any(np.abs(res.tau) >= tau_max * (1 - 1e-12), axis=1)[last])
-    osc = float(np.ptp(xn[last]))
+    half = res.t >= res.t[-1] - 0.5
+    prev = (res.t >= res.t[-1] - 1.0) & ~half
+    osc = float(np.ptp(xn[half]))
+    osc_prev = float(np.ptp(xn[prev])) if prev.any() else osc
+    sustained = osc >= OSC_LIMIT and osc >= DECAY_RATIO * osc_prev
     dtau = np.diff(res.tau[last], axis=0) / tau_max
     chatter = float(np.sqrt(np.mean(dtau ** 2))) if len(dtau) else 0.0
     contact = bool(np.any(pen[last] > 0))
@@ -115,10 +129,11 @@ def metrics(res: SimResult, params) -> dict:
         "penetration_max": float(max(pen.max(), 0.0)),
         "penetration_steady": float(pen[last].mean()),
         "oscillation": osc,
+        "oscillation_ratio": float(osc / osc_prev) if osc_prev > 0 else 0.0,
         "saturated_fraction": float(saturated),
         "chatter": chatter,
         "contact": contact,
-        "stable": bool(not np.any(res.rc) and saturated < 0.01 and (osc < 1e-4 or not contact)),
+        "stable": bool(not np.any(res.rc) and saturated < 0.01 and not (sustained and contact)),
         "tracking_error": float(np.max(np.linalg.norm((res.x - res.xe)[res.t >= 0.5], axis=1))),
     }
     # perceived mass and damping along x: f_h ~ m xdd + b xd, both sides low-passed without phase
