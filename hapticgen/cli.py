@@ -112,13 +112,17 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from . import experiments as ex
-    from .simulate import Hand, Sensors
+    from .simulate import Hand, PlantEffects, Sensors
 
     if args.scenario not in ex.SCENARIOS:
         raise ValueError(f"unknown scenario {args.scenario!r}: expected one of {', '.join(ex.SCENARIOS)}")
     sc = ex.SCENARIOS[args.scenario]
     t0 = time.perf_counter()
+    progress = None if args.quiet else _progress_printer()
     sim = ex.simulator(args.device, sc.controller, args.model)
+    t1 = time.perf_counter()
+    if progress:
+        progress(f"generated and compiled the {sc.controller} controller and the simulator", t1 - t0)
     overrides = {k: v for k, v in (("k_wall", args.k_wall), ("b_wall", args.b_wall)) if v is not None}
     hand = sc.hand if args.hand_mass is None else Hand((args.hand_mass,) * sim.ctx["nx"], sc.hand.damping,
                                                         sc.hand.stiffness)
@@ -129,7 +133,9 @@ def cmd_simulate(args) -> int:
         names = sim.ctx["plant_theta_names_flat"]
         theta = [v if n.startswith("fv_") else v * args.plant_mass_scale for n, v in zip(names, sim.nominal_theta)]
     res, m = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, plant_theta=theta,
-                    duration=args.duration)
+                    duration=args.duration, effects=PlantEffects(amplifier_tau=args.amplifier_tau))
+    if progress:
+        progress(f"simulated {res.t[-1] + res.t[1]:g} s at {1.0 / res.t[1]:g} Hz", time.perf_counter() - t1)
     os.makedirs(args.output, exist_ok=True)
     csv = os.path.join(args.output, f"{sc.name}.csv")
     cols, names = [res.t[:, None]], ["t"]
@@ -224,7 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--k-wall", type=float)
     s.add_argument("--b-wall", type=float)
     s.add_argument("--hand-mass", type=float, help="hand mass per axis [kg] (default: the scenario's, 0.1)")
-    s.add_argument("--delay", type=int, choices=[0, 1], default=1, help="computation delay in samples")
+    s.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8",
+                   help="computation delay in samples")
+    s.add_argument("--amplifier-tau", type=float, default=0.0, help="first-order amplifier lag [s] (0: ideal)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     s.add_argument("--counts", type=float, default=20000.0, help="encoder counts/rev (0: no quantization)")
     s.add_argument("--exact-velocity", action="store_true", help="controller gets the plant's exact velocity")
     s.add_argument("--force-noise", type=float, default=0.0, help="force-sensor noise std [N]")
