@@ -222,7 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--compile", action="store_true", help="compile the generated source as a check")
     g.set_defaults(func=cmd_generate)
     s = sub.add_parser("simulate", help="run one of the paper's experiments in closed loop (CSV, PNG, metrics)")
-    s.add_argument("scenario", help="free, wall, constraint, tapping, sliding, double_mass, impedance, "
+    s.add_argument("scenario", help="free, chirp, wall, constraint, tapping, sliding, double_mass, impedance, "
                                      "impedance_free, coupler")
     s.add_argument("--device", default="pantograph")
     s.add_argument("--model", choices=["full", "lumped"], default="full")

@@ -23,7 +23,9 @@ Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n
   ``m xdd + b xd`` along x (free motion), after a zero-phase 20 Hz low-pass of force and velocity
   (``FIT_BANDWIDTH``);
 * ``tracking_error``: largest ``|x - x_e|`` after the first 0.5 s;
-* ``theta_at_bounds``: parameters whose final estimate is within 1e-9 (relative) of a bound.
+* ``theta_at_bounds``: parameters whose final estimate is within 1e-9 (relative) of a bound;
+  ``theta_rate``: parameter convergence, the largest peak-to-peak of an estimate over the last
+  second as a fraction of its range.
 """
 
 from __future__ import annotations
@@ -63,6 +65,8 @@ class Scenario:
 SCENARIOS = {
     "free": Scenario("free", "admittance", "free motion: 1 Hz sine push against a compliant hand (100 N/m)", 6.0,
                      "sine", 0.5, {"ve_mode": 0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
+    "chirp": Scenario("chirp", "admittance", "free motion: 0.2-5 Hz chirp push (0.5 N) against a compliant hand",
+                      8.0, "chirp", 0.5, {"ve_mode": 0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
     "wall": Scenario("wall", "admittance", "case 1: ramp-and-hold push into a spring-damper wall "
                      "(10 000 N/m, 300 N s/m)", 4.0, "push", 5.0, {"ve_mode": 1, "k_wall": 10000.0, "b_wall": 300.0}),
     "constraint": Scenario("constraint", "admittance", "case 2: constraint-based rigid wall, ramp-and-hold push",
@@ -87,7 +91,7 @@ SCENARIOS = {
 def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.ndarray:
     """Exogenous hand force ``f_h*`` (n, nx): ``push`` ramps along +x from 0.5 s to 1 s and holds;
     ``tap`` gives 0.2 s pulses every 0.7 s; ``slide`` pushes and adds 2 N (0.5 Hz) along y;
-    ``sine`` is a 1 Hz sine along x (0.7 Hz, 70 % along y)."""
+    ``sine`` is a 1 Hz sine along x (0.7 Hz, 70 % along y); ``chirp`` sweeps 0.2 -> 5 Hz along x."""
     f = np.zeros((len(t), nx))
     ramp = np.clip((t - 0.5) / 0.5, 0.0, 1.0)
     if kind == "push":
@@ -98,12 +102,16 @@ def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.nda
         f[:, 0] = amplitude * ramp
         if nx > 1:
             f[:, 1] = 2.0 * np.sin(2 * np.pi * 0.5 * np.maximum(t - 1.0, 0.0))
+    elif kind == "chirp":   # 0.2 -> 5 Hz linear sweep along x over the run, after a 0.5 s rest
+        tt = np.maximum(t - 0.5, 0.0)
+        span = max(float(t[-1]) - 0.5, 1e-9) if len(t) else 1.0
+        f[:, 0] = amplitude * np.sin(2 * np.pi * (0.2 * tt + 0.5 * (5.0 - 0.2) / span * tt ** 2)) * (t > 0.5)
     elif kind == "sine":
         f[:, 0] = amplitude * np.sin(2 * np.pi * 1.0 * t)
         if nx > 1:
             f[:, 1] = 0.7 * amplitude * np.sin(2 * np.pi * 0.7 * t)
     else:
-        raise ValueError(f"unknown force profile {kind!r}: expected push, tap, slide or sine")
+        raise ValueError(f"unknown force profile {kind!r}: expected push, tap, slide, sine or chirp")
     return f
 
 
@@ -152,6 +160,8 @@ def metrics(res: SimResult, params) -> dict:
     th = res.theta_hat[-1]
     tol = 1e-9 * np.maximum(np.abs(hi - lo), 1e-300)
     out["theta_at_bounds"] = int(np.count_nonzero((th - lo <= tol) | (hi - th <= tol)))
+    # parameter convergence: the largest change of an estimate over the last second, per range
+    out["theta_rate"] = float(np.max(np.ptp(res.theta_hat[last], axis=0) / np.maximum(hi - lo, 1e-300)))
     return out
 
 

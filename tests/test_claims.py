@@ -60,8 +60,9 @@ def test_coupler_stiffness_limits_and_the_effect_that_decides_them():
 def test_adaptive_admittance_renders_stiff_walls_for_hands_in_the_documented_range(model, stable_hands,
                                                                                    unstable_hand, k_wall):
     """Stable, steady penetration under 1 mm (5 N / k plus tracking), for hand masses up to 0.25 kg
-    (lumped, M_H / m_tool = 0.71) or 0.1 kg (full model, 0.29); the documented limit is asserted
-    too: a hand as heavy as the tool (lumped) or 0.2 kg (full) makes the contact buzz."""
+    (lumped, M_H / m_tool = 0.71) or 0.1 kg (full model, 0.29), with up to 4 samples of delay; the
+    documented limits are asserted too: a hand as heavy as the tool (lumped) or 0.2 kg (full), or 6
+    samples of delay, make the contact buzz."""
     s = sim("admittance", model)
     for mh in stable_hands:
         _, m = ex.run("wall", s, overrides={"k_wall": k_wall}, hand=hand(mh))
@@ -70,6 +71,11 @@ def test_adaptive_admittance_renders_stiff_walls_for_hands_in_the_documented_ran
         assert abs(m["penetration_steady"] - 5.0 / k_wall) < 0.2 * 5.0 / k_wall
     _, m = ex.run("wall", s, overrides={"k_wall": k_wall}, hand=hand(unstable_hand))
     assert not m["stable"]
+    if k_wall == 10000.0:   # and the delay beyond which it fails: 4 samples hold, 6 do not
+        _, m = ex.run("wall", s, hand=hand(0.1), sensors=Sensors(delay=4))
+        assert m["stable"]
+        _, m = ex.run("wall", s, hand=hand(0.1), sensors=Sensors(delay=6))
+        assert not m["stable"]
 
 
 def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each():
