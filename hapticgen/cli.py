@@ -157,6 +157,59 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_zwidth(args) -> int:
+    import os
+
+    import numpy as np
+
+    from . import analysis as an
+    from . import experiments as ex
+    from .simulate import PlantEffects, Sensors
+
+    scenario = {"coupler": "coupler", "admittance": "wall", "impedance": "impedance"}[args.controller]
+    t0 = time.perf_counter()
+    sim = ex.simulator(args.device, args.controller, args.model)
+    c = sim.controller
+    c.default_params()
+    b_hi = args.b_max if args.b_max is not None else 3.0 * max(float(c.params.b_wall), 10.0)
+    ks = np.geomspace(args.k_min, args.k_max, args.n)
+    bs = np.linspace(0.0, b_hi, args.n)
+    sensors = Sensors(counts_per_rev=0, delay=args.delay, exact_velocity=args.exact_velocity)
+    effects = PlantEffects(amplifier_tau=args.amplifier_tau)
+    t1 = time.perf_counter()
+    rho, _ = an.zwidth_map(sim, ks, bs, scenario=scenario, sensors=sensors, effects=effects)
+    t2 = time.perf_counter()
+    os.makedirs(args.output, exist_ok=True)
+    stem = os.path.join(args.output, f"zwidth_{args.device if os.path.sep not in args.device else 'device'}"
+                                     f"_{args.controller}")
+    K, B = np.meshgrid(ks, bs)
+    np.savetxt(stem + ".csv", np.column_stack([K.ravel(), B.ravel(), rho.ravel(), (rho < 1.0).ravel()]),
+               delimiter=",", header="k_wall,b_wall,spectral_radius,stable", comments="", fmt="%.9g")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.contourf(K, B, (rho < 1.0).astype(float), levels=[-0.5, 0.5, 1.5], colors=["#f4c7c3", "#c9e7c9"])
+    ax.contour(K, B, rho, levels=[1.0], colors="k", linewidths=1.2)
+    ax.set_xscale("log")
+    ax.set_xlabel("wall stiffness k [N/m]")
+    ax.set_ylabel("wall damping b [N s/m]")
+    ax.set_title(f"{args.device}, {args.controller} ({sim.ctx['model']}): stable (green), linearized loop")
+    fig.tight_layout()
+    fig.savefig(stem + ".png", dpi=120)
+    plt.close(fig)
+    print(f"device      {args.device}, controller {args.controller}, model {sim.ctx['model']}")
+    print(f"grid        {args.n} x {args.n}: k {args.k_min:g} .. {args.k_max:g} N/m (log), b 0 .. {b_hi:g} N s/m")
+    print(f"loop        delay {args.delay}, velocity {'exact' if args.exact_velocity else 'estimate'}, "
+          f"amplifier {args.amplifier_tau:g} s")
+    print(f"stable      {100.0 * np.mean(rho < 1.0):.1f} % of the grid")
+    print(f"wrote       {stem}.csv\nwrote       {stem}.png")
+    print(f"time        compile {t1 - t0:.1f} s, map {t2 - t1:.1f} s")
+    return 0
+
+
 def plot(res, sim, sc, path: str) -> None:
     """Position against the wall, forces, feedforward/feedback parts and theta_hat (Figs. 5-11 style)."""
     import matplotlib
@@ -240,6 +293,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--plant-mass-scale", type=float, default=1.0, help="plant inertial parameters x this factor")
     s.add_argument("-o", "--output", default="sim_out")
     s.set_defaults(func=cmd_simulate)
+    z = sub.add_parser("zwidth", help="Z-width map: stability of the linearized sampled loop over (k_wall, b_wall)")
+    z.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
+    z.add_argument("--controller", choices=["coupler", "admittance", "impedance"], default="coupler")
+    z.add_argument("--model", choices=["full", "lumped"], default="full")
+    z.add_argument("-o", "--output", required=True, help="output directory (CSV and PNG)")
+    z.add_argument("--n", type=int, default=40, help="grid points per axis")
+    z.add_argument("--k-min", type=float, default=500.0)
+    z.add_argument("--k-max", type=float, default=200000.0)
+    z.add_argument("--b-max", type=float, help="default: 3 x the controller's default wall damping")
+    z.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8")
+    z.add_argument("--exact-velocity", action="store_true", help="no velocity estimate in the loop")
+    z.add_argument("--amplifier-tau", type=float, default=0.0, help="first-order amplifier lag [s]")
+    z.set_defaults(func=cmd_zwidth)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", default="generated")
     r.set_defaults(func=cmd_regenerate)
