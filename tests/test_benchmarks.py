@@ -35,3 +35,40 @@ def test_bench_parameterize_recursive_count(derived):
     dyn = derived("planar2r")
     par = hapticgen.parameterize(dyn, space="joint", hand=False, model="device")
     assert bench_parameterize.recursive_ops(dyn, par, False) > bench_parameterize.recursive_ops(dyn, par, True) > 0
+
+
+@pytest.mark.parametrize("spatial", [False, True])
+def test_scaling_chains_are_valid_devices(tmp_path, spatial):
+    """The scaling study's random URDF chains load, validate and derive (3 joints)."""
+    import scaling
+
+    import hapticgen
+
+    path = tmp_path / "chain.urdf"
+    path.write_text(scaling.chain_urdf(3, spatial))
+    dyn = hapticgen.derive(hapticgen.load_device(str(path)))
+    assert dyn.n == 3
+    assert scaling.exponent([1, 2, 4, 8], [1, 4, 16, 64]) == pytest.approx(2.0)
+
+
+def test_cortex_m4_stack_from_the_call_graph(tmp_path):
+    """The deepest path of static frames through GCC's -fcallgraph-info output; and, where the
+    arm-none-eabi toolchain is installed, the hapkit step cross-compiles."""
+    import shutil
+
+    import cortex_m4
+
+    ci = tmp_path / "a.ci"
+    ci.write_text('graph: { title: "a.c"\n'
+                  'node: { title: "a.c:dev_step" label: "dev_step\\na.c:1:1\\n40 bytes (static)" }\n'
+                  'node: { title: "a.c:law" label: "law\\na.c:2:1\\n100 bytes (static)" }\n'
+                  'node: { title: "a.c:kin" label: "kin\\na.c:3:1\\n30 bytes (static)" }\n'
+                  'node: { title: "sinf" label: "sinf\\n<built-in>" }\n'
+                  'edge: { sourcename: "a.c:dev_step" targetname: "a.c:law" }\n'
+                  'edge: { sourcename: "a.c:dev_step" targetname: "a.c:kin" }\n'
+                  'edge: { sourcename: "a.c:kin" targetname: "sinf" }\n}\n')
+    assert cortex_m4.worst_stack([str(ci)], "dev_step") == 140
+    if shutil.which(cortex_m4.GCC) is None:
+        pytest.skip("arm-none-eabi-gcc not installed")
+    r = cortex_m4.measure("hapkit")
+    assert r["text"] > 0 and r["step_stack_bytes"] > 0
