@@ -390,7 +390,7 @@ def _assemble(parts: _Parts, T: float, sensors: Sensors):
     nz = p.Az.shape[0]
     d = int(sensors.delay)
     Ad, Bd = _zoh(p.Ac, p.Bc, T)
-    Ad_, Ed = _zoh(p.Ac, p.Ec, T)
+    _, Ed = _zoh(p.Ac, p.Ec, T)
     # state: [x_p, u_held, q_prev, v, z, buffer tau_{k-1} .. tau_{k-d}]
     sizes = [("x", nxp), ("u", nq), ("qprev", nq), ("v", nq), ("z", nz), ("buf", d * nq)]
     idx, k = {}, 0
