@@ -129,10 +129,15 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--kinds", default="planar,spatial", help="comma-separated: planar, spatial")
     ap.add_argument("--merge", action="store_true", help="keep the other kinds' rows of an existing --json file")
+    ap.add_argument("--plot-only", action="store_true", help="redraw --png from the rows of --json, no runs")
     ap.add_argument("--json")
     ap.add_argument("--png")
     args = ap.parse_args()
     kinds = [k.strip() for k in args.kinds.split(",")]
+    if args.plot_only:
+        data = json.load(open(args.json))
+        plot(data["rows"], data["fits"], args.png)
+        return
     rows = []
     if args.merge and args.json and os.path.exists(args.json):
         old = json.load(open(args.json))["rows"]
@@ -166,28 +171,39 @@ def main() -> None:
         with open(args.json, "w") as fh:
             json.dump({"rows": rows, "fits": fits}, fh, indent=2)
     if args.png:
-        import matplotlib
+        plot(rows, fits, args.png)
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
-        for spatial, style in ((False, "o-"), (True, "s-")):
-            ok = [r for r in rows if r["spatial"] == spatial and "times" in r]
-            kind = "spatial" if spatial else "planar"
-            ns = [r["n"] for r in ok]
-            ax[0].loglog(ns, [r["times"]["total"] for r in ok], style, label=kind)
-            ax[1].loglog(ns, [r["ops_step"] for r in ok], style, label=f"{kind} (n^{fits[kind]['ops_exponent']:.1f})")
-            ax[2].loglog(ns, [r["ns_per_step"] for r in ok], style, label=f"{kind} (n^{fits[kind]['ns_exponent']:.1f})")
-        n3 = np.arange(1, args.n_max + 1)
-        ops = [r["ops_step"] for r in rows if "times" in r]
-        ax[1].loglog(n3, max(ops) * (n3 / args.n_max) ** 3.0, "k:", label="n^3")
-        for a, yl in zip(ax, ("URDF -> compiled [s]", "step operations after CSE", "ns per step")):
-            a.set_xlabel("joints n")
-            a.set_ylabel(yl)
-            a.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(args.png, dpi=110)
+def plot(rows: list, fits: dict, path: str) -> None:
+    """The three panels of the README's scaling figure (plain integer ticks on log axes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    n_max = max(r["n"] for r in rows)
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+    for spatial, style in ((False, "o-"), (True, "s-")):
+        ok = [r for r in rows if r["spatial"] == spatial and "times" in r]
+        kind = "spatial" if spatial else "planar"
+        ns = [r["n"] for r in ok]
+        ax[0].loglog(ns, [r["times"]["total"] for r in ok], style, label=kind)
+        ax[1].loglog(ns, [r["ops_step"] for r in ok], style, label=f"{kind} (n^{fits[kind]['ops_exponent']:.1f})")
+        ax[2].loglog(ns, [r["ns_per_step"] for r in ok], style, label=f"{kind} (n^{fits[kind]['ns_exponent']:.1f})")
+    n3 = np.arange(1, n_max + 1)
+    ops = [r["ops_step"] for r in rows if "times" in r]
+    ax[1].loglog(n3, max(ops) * (n3 / n_max) ** 3.0, "k:", label="n^3")
+    for a, yl in zip(ax, ("URDF -> compiled [s]", "step operations after CSE", "ns per step")):
+        a.set_xticks(list(n3))
+        a.xaxis.set_major_formatter(ScalarFormatter())
+        a.xaxis.set_minor_formatter(NullFormatter())
+        a.set_xlabel("joints n")
+        a.set_ylabel(yl)
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":
