@@ -52,8 +52,7 @@ def main() -> None:
             res, m = ex.run("sliding", sim, overrides=over, hand=hand, duration=args.duration)
             lo = c.get(c.params, "theta_min")
             hi = c.get(c.params, "theta_max")
-            tol = 1e-9 * (hi - lo)
-            at = ((res.theta_hat - lo <= tol) | (hi - res.theta_hat <= tol))[res.t >= 5.0]
+            at = ex.at_bounds(res.theta_hat, lo, hi)[res.t >= 5.0]
             i10 = int(np.searchsorted(res.t, 10.0))
             drift = float(np.max(np.abs(res.theta_hat[-1] - res.theta_hat[i10]) / (hi - lo))
                           / (res.t[-1] - res.t[i10]) * 60.0)

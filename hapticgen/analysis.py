@@ -176,7 +176,6 @@ def operating_point(sim, scenario, overrides: dict | None = None, hand: Hand | N
             continue
         # near rest at the end (a soft wall behind 300 N s/m may still creep: that is close enough),
         # and a push must end in contact with the wall
-        c = sim.controller
         pen = float(np.dot(c.get(c.params, "wall_normal"), res.x[-1]) - c.params.wall_offset)
         settled = (not res.rc.any() and m["saturated_fraction"] < 0.01 and np.max(np.abs(res.qd[-1])) < 0.02
                    and (not contact or pen > 0.0))
@@ -185,7 +184,6 @@ def operating_point(sim, scenario, overrides: dict | None = None, hand: Hand | N
     else:
         raise RuntimeError(f"operating point of {sc.name!r}: no settled run (with ideal sensing, even with more "
                            "wall damping)")
-    c = sim.controller
     if b_req is not None:
         c.params.b_wall = b_req
     T = float(c.params.T)
@@ -199,15 +197,12 @@ def operating_point(sim, scenario, overrides: dict | None = None, hand: Hand | N
 
 
 def _real_fields(struct):
-    """(name, offset, length) of the real-valued fields of a ctypes struct that are loop states."""
+    """(name, length) of the real-valued fields of a ctypes struct that are loop states."""
     out = []
     for name, ctype in struct._fields_:
-        if name in _NOT_STATE or not (issubclass(ctype, ctypes.Array) or ctype in (ctypes.c_double, ctypes.c_float)):
-            continue
-        base = ctype._type_ if issubclass(ctype, ctypes.Array) else ctype
-        if base not in (ctypes.c_double, ctypes.c_float):
-            continue
-        out.append((name, getattr(struct, name).offset, ctype._length_ if issubclass(ctype, ctypes.Array) else 1))
+        array = issubclass(ctype, ctypes.Array)
+        if name not in _NOT_STATE and (ctype._type_ if array else ctype) in (ctypes.c_double, ctypes.c_float):
+            out.append((name, ctype._length_ if array else 1))
     return out
 
 
@@ -220,7 +215,7 @@ def _controller_jacobians(c, op, overrides: dict, reduce: bool = True, kinds=())
     """
     nq = c.nq
     elems = []
-    for name, _, ln in _real_fields(type(c.state)):
+    for name, ln in _real_fields(type(c.state)):
         elems += [(name, i) for i in range(ln)] if hasattr(getattr(c.state, name), "__len__") else [(name, None)]
     elems += [("theta_hat", j) for j, k in enumerate(kinds) if k == "exogenous"]
     names = tuple(n if i is None else f"{n}[{i}]" for n, i in elems)
@@ -487,10 +482,7 @@ def zwidth_map(sim, ks, bs, scenario="wall", b0: float | None = None, **kwargs):
     """
     from . import experiments as ex
 
-    sc = ex.SCENARIOS[scenario] if isinstance(scenario, str) else scenario
-    if sim.ctx["controller"] != sc.controller:
-        sc = ex.Scenario(sc.name, sim.ctx["controller"], sc.description, sc.duration, sc.force, sc.amplitude,
-                         {k: v for k, v in sc.params.items() if k not in ("k_wall", "b_wall")}, sc.hand)
+    sc = ex.for_controller(ex.SCENARIOS[scenario] if isinstance(scenario, str) else scenario, sim.ctx["controller"])
     c = sim.controller
     c.default_params()
     b0 = float(c.params.b_wall if b0 is None else b0)

@@ -13,8 +13,9 @@ as the generated code (see the generated header):
   filters ``f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar)`` after the law;
 * coupler: ``tau = J^T f_wall(x, xd)``;
 * law: ``f_u = Y_r theta_hat - K_d s``, ``tau = J^T f_u`` saturated,
-  ``theta_hat <- clamp(theta_hat - T Gamma (w Y_r^T s + (sigma + e |s|)(theta_hat - theta0)))``
-  with the dead-zone weight ``w = max(0, 1 - dz / |s|)`` (``w = 1`` without dead zone).
+  ``theta_hat <- clamp(theta_hat - T (w Gamma Y_r^T s + (sigma + e |s|)(theta_hat - theta0)))``
+  with the dead-zone weight ``w = max(0, 1 - dz / |s|)`` (``w = 1`` without dead zone), for the
+  physical parameters; the exogenous force f_h* keeps ``w = 1`` and no leak.
 """
 
 from __future__ import annotations

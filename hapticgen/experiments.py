@@ -157,12 +157,24 @@ def metrics(res: SimResult, params) -> dict:
     out["perceived_mass"], out["perceived_damping"] = float(coef[0]), float(coef[1])
     lo = np.array(params.theta_min[:], dtype=float)
     hi = np.array(params.theta_max[:], dtype=float)
-    th = res.theta_hat[-1]
-    tol = 1e-9 * np.maximum(np.abs(hi - lo), 1e-300)
-    out["theta_at_bounds"] = int(np.count_nonzero((th - lo <= tol) | (hi - th <= tol)))
+    out["theta_at_bounds"] = int(np.count_nonzero(at_bounds(res.theta_hat[-1], lo, hi)))
     # parameter convergence: the largest change of an estimate over the last second, per range
     out["theta_rate"] = float(np.max(np.ptp(res.theta_hat[last], axis=0) / np.maximum(hi - lo, 1e-300)))
     return out
+
+
+def at_bounds(theta_hat: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Which estimates sit on a projection bound (within 1e-9 of the range), same shape as ``theta_hat``."""
+    tol = 1e-9 * np.maximum(np.abs(hi - lo), 1e-300)
+    return (theta_hat - lo <= tol) | (hi - theta_hat <= tol)
+
+
+def for_controller(sc: Scenario, controller: str) -> Scenario:
+    """``sc`` run by another controller: same push and hand, the wall left to the caller's overrides."""
+    if sc.controller == controller:
+        return sc
+    return Scenario(sc.name, controller, sc.description, sc.duration, sc.force, sc.amplitude,
+                    {k: v for k, v in sc.params.items() if k not in ("k_wall", "b_wall")}, sc.hand)
 
 
 def simulator(device="pantograph", controller: str = "admittance", model: str = "full", **par_kwargs) -> Simulator:
@@ -207,10 +219,7 @@ def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0,
     Assumes one stability boundary in [k_lo, k_hi]; returns k_lo if even k_lo is unstable and k_hi if
     k_hi is stable.
     """
-    sc = SCENARIOS[scenario]
-    if sim.ctx["controller"] != sc.controller:
-        sc = Scenario(sc.name, sim.ctx["controller"], sc.description, sc.duration, sc.force, sc.amplitude,
-                      {k: v for k, v in sc.params.items() if k not in ("k_wall", "b_wall")}, sc.hand)
+    sc = for_controller(SCENARIOS[scenario], sim.ctx["controller"])
 
     def stable(k):
         try:

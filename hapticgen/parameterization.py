@@ -29,6 +29,7 @@ polynomial form non-unique).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -587,9 +588,7 @@ def _with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: 
         idx = [k for k in range(p) if kinds[k] == kind and mu2[k] > 1e-12 * max(mu2.max(), 1e-300)]
         for k in idx:
             gamma[k] = float(f"{g / (len(idx) * mu2[k]):.6g}")
-    d = {f: getattr(par, f) for f in par.__dataclass_fields__}
-    d["gamma"] = gamma
-    return Parameterization(**d)
+    return dataclasses.replace(par, gamma=gamma)
 
 
 HAND_KINDS = ("hand_mass", "hand_damping", "hand_stiffness", "exogenous")
@@ -709,9 +708,7 @@ def _exact_beta(dyn, cols, j, support, nominal_values, cache: dict | None = None
 
 
 def _replace(par: Parameterization, verification: str) -> Parameterization:
-    d = {f: getattr(par, f) for f in par.__dataclass_fields__}
-    d["verification"] = verification
-    return Parameterization(**d)
+    return dataclasses.replace(par, verification=verification)
 
 
 def _verify_grouping(par: Parameterization, rng, cache: dict | None = None) -> str:

@@ -183,8 +183,7 @@ def test_literal_eq13_loses_mass_to_the_f_h_adaptation_lag_and_the_velocity_esti
 
 def _bounds_and_drift(res, c):
     lo, hi = c.get(c.params, "theta_min"), c.get(c.params, "theta_max")
-    tol = 1e-9 * (hi - lo)
-    at = (res.theta_hat - lo <= tol) | (hi - res.theta_hat <= tol)
+    at = ex.at_bounds(res.theta_hat, lo, hi)
     late = res.t >= 5.0
     i10 = int(np.searchsorted(res.t, 10.0))
     drift = np.abs(res.theta_hat[-1] - res.theta_hat[i10]) / (hi - lo) / (res.t[-1] - res.t[i10]) * 60.0
