@@ -6,7 +6,7 @@ Usage: python benchmarks/robust_adaptation.py [--duration 60] [--model lumped|fu
 20 000 counts/rev encoders, the velocity estimate (100 Hz low-pass) and a one-sample delay, for a
 hand with and without mass behind the force sensor.  Reported per adaptation setting: the fraction
 of the time after the first 5 s that some parameter sits on a bound, the largest drift of an
-estimate between 10 s and the end (fraction of its range per minute), parameters on a bound at the
+estimate between 10 s (or mid-run for runs under 20 s) and the end (fraction of its range per minute), parameters on a bound at the
 end, chatter, stability and steady penetration of the contact (hapticgen.experiments.metrics).
 The generated defaults (dead zone 0.03 m/s, sigma 1/s) were chosen from this table.
 """
@@ -53,7 +53,7 @@ def main() -> None:
             lo = c.get(c.params, "theta_min")
             hi = c.get(c.params, "theta_max")
             at = ex.at_bounds(res.theta_hat, lo, hi)[res.t >= 5.0]
-            i10 = int(np.searchsorted(res.t, 10.0))
+            i10 = min(int(np.searchsorted(res.t, 10.0)), len(res.t) // 2)   # drift from 10 s (or mid-run)
             drift = float(np.max(np.abs(res.theta_hat[-1] - res.theta_hat[i10]) / (hi - lo))
                           / (res.t[-1] - res.t[i10]) * 60.0)
             frac = float(at.any(axis=1).mean())
