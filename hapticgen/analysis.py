@@ -560,12 +560,13 @@ def _rest_scenario(controller: str):
 
 def min_stable_tool_mass(sim, T: float | None = None, hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS,
                          effects: PlantEffects = NO_EFFECTS, m_lo: float = 1e-3, m_hi: float = 2.0,
-                         iterations: int = 16) -> float:
+                         iterations: int = 16, overrides: dict | None = None) -> float:
     r"""The smallest virtual tool mass the linearized free-motion loop renders stably, at sample period ``T``.
 
     Admittance: ``m_tool``; impedance: ``(A C)^{-1}``, varied through ``A`` at the default ``C``
     (and ``beta``).  The bound the paper leaves to future work.  Bisection in log m on
     ``[m_lo, m_hi]`` assuming one boundary (stable above it); ``m_hi`` if even that is unstable.
+    ``overrides``: other controller parameters (e.g. ``Kd``, ``Lambda`` as ctypes arrays).
     """
     controller = sim.ctx["controller"]
     if controller not in ("admittance", "impedance"):
@@ -576,7 +577,7 @@ def min_stable_tool_mass(sim, T: float | None = None, hand: Hand | None = None, 
     c = sim.controller
     c.default_params()
     C = float(c.params.C)
-    base = {} if T is None else {"T": float(T)}
+    base = {**(overrides or {}), **({} if T is None else {"T": float(T)})}
     op = operating_point(sim, sc, base, None, 1.0)
 
     def stable(m):
