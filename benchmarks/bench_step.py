@@ -199,7 +199,7 @@ def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
         finally:
             os.chdir(cwd)
         src = os.path.join(tmp, "h.c")
-        qp_init = "0.0" if not ctx["nd"] else "s.qp[i]"
+        qp_init = "0.0" if not ctx["nd"] or ctx["dyads"] else "s.qp[i]"
         with open(src, "w") as fh:
             fh.write(LAW_HARNESS % {"prefix": prefix, "PREFIX": prefix.upper(), "nd": ctx["nd"],
                                     "q0": ", ".join(repr(float(v)) for v in q0),

@@ -105,7 +105,23 @@ def build_law(dyn, par, ctx: dict, gen: dict):
         qt[t] = q[i]
     for i, t in enumerate(dep):
         qt[t] = qp[i]
-    if nd:
+    fixed_trig = {}
+    if ctx["dyads"]:
+        # the same closed-form loop solution as hapticgen's dyad_solve (circle intersection), from the
+        # same printed expressions: like for like, no Newton updates
+        g = _function(outs["dyad"], smap, trig_inputs(qt))["g"]
+        for li, d in enumerate(ctx["dyads"]):
+            o = [g[12 * li + k] for k in range(12)]
+            ra2, rb2, sigma = (float(d[k].rstrip("f")) for k in ("ra2", "rb2", "sigma"))
+            dx, dy = o[2] - o[0], o[3] - o[1]
+            inv = 1 / (dx * dx + dy * dy)
+            alpha = 0.5 + 0.5 * (ra2 - rb2) * inv
+            h = sigma * ca.sqrt(ra2 * inv - alpha * alpha)
+            wa0, wa1 = alpha * dx - h * dy, alpha * dy + h * dx
+            wb0, wb1 = wa0 - dx, wa1 - dy
+            fixed_trig[d["pa"]] = (o[6] * wa0 + o[7] * wa1, o[4] * wa0 + o[5] * wa1)
+            fixed_trig[d["pb"]] = (o[10] * wb0 + o[11] * wb1, o[8] * wb0 + o[9] * wb1)
+    if nd and not fixed_trig:
         for _ in range(NEWTON_UPDATES):
             cl = _function(outs["closure"], smap, trig_inputs(qt))
             phi, phi_q = vec("phi", cl, nd), mat("phi_q", cl, nd, nt)
@@ -113,6 +129,8 @@ def build_law(dyn, par, ctx: dict, gen: dict):
             for i, t in enumerate(dep):
                 qt[t] = qt[t] - step[i]
     base = trig_inputs(qt)
+    for t, (s_t, c_t) in fixed_trig.items():
+        base[f"s[{t}]"], base[f"c[{t}]"] = s_t, c_t
     S = ca.SX.zeros(nt, nq)
     for i, t in enumerate(ind):
         S[t, i] = 1.0

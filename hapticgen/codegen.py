@@ -43,6 +43,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from .expressions import float_coefficients
+from .kinematics import planar_dyads
 from .newton_euler import tree_regressor, tree_torques
 from .symbolic import christoffel
 
@@ -186,6 +187,62 @@ def _second_derivative_terms(dyn, f, qd_syms, v_syms):
     return out
 
 
+def _dyad_outputs(ring, dyads, geo) -> list:
+    """Printed outputs ``g[12 l + k]`` of the closed-form loop solutions (:class:`~.kinematics.Dyad`).
+
+    Per loop ``l``: ``O_a`` (k = 0, 1), ``O_b`` (2, 3), ``G_a = A_a^T / r_a^2`` (4..7, row-major) and
+    ``G_b`` (8..11), functions of the independent coordinates' sines and cosines.
+    """
+    outs = []
+    for li, d in enumerate(dyads):
+        vals = [_expr(ring, o, geo) for side in d.origin for o in side]
+        for A, r2 in zip(d.offset, d.radius2):
+            inv = 1 / _expr(ring, r2, geo)
+            vals += [_expr(ring, A[i], geo) * inv for i in (0, 2, 1, 3)]   # A^T, row-major
+        outs += [(f"g[{12 * li + k}]", sp.expand(v)) for k, v in enumerate(vals)]
+    return outs
+
+
+def dyad_context(dyn, q_tree, lit) -> list:
+    """Template constants of the closed-form loop solutions: ``r^2`` per side and the assembly branch.
+
+    ``q_tree`` is a configuration on the wanted branch (tree coordinates, closure satisfied); the branch
+    sign is ``sigma = sign((O_b - O_a) x (P - O_a))`` there.
+
+    Raises
+    ------
+    ValueError
+        If the configuration is singular (``P`` on the line through ``O_a`` and ``O_b``), where the
+        branch is undefined.
+    """
+    kin, ring = dyn.kinematics, dyn.ring
+    dyads = planar_dyads(kin)
+    geo = _geometry(dyn)
+    vals = dict(geo)
+    for q, v in zip(kin.tree, q_tree):
+        if q in ring.sin:
+            vals[ring.sin[q]], vals[ring.cos[q]] = np.sin(v), np.cos(v)
+        else:
+            vals[q] = v
+    ev = [float(e.xreplace(vals)) for _, e in _dyad_outputs(ring, dyads, geo)]
+    idx = {q: i for i, q in enumerate(kin.tree)}
+    out = []
+    for li, d in enumerate(dyads):
+        g = ev[12 * li:12 * li + 12]
+        r2 = [float(_expr(ring, r, geo)) for r in d.radius2]
+        qa = q_tree[idx[d.passive[0]]]
+        # P - O_a = A_a (c, s) = r_a^2 G_a^T (c, s)
+        w = [r2[0] * (g[4] * np.cos(qa) + g[6] * np.sin(qa)), r2[0] * (g[5] * np.cos(qa) + g[7] * np.sin(qa))]
+        dx, dy = g[2] - g[0], g[3] - g[1]
+        cross = dx * w[1] - dy * w[0]
+        if abs(cross) <= 1e-9 * (dx * dx + dy * dy + w[0] ** 2 + w[1] ** 2):
+            raise ValueError(f"loop {d.loop!r}: the start configuration is singular (the loop point lies on the "
+                             "line through its two passive joints), so the assembly branch is undefined")
+        out.append({"ra2": lit(r2[0]), "rb2": lit(r2[1]), "sigma": lit(1.0 if cross > 0 else -1.0),
+                    "pa": idx[d.passive[0]], "pb": idx[d.passive[1]]})
+    return out
+
+
 def device_functions(dyn, par) -> dict:
     """C bodies of the device functions (see module docstring) and their operation counts.
 
@@ -233,6 +290,9 @@ def device_functions(dyn, par) -> dict:
         block("closure", outs, "cl")
         outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
         block("closure_dot", outs, "cd")
+        dyads = planar_dyads(kin)
+        if dyads:
+            block("dyad", _dyad_outputs(ring, dyads, geo), "dy")
 
     # tree regressor of the base device columns: two exact forms, the one with fewer operations is printed
     dev_cols = [i for i in par.base if par.columns[i].kind in ("rigid", "viscous")]
@@ -532,7 +592,7 @@ def state_fields(dyn, par) -> list:
         F("initialized", "int", 0, "-", "1 after the first successful step", None),
         F("faults", "int", 0, "-", "number of faulted steps", None),
     ]
-    if nd:
+    if nd and not planar_dyads(dyn.kinematics):   # closed-form loops need no warm start
         out.insert(0, F("qpd", "real", nd, "rad/s", "passive joint velocities (predictor of the warm start)", None))
         out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
     return out
@@ -644,10 +704,11 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
         "has_task": kin.task is not None,
         "closed": bool(dep),
+        "dyads": dyad_context(dyn, f.tree(start_q), lit) if dep and "dyad" in gen["funcs"] else [],
         "funcs": gen["funcs"],
         "ops": gen["ops"],
         "ops_total": sum(gen["ops"].values()),
-        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("task", "closure", "law")),
+        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("task", "closure", "dyad", "law")),
         "regressor_form": gen["regressor_form"],
         "plant_theta_lines": [", ".join(s.name for s in dyn.theta[i:i + 6]) + ("," if i + 6 < len(dyn.theta) else "")
                               for i in range(0, len(dyn.theta), 6)],

@@ -177,3 +177,125 @@ def derive_kinematics(device: Device) -> Kinematics:
         closure=tuple(closure),
         task=task,
     )
+
+
+@dataclass(frozen=True)
+class Dyad:
+    """Closed-form solution of one planar loop closed by two passive revolute joints (an RRR dyad).
+
+    The loop points ``P_a``, ``P_b`` of a planar loop (two base axes ``plane``) are carried by the
+    children of two passive revolute joints ``j_a``, ``j_b`` whose axes are normal to the plane and
+    whose positions ``O_a``, ``O_b`` depend on the independent coordinates only.  Each loop point then
+    lies on a circle about its joint, ``|P - O| = r``, and the closure ``P_a = P_b`` is the
+    intersection of two circles: with ``d = O_b - O_a``,
+
+        P = O_a + alpha d + sigma h perp(d),   alpha = 1/2 + (r_a^2 - r_b^2) / (2 |d|^2),
+        h = sqrt(r_a^2 / |d|^2 - alpha^2),     perp(d) = (-d_1, d_0),
+
+    with the branch ``sigma = +-1`` of the assembly configuration.  The in-plane offset is linear in
+    the passive joint's sine and cosine, ``P - O = A (c_p, s_p)`` with ``A^T A = r^2 I``, so
+    ``(c_p, s_p) = A^T (P - O) / r^2``: no trigonometric call and no iteration.
+
+    Attributes
+    ----------
+    loop : str
+        Loop name.
+    plane : tuple of 2 int
+        Base axes of the loop (0 = x, 1 = y, 2 = z).
+    passive : tuple of 2 sympy.Symbol
+        The passive coordinates of sides a and b.
+    origin : tuple of 2 tuples of 2 ring elements
+        ``O_a``, ``O_b`` in the plane, functions of the independent coordinates.
+    offset : tuple of 2 tuples of 4 ring elements
+        ``A`` row-major for each side (``P - O = A (c_p, s_p)``; ``(c_p, s_p) = A^T (P - O) / r^2``).
+    radius2 : tuple of 2 ring elements
+        ``r_a^2``, ``r_b^2`` (constants or geometric parameters only).
+    """
+
+    loop: str
+    plane: tuple
+    passive: tuple
+    origin: tuple
+    offset: tuple
+    radius2: tuple
+
+
+def planar_dyads(kin: Kinematics) -> tuple:
+    """Closed-form loop solutions, one :class:`Dyad` per loop, or ``()`` if any loop is not a dyad.
+
+    A loop qualifies when it closes on two base axes, each of its points is carried (through fixed
+    joints) by the child of a passive revolute joint with its axis normal to that plane, the joints'
+    positions and parent orientations depend on independent coordinates only, and every passive
+    coordinate of the device is one of these joints (so that the loops together determine all of
+    them).  Every condition is checked exactly in the ring; nothing is assumed from names.
+
+    Parameters
+    ----------
+    kin : Kinematics
+
+    Returns
+    -------
+    tuple of Dyad
+        Empty for serial chains and for closed chains that need Newton's method.
+    """
+    dev, ring = kin.device, kin.ring
+    if not kin.dependent or not dev.loops:
+        return ()
+    joints = {j.child: j for j in dev.joints}
+    qs = coordinate_symbols(dev)
+    dependent = set(kin.dependent)
+    dep_gens = [ring.s(q) for q in dependent if q in ring.sin] + [ring.c(q) for q in dependent if q in ring.cos]
+    dep_gens += [ring.gen(q) for q in dependent if q in ring.prismatic]
+    coord_gens = [ring.s(q) for q in ring.revolute] + [ring.c(q) for q in ring.revolute]
+    coord_gens += [ring.gen(q) for q in ring.prismatic]
+    red = ring.reduce
+
+    def free_of(p, gens):
+        return p == 0 or all(p.degree(g) <= 0 for g in gens)
+
+    def side(body, point, plane):
+        pt = [ring.const(x) for x in point]
+        P = [red(kin.p[body][a] + x) for a, x in enumerate(_matvec(kin.R[body], pt))]
+        while body in joints and not joints[body].movable:
+            body = joints[body].parent
+        j = joints.get(body)
+        if j is None or j.type != "revolute" or qs[j.name] not in dependent:
+            return None
+        q = qs[j.name]
+        R0 = [[ring.const(j.origin.R[3 * i + k]) for k in range(3)] for i in range(3)]
+        p0 = [ring.const(x) for x in j.origin.p]
+        Rp, pp = kin.R[j.parent], kin.p[j.parent]
+        axis = [red(x) for x in _matvec(Rp, _matvec(R0, [ring.const(a) for a in j.axis]))]
+        if any(not free_of(a, coord_gens) for a in axis) or any(axis[a] != 0 for a in plane):
+            return None   # the joint axis must be a constant normal of the loop plane
+        origin = [red(pp[a] + x) for a, x in enumerate(_matvec(Rp, p0))]
+        w = [red(P[a] - origin[a]) for a in plane]
+        s, c = ring.s(q), ring.c(q)
+        A = [[red(wa.subs([(c, 1), (s, 0)])), red(wa.subs([(c, 0), (s, 1)]))] for wa in w]
+        if any(red(A[a][0] * c + A[a][1] * s) != w[a] for a in range(2)):
+            return None   # not linear in (c_p, s_p)
+        o_in = [origin[a] for a in plane]
+        if any(not free_of(x, dep_gens) for x in o_in + [e for row in A for e in row]):
+            return None
+        r2 = red(A[0][0] ** 2 + A[1][0] ** 2)
+        if r2 == 0 or not free_of(r2, coord_gens):
+            return None
+        if red(A[0][1] ** 2 + A[1][1] ** 2) != r2 or red(A[0][0] * A[0][1] + A[1][0] * A[1][1]) != 0:
+            return None   # A^T A = r^2 I, so that (c_p, s_p) = A^T w / r^2
+        return q, tuple(o_in), (A[0][0], A[0][1], A[1][0], A[1][1]), r2
+
+    out, used = [], set()
+    for lp in dev.loops:
+        if len(lp.axes) != 2:
+            return ()
+        plane = tuple(lp.axes)
+        a = side(lp.body_a, lp.point_a, plane)
+        b = side(lp.body_b, lp.point_b, plane)
+        if a is None or b is None or a[0] == b[0] or {a[0], b[0]} & used:
+            return ()
+        used |= {a[0], b[0]}
+        out.append(Dyad(loop=lp.name, plane=plane, passive=(a[0], b[0]), origin=(a[1], b[1]),
+                        offset=(a[2], b[2]), radius2=(a[3], b[3])))
+    if used != dependent:
+        return ()
+    return tuple(out)

@@ -116,3 +116,53 @@ def test_task_space_matches_jacobian_congruence(panto, rng):
         qd = np.array([0.3, -0.7])
         xd = f.J(q) @ qd
         assert np.isclose(qd @ f.M(q) @ qd, xd @ tn.M(q) @ xd, rtol=1e-12)
+
+
+def test_dyad_recognition(derived):
+    """The pantograph's loop is a planar RRR dyad (closed form); serial chains have none."""
+    from hapticgen.kinematics import planar_dyads
+
+    (d,) = planar_dyads(derived("pantograph").kinematics)
+    assert [q.name for q in d.passive] == ["q2", "q4"] and d.plane == (0, 1)
+    for name in ("planar2r", "phantom3", "hapkit"):
+        assert planar_dyads(derived(name).kinematics) == ()
+
+
+@pytest.mark.parametrize("swap", [False, True])
+def test_closed_form_loop_against_numpy_newton(tmp_path, swap, rng):
+    """Compiled kinematics (circle intersection, no Newton) against the numpy tree FK solved by Newton.
+
+    ``swap`` exchanges the loop's sides a and b, which flips the branch sign the generator must find
+    from the assembly configuration; both must land on the assembly branch.
+    """
+    from importlib import resources
+
+    import hapticgen
+    from hapticgen.build import build
+    from hapticgen.codegen import generate
+
+    text = resources.files("hapticgen.devices").joinpath("pantograph.yaml").read_text()
+    if swap:
+        old = "a: {link: dist_left, point: [b, 0, 0]}, b: {link: dist_right, point: [b, 0, 0]}"
+        assert old in text
+        text = text.replace(old, "a: {link: dist_right, point: [b, 0, 0]}, b: {link: dist_left, point: [b, 0, 0]}")
+    spec = tmp_path / "panto.yaml"
+    spec.write_text(text)
+    dev = hapticgen.load_device(str(spec))
+    files, ctx, _ = generate(dev, model="lumped")
+    assert len(ctx["dyads"]) == 1 and "qp" not in [f["name"] for f in ctx["state"]]
+    c = build(files, ctx)
+    fk = TreeFK(dev)
+    ind = [fk.coords.index(n) for n in dev.independent]
+    task_body, task_pt = dev.task.body, dev.task.point
+    q_asm = np.array([dict(dev.assembly)[n] for n in dev.independent])
+    for _ in range(50):
+        q = q_asm + rng.uniform(-0.3, 0.3, 2)
+        full, res = fk.solve_passive(q)
+        assert res < 1e-12
+        rc, x, _ = c.kinematics(q)
+        assert rc == 0
+        want = fk.point(fk.poses(full), task_body, task_pt)[list(dev.task.axes)]
+        np.testing.assert_allclose(x, want, atol=1e-13)
+        np.testing.assert_allclose(np.asarray(c._qp), full[[i for i in range(len(full)) if i not in ind]],
+                                   atol=1e-12)

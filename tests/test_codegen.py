@@ -263,6 +263,25 @@ def test_fault_contract(derived):
     assert rc == 0 and np.all(np.isfinite(tau))
 
 
+@pytest.mark.parametrize("controller", ["admittance", "impedance"])
+def test_late_fault_leaves_state_unchanged(derived, controller):
+    """A fault found after the VE has moved (here a NaN adaptation gain: theta_hat would be NaN, code 4)
+    restores the VE fields and commits nothing else: the state is byte-identical but for the counter."""
+    c, par = built(derived, "pantograph", controller)
+    q, qd, fh = centre(par), np.array([0.2, -0.1]), np.array([0.5, 0.3])
+    for _ in range(3):
+        assert c.step(q, qd, fh)[0] == 0
+    snapshot = bytes(c.state)
+    c.params.Gamma[0] = np.nan
+    rc, tau = c.step(q, qd, fh)
+    assert rc == 4 and np.all(tau == 0.0)
+    assert c.state.faults == 1
+    c.state.faults = 0
+    assert bytes(c.state) == snapshot
+    c.default_params()
+    assert c.step(q, qd, fh)[0] == 0
+
+
 def test_torque_saturation(derived):
     c, par = built(derived, "pantograph", "coupler")
     c.params.k_wall = 1e7

@@ -83,8 +83,6 @@ typedef struct {
 } pantograph_params;
 
 typedef struct {
-    hg_real qp[2];  /* [rad] passive joint angles (warm start of Newton's method) */
-    hg_real qpd[2];  /* [rad/s] passive joint velocities (predictor of the warm start) */
     hg_real theta_hat[18];  /* [-] adapted parameters */
     hg_real xe[2];  /* [m] VE tool position */
     hg_real xde[2];  /* [m/s] VE tool velocity */

@@ -18,6 +18,7 @@
 #define HG_FABS fabs
 #define HG_EXP exp
 #define HG_SQRT sqrt
+#define HG_ATAN2 atan2
 #define HG_NEWTON_TOL HG_R(1e-14)
 #define NQ 6
 #define NX 6
@@ -30,6 +31,7 @@
 #define NH 0
 #define NH1 (NH > 0 ? NH : 1)
 #define CLOSED 0
+#define NDYAD 0   /* loops solved in closed form (circle intersection); 0: Newton from a warm start */
 #define HAS_TASK 0   /* 0: task coordinates are the joints, J = I */
 
 static const int ind_index[NQ] = { 0, 1, 2, 3, 4, 5 };
@@ -77,6 +79,7 @@ static void dev_closure_dot(const hg_real *qt, const hg_real *s, const hg_real *
     (void)qt; (void)s; (void)c; (void)qd; (void)v; (void)out;
 }
 #endif
+
 
 /* tree regressor of the base device columns, row-major NT x NPD */
 static void dev_regressor(const hg_real *qt, const hg_real *s, const hg_real *c, const hg_real *qd,
@@ -2198,9 +2201,13 @@ static void rotate(hg_real *s, hg_real *c, hg_real d)
  * of the sum suffices (no branch per element, no overflow; must not be compiled with -ffast-math) */
 static int all_finite(const hg_real *v, int n)
 {
-    hg_real acc = HG_R(0.0);
-    for (int i = 0; i < n; ++i) acc += v[i] * HG_R(0.0);
-    return acc == HG_R(0.0);
+    hg_real a0 = HG_R(0.0), a1 = HG_R(0.0), a2 = HG_R(0.0), a3 = HG_R(0.0);   /* 4 chains: latency, not n adds */
+    int i = 0;
+    for (; i + 3 < n; i += 4) {
+        a0 += v[i] * HG_R(0.0); a1 += v[i + 1] * HG_R(0.0); a2 += v[i + 2] * HG_R(0.0); a3 += v[i + 3] * HG_R(0.0);
+    }
+    for (; i < n; ++i) a0 += v[i] * HG_R(0.0);
+    return (a0 + a1) + (a2 + a3) == HG_R(0.0);
 }
 
 /* ---- kinematics of the independent coordinates ---------------------------------------- */
@@ -2220,6 +2227,7 @@ typedef struct {
     hg_real detJ;
 } kin_t;
 
+#if !NDYAD
 static void trig(kin_t *k)
 {
     for (int i = 0; i < NT; ++i) {
@@ -2227,6 +2235,8 @@ static void trig(kin_t *k)
         k->c[i] = is_revolute[i] ? HG_COS(k->qt[i]) : HG_R(1.0);
     }
 }
+#endif
+
 
 /* Tree coordinates, S, x, J at q.  qp: passive warm start (in/out, may be NULL if ND == 0). */
 static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int newton_iter,
@@ -2240,8 +2250,17 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
     {
         hg_real phi[ND], phi_q[ND * NT], r[ND];
         int ok = 0;
+#if NDYAD
+        /* closed form; Newton's method below then only confirms the residual (and would polish it) */
+        if (dyad_solve(k)) return 3;
+        for (int i = 0; i < ND; ++i) {
+            const int t = dep_index[i];
+            k->qt[t] = HG_R(0.0);   /* the angle itself is needed only for qp (atan2 below) */
+        }
+#else
         if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
         trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
+#endif
         for (int it = 0; it <= newton_iter; ++it) {
             dev_closure(k->qt, k->s, k->c, phi, phi_q);
             hg_real res = HG_R(0.0);
@@ -2274,7 +2293,11 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             lu_solve(ND, k->phip, k->phip_piv, e);
             for (int i = 0; i < ND; ++i) k->Pinv[i * ND + j] = e[i];
         }
+#if NDYAD
+        if (qp) for (int i = 0; i < ND; ++i) qp[i] = HG_ATAN2(k->s[dep_index[i]], k->c[dep_index[i]]);
+#else
         if (qp) for (int i = 0; i < ND; ++i) qp[i] = k->qt[dep_index[i]];
+#endif
     }
 #else
     (void)qp; (void)newton_tol; (void)newton_iter;
@@ -2431,30 +2454,40 @@ static void hand_columns(const kin_t *k, const hg_real *xdr, const hg_real *xddr
     }
 }
 
-/* The adaptive law (eqs. 8, 9, 19) given the task reference; writes tau, updates theta_hat. */
-static int adaptive_law(puma560_state *s, const puma560_params *p, const kin_t *k, const hg_real *qd,
-                        const hg_real *xdr, const hg_real *xddr, hg_real *tau)
+/* What one step computes for the state besides the VE, written by the controller into a local and copied
+ * into the state by finish_step only if the step succeeds (the state is never copied whole). */
+typedef struct {
+    hg_real theta_hat[NP], x[NX], s[NX], f_ff[NX], f_fb[NX], f_e[NX];
+#if CLOSED && !NDYAD
+    hg_real qp[ND1], qpd[ND1];
+#endif
+} step_out;
+
+/* The adaptive law (eqs. 8, 9, 19) given the task reference: tau, and in o the updated theta_hat and the
+ * logged signals (the state s is only read). */
+static int adaptive_law(const puma560_state *s, const puma560_params *p, const kin_t *k, const hg_real *qd,
+                        const hg_real *xdr, const hg_real *xddr, hg_real *tau, step_out *o)
 {
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
-            grad, s->s, s->f_fb, s->f_ff);
+            grad, o->s, o->f_fb, o->f_ff);
     /* robust modifications of the physical parameters (f_h* keeps the plain gradient: its regressor is
      * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
      * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
-    for (int a = 0; a < NX; ++a) sn += s->s[a] * s->s[a];
+    for (int a = 0; a < NX; ++a) sn += o->s[a] * o->s[a];
     sn = HG_SQRT(sn);
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
-    const hg_real leak = p->adapt_sigma + p->adapt_e * sn;
-    /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j] */
+    const hg_real T = p->T, Tdz = T * dz, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
+    /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j]; branch-free, with
+     * m = robust_mask[j] in {0, 1}: step m T dz + (1 - m) T, leak m T (sigma + e |s|) */
     for (int j = 0; j < NP; ++j) {
-        const hg_real th = robust_mask[j] ? s->theta_hat[j] - p->T * (p->Gamma[j] * dz * grad[j]
-                                                                      + leak * (s->theta_hat[j] - p->theta0[j]))
-                                          : s->theta_hat[j] - p->T * p->Gamma[j] * grad[j];
-        s->theta_hat[j] = th < p->theta_min[j] ? p->theta_min[j] : (th > p->theta_max[j] ? p->theta_max[j] : th);
+        const hg_real m = (hg_real)robust_mask[j], th = s->theta_hat[j];
+        const hg_real v = th - (m * Tdz + (HG_R(1.0) - m) * T) * p->Gamma[j] * grad[j] - m * Tleak * (th - p->theta0[j]);
+        o->theta_hat[j] = v < p->theta_min[j] ? p->theta_min[j] : (v > p->theta_max[j] ? p->theta_max[j] : v);
     }
-    for (int a = 0; a < NX; ++a) s->x[a] = k->x[a];
+    for (int a = 0; a < NX; ++a) o->x[a] = k->x[a];
     return 0;
 }
 
@@ -2476,33 +2509,32 @@ static void wall_force(const puma560_params *p, const hg_real *x, const hg_real 
     for (int a = 0; a < NX; ++a) f[a] = fn * p->wall_normal[a];
 }
 
-/* shared by the controllers: kinematics, workspace check, commit-on-success */
-static int begin_step(const puma560_params *p, puma560_state *w, const hg_real *q, const hg_real *qd,
-                      const hg_real *fh, hg_real *tau, kin_t *k, hg_real *xd)
+
+/* shared by the controllers: input checks, kinematics, workspace check (the state is only read) */
+static int begin_step(const puma560_params *p, const puma560_state *s, const hg_real *q, const hg_real *qd,
+                      const hg_real *fh, hg_real *tau, kin_t *k, hg_real *xd, step_out *o)
 {
     for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
     if (!all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX)) return 1;
-#if CLOSED
-    hg_real *qp = w->qp;
+#if CLOSED && !NDYAD
+    hg_real *qp = o->qp;
     /* first-order predictor of the passive angles (one Newton iteration fewer); skipped for steps
      * above 0.02 rad, so that a velocity spike cannot throw Newton's method onto another branch */
-    if (w->initialized)
-        for (int i = 0; i < ND; ++i) {
-            const hg_real d = p->T * w->qpd[i];
-            if (HG_FABS(d) < HG_R(0.02)) qp[i] += d;
-        }
+    for (int i = 0; i < ND; ++i) {
+        const hg_real d = p->T * s->qpd[i];
+        qp[i] = s->qp[i] + (s->initialized && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
+    }
 #else
     hg_real *qp = (hg_real *)0;
+    (void)s; (void)o;
 #endif
     if (kin_eval(q, qp, p->newton_tol, p->newton_iter, p->det_min, k)) return 3;
-#if CLOSED
+#if CLOSED && !NDYAD
     for (int i = 0; i < ND; ++i) {
         hg_real acc = HG_R(0.0);
         for (int j = 0; j < NQ; ++j) acc += k->S[dep_index[i] * NQ + j] * qd[j];
-        w->qpd[i] = acc;
+        o->qpd[i] = acc;
     }
-#else
-    (void)w;
 #endif
     for (int a = 0; a < NX; ++a) {
         if (!(k->x[a] >= p->x_min[a] && k->x[a] <= p->x_max[a])) return 2;
@@ -2513,22 +2545,33 @@ static int begin_step(const puma560_params *p, puma560_state *w, const hg_real *
     return 0;
 }
 
-static int finish_step(const puma560_params *p, puma560_state *s, const puma560_state *w, int rc,
-                       hg_real *tau)
+/* a faulted step: zero torque, the fault counter counts, the state is otherwise untouched */
+static int fault(puma560_state *s, int rc, hg_real *tau)
+{
+    for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
+    s->faults += 1;
+    return rc;
+}
+
+/* Saturate tau, check it and o; commit o into s on success (0).  On a fault: tau = 0, the fault counter
+ * counts, nothing of o is committed, and the caller restores the VE fields it saved. */
+static int finish_step(const puma560_params *p, puma560_state *s, const step_out *o, int rc, hg_real *tau)
 {
     if (rc == 0) {
         for (int i = 0; i < NQ; ++i) {
             if (tau[i] > p->tau_max[i]) tau[i] = p->tau_max[i];
             if (tau[i] < -p->tau_max[i]) tau[i] = -p->tau_max[i];
         }
-        if (!all_finite(tau, NQ) || !all_finite(w->theta_hat, NP)) rc = 4;
+        if (!all_finite(tau, NQ) || !all_finite(o->theta_hat, NP)) rc = 4;
     }
-    if (rc) {
-        for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
-        s->faults += 1;
-        return rc;
+    if (rc) return fault(s, rc, tau);
+    for (int j = 0; j < NP; ++j) s->theta_hat[j] = o->theta_hat[j];
+    for (int a = 0; a < NX; ++a) {
+        s->x[a] = o->x[a]; s->s[a] = o->s[a]; s->f_ff[a] = o->f_ff[a]; s->f_fb[a] = o->f_fb[a]; s->f_e[a] = o->f_e[a];
     }
-    *s = *w;
+#if CLOSED && !NDYAD
+    for (int i = 0; i < ND; ++i) { s->qp[i] = o->qp[i]; s->qpd[i] = o->qpd[i]; }
+#endif
     s->initialized = 1;
     return 0;
 }
@@ -2536,7 +2579,7 @@ static int finish_step(const puma560_params *p, puma560_state *s, const puma560_
 /* Admittance-type VE: virtual tool (m_tool, b_tool) driven by the hand force, in contact with
  * free space (0), a spring-damper wall (1), a constraint-based rigid wall (2) or a double
  * mass-spring-damper with plastic impact (3), all along wall_normal. */
-static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_real *fh)
+static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_real *fh, hg_real *f_e)
 {
     const hg_real T = p->T;
     hg_real acc[NX], fe[NX];
@@ -2581,7 +2624,7 @@ static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_re
         s->xde[a] += T * acc[a];
         s->xe[a] += T * s->xde[a];
         s->xdde[a] = acc[a];
-        s->f_e[a] = fe[a] + p->m_tool * (target - an) * p->wall_normal[a];
+        f_e[a] = fe[a] + p->m_tool * (target - an) * p->wall_normal[a];
     }
     if ((p->ve_mode == 2 || p->ve_mode == 3) && s->contact == 1 && --s->stop_left <= 0) {
         s->contact = 2;
@@ -2602,46 +2645,70 @@ static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_re
     }
 }
 
-static int admittance_core(puma560_state *w, const puma560_params *p, const kin_t *k, const hg_real *qd,
-                           const hg_real *xd, hg_real *tau)
+/* the VE fields of the state, saved before the VE moves and restored if the step faults afterwards */
+typedef struct {
+    hg_real xe[NX], xde[NX], xdde[NX], x0[NX], m1x, m1v, m2x, m2v, vc;
+    int contact, stop_left;
+} ve_saved;
+
+static void ve_save(ve_saved *b, const puma560_state *s)
+{
+    for (int a = 0; a < NX; ++a) { b->xe[a] = s->xe[a]; b->xde[a] = s->xde[a]; b->xdde[a] = s->xdde[a]; b->x0[a] = s->x0[a]; }
+    b->m1x = s->m1x; b->m1v = s->m1v; b->m2x = s->m2x; b->m2v = s->m2v; b->vc = s->vc;
+    b->contact = s->contact; b->stop_left = s->stop_left;
+}
+
+static void ve_restore(puma560_state *s, const ve_saved *b)
+{
+    for (int a = 0; a < NX; ++a) { s->xe[a] = b->xe[a]; s->xde[a] = b->xde[a]; s->xdde[a] = b->xdde[a]; s->x0[a] = b->x0[a]; }
+    s->m1x = b->m1x; s->m1v = b->m1v; s->m2x = b->m2x; s->m2v = b->m2v; s->vc = b->vc;
+    s->contact = b->contact; s->stop_left = b->stop_left;
+}
+
+static int admittance_core(const puma560_state *w, const puma560_params *p, const kin_t *k, const hg_real *qd,
+                           const hg_real *xd, hg_real *tau, step_out *o)
 {
     hg_real xdr[NX], xddr[NX];
     for (int a = 0; a < NX; ++a) {
         xdr[a] = w->xde[a] - p->Lambda[a] * (k->x[a] - w->xe[a]);     /* eq. 11 */
         xddr[a] = w->xdde[a] - p->Lambda[a] * (xd[a] - w->xde[a]);
     }
-    return adaptive_law(w, p, k, qd, xdr, xddr, tau);
+    return adaptive_law(w, p, k, qd, xdr, xddr, tau, o);
 }
 
 int puma560_step(puma560_state *s, const puma560_params *p, const hg_real q[NQ], const hg_real qd[NQ],
                       const hg_real fh[NX], hg_real tau[NQ])
 {
-    puma560_state w = *s;
     kin_t k;
+    step_out o;
+    ve_saved b;
     hg_real xd[NX];
-    int rc = begin_step(p, &w, q, qd, fh, tau, &k, xd);
-    if (rc == 0) {
-        if (!w.initialized)
-            for (int a = 0; a < NX; ++a) { w.xe[a] = k.x[a]; w.xde[a] = xd[a]; w.xdde[a] = HG_R(0.0); }
-        ve_admittance(&w, p, fh);
-        rc = admittance_core(&w, p, &k, qd, xd, tau);
-    }
-    return finish_step(p, s, &w, rc, tau);
+    int rc = begin_step(p, s, q, qd, fh, tau, &k, xd, &o);
+    if (rc) return fault(s, rc, tau);
+    ve_save(&b, s);
+    if (!s->initialized)
+        for (int a = 0; a < NX; ++a) { s->xe[a] = k.x[a]; s->xde[a] = xd[a]; s->xdde[a] = HG_R(0.0); }
+    ve_admittance(s, p, fh, o.f_e);
+    rc = finish_step(p, s, &o, admittance_core(s, p, &k, qd, xd, tau, &o), tau);
+    if (rc) ve_restore(s, &b);
+    return rc;
 }
 
 int puma560_control(puma560_state *s, const puma560_params *p, const hg_real q[NQ],
                          const hg_real qd[NQ], const hg_real fh[NX], const hg_real *ve, hg_real tau[NQ])
 {
-    puma560_state w = *s;
     kin_t k;
+    step_out o;
+    ve_saved b;
     hg_real xd[NX];
-    int rc = begin_step(p, &w, q, qd, fh, tau, &k, xd);
+    int rc = begin_step(p, s, q, qd, fh, tau, &k, xd, &o);
     if (rc == 0 && !all_finite(ve, 3 * NX)) rc = 1;
-    if (rc == 0) {
-        for (int a = 0; a < NX; ++a) { w.xe[a] = ve[a]; w.xde[a] = ve[NX + a]; w.xdde[a] = ve[2 * NX + a]; }
-        rc = admittance_core(&w, p, &k, qd, xd, tau);
-    }
-    return finish_step(p, s, &w, rc, tau);
+    if (rc) return fault(s, rc, tau);
+    ve_save(&b, s);
+    for (int a = 0; a < NX; ++a) { s->xe[a] = ve[a]; s->xde[a] = ve[NX + a]; s->xdde[a] = ve[2 * NX + a]; o.f_e[a] = s->f_e[a]; }
+    rc = finish_step(p, s, &o, admittance_core(s, p, &k, qd, xd, tau, &o), tau);
+    if (rc) ve_restore(s, &b);
+    return rc;
 }
 
 void puma560_init(puma560_state *s, const puma560_params *p)
@@ -2652,7 +2719,7 @@ void puma560_init(puma560_state *s, const puma560_params *p)
         hg_real th = p->theta0[i];
         s->theta_hat[i] = th < p->theta_min[i] ? p->theta_min[i] : (th > p->theta_max[i] ? p->theta_max[i] : th);
     }
-#if CLOSED
+#if CLOSED && !NDYAD
     for (int i = 0; i < ND; ++i) s->qp[i] = assembly[dep_index[i]];
 #endif
 }
