@@ -14,7 +14,9 @@ update; no VE) against CasADi-generated C of the same law built from the same sy
 (benchmarks/casadi_law.py: sympy -> CasADi SX -> CodeGenerator).  The two are also run side by side
 from the same state for 2048 steps and the largest relative torque difference is reported, so that
 the baseline is known to compute the same thing.  CasADi's version has no finite/workspace checks,
-no fault handling and a fixed number of Newton updates (closed chains); hapticgen's has all of them.
+no fault handling and, for closed chains that need Newton's method, a fixed number of Newton updates
+(hapticgen's has all of them); for loops that hapticgen solves in closed form (planar dyads, the
+pantograph) CasADi gets the same closed form from the same printed expressions.
 """
 
 from __future__ import annotations

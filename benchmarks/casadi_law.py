@@ -2,8 +2,9 @@
 
 The same sympy expressions that hapticgen prints (task map and Jacobian, loop closure, their time
 derivatives, the tree regressor in the form the generated C uses) are converted to CasADi SX and
-composed exactly as ``templates/source.c.j2`` composes them: fixed Newton iterations for the passive
-angles of closed chains (from the previous solution, as hapticgen's warm start), ``S = [I; -Phi_p^-1
+composed exactly as ``templates/source.c.j2`` composes them: the closed-form loop solution where
+hapticgen uses one (planar dyads), else fixed Newton iterations for the passive angles of closed
+chains (from the previous solution, as hapticgen's warm start), ``S = [I; -Phi_p^-1
 Phi_a]``, ``qd_r = J^-1 xd_r``, ``qdd_r = J^-1 (xdd_r - Jdot qd_r)``, ``Y_q = S^T Y_t``,
 ``tau = Y_q theta + J^T (Y_h theta - K_d s)`` saturated, and the projected update
 ``theta <- clip(theta - T Gamma Y_x^T s)``.  CasADi's CodeGenerator then writes C, timed in a C loop

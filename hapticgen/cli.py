@@ -65,7 +65,7 @@ def cmd_generate(args) -> int:
 
     t0 = time.perf_counter()
     files, ctx, par = generate(args.device, controller=args.controller, model=args.model, scalar=args.scalar,
-                               prefix=args.prefix)
+                               prefix=args.prefix, closed_form=not args.newton_loops)
     if args.example:
         files["example_main.c"] = example_program(ctx)
     if args.compile:
@@ -81,6 +81,8 @@ def cmd_generate(args) -> int:
     print(f"controller  {ctx['controller']}, model {ctx['model']} in {ctx['space']} space, scalar {ctx['scalar']}")
     print(f"parameters  p = {ctx['np']} ({', '.join(ctx['theta_names'])})")
     print(f"operations  {ctx['ops_total']} after CSE (" + ", ".join(f"{k} {v}" for k, v in ctx["ops"].items()) + ")")
+    if ctx["closed"]:
+        print("loops       " + ("closed form (planar dyads)" if ctx["dyads"] else "Newton's method, warm-started"))
     for w in written:
         print(f"wrote       {w}")
     if args.compile:
@@ -271,6 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--model", choices=["full", "lumped", "device"], default="full")
     g.add_argument("--scalar", choices=["double", "float"], default="double")
     g.add_argument("--prefix", help="C prefix (default: the device name)")
+    g.add_argument("--newton-loops", action="store_true",
+                   help="solve loop closures by Newton's method even where a closed form exists")
     g.add_argument("--example", action="store_true", help="also write example_main.c (fixed-rate loop vs plant)")
     g.add_argument("--compile", action="store_true", help="compile the generated source as a check")
     g.set_defaults(func=cmd_generate)

@@ -7,6 +7,8 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
 * ``task_dot``: ``(d/dt J_t) v = sum_{k,l} d^2x/dq_k dq_l qd_k v_l``;
 * ``closure``, ``closure_dot`` (closed chains): loop residual ``Phi``, ``Phi_q``
   and ``(d/dt Phi_q) v``;
+* ``dyad`` (closed chains whose loops are planar dyads): the passive joints' positions ``O`` and
+  the offset maps ``G = A^T / r^2`` of :class:`~.kinematics.Dyad`, from the active sines and cosines;
 * ``regressor``: the tree regressor ``Y_t(q, qd_t, qd_r_t, qdd_r_t)`` of the base
   device columns, in whichever of two exact forms has fewer operations after
   CSE: the expanded polynomials (``M_k qdd_r + C_k qd_r + G_k``, Christoffel sum
@@ -22,7 +24,9 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
   chains ``S`` and ``Phi_p^-1``) as inputs; identities are constants, so for a
   serial chain ``S = I`` and for a joint-space device ``J = I`` cost nothing.
 
-The run-time part of the template solves the loop closure by Newton's method,
+The run-time part of the template solves the loop closure, in closed form where every loop is a
+planar dyad (:func:`~.kinematics.planar_dyads`: the circle intersection of ``dyad`` below, on the
+assembly branch) and otherwise by Newton's method from a warm start,
 evaluates ``S = [I; -Phi_p^{-1} Phi_a]`` and ``J = J_t S`` numerically, and
 calls ``law``; the exported regressor and forward dynamics use the per-function
 blocks above (``Y_q = S^T Y_t`` with ``qd_t = S qd`` and
@@ -243,7 +247,7 @@ def dyad_context(dyn, q_tree, lit) -> list:
     return out
 
 
-def device_functions(dyn, par) -> dict:
+def device_functions(dyn, par, closed_form: bool = True) -> dict:
     """C bodies of the device functions (see module docstring) and their operation counts.
 
     Returns
@@ -290,7 +294,7 @@ def device_functions(dyn, par) -> dict:
         block("closure", outs, "cl")
         outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
         block("closure_dot", outs, "cd")
-        dyads = planar_dyads(kin)
+        dyads = planar_dyads(kin) if closed_form else ()
         if dyads:
             block("dyad", _dyad_outputs(ring, dyads, geo), "dy")
 
@@ -565,7 +569,7 @@ def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=No
     ]
 
 
-def state_fields(dyn, par) -> list:
+def state_fields(dyn, par, closed_form: bool = True) -> list:
     nx, nd = dyn.n, len(dyn.kinematics.dependent)
     F = Field
     out = [
@@ -592,7 +596,7 @@ def state_fields(dyn, par) -> list:
         F("initialized", "int", 0, "-", "1 after the first successful step", None),
         F("faults", "int", 0, "-", "number of faulted steps", None),
     ]
-    if nd and not planar_dyads(dyn.kinematics):   # closed-form loops need no warm start
+    if nd and not (closed_form and planar_dyads(dyn.kinematics)):   # closed-form loops need no warm start
         out.insert(0, F("qpd", "real", nd, "rad/s", "passive joint velocities (predictor of the warm start)", None))
         out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
     return out
@@ -632,8 +636,13 @@ def _start(dyn, f):
     return q, [full[kin.tree.index(p)] for p in kin.dependent]
 
 
-def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None) -> dict:
-    """The plain template context (strings, numbers, lists) for one device and controller."""
+def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None,
+            closed_form: bool = True) -> dict:
+    """The plain template context (strings, numbers, lists) for one device and controller.
+
+    ``closed_form=False`` solves every loop by Newton's method even where a closed form exists
+    (:func:`~.kinematics.planar_dyads`), for comparison and to keep that path tested.
+    """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, found {controller!r}")
     if scalar not in SCALARS:
@@ -643,7 +652,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
     if not prefix.isidentifier():
         raise ValueError(f"prefix must be a C identifier, found {prefix!r}")
     kin = dyn.kinematics
-    gen = device_functions(dyn, par)
+    gen = device_functions(dyn, par, closed_form)
     f = dyn.joint.numeric()
     start_q, start_passive = _start(dyn, f)
     task_box = _task_box(dyn, f, start_q)
@@ -722,7 +731,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "theta_kinds": base_kinds,
         "robust_mask": [0 if k == "exogenous" else 1 for k in base_kinds],
         "params": with_defaults(params_fields(dyn, par, controller, scalar, task_box)),
-        "state": with_defaults(state_fields(dyn, par)),
+        "state": with_defaults(state_fields(dyn, par, closed_form)),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in kin.independent],
         "fingerprint": fingerprint,
@@ -774,7 +783,7 @@ def render(ctx: dict) -> dict:
 
 
 def generate(device, controller: str = "admittance", model: str = "full", scalar: str = "double",
-             prefix: str | None = None, **par_kwargs):
+             prefix: str | None = None, closed_form: bool = True, **par_kwargs):
     """Device (or Dynamics) -> (files dict, context dict).  Validates, derives, parameterizes, renders."""
     from .dynamics import Dynamics, derive
     from .parameterization import parameterize
@@ -783,5 +792,5 @@ def generate(device, controller: str = "admittance", model: str = "full", scalar
         raise ValueError(f"model must be one of {', '.join(MODELS)}, found {model!r}")
     dyn = device if isinstance(device, Dynamics) else derive(device)
     par = parameterize(dyn, model=model, **par_kwargs)
-    ctx = context(dyn, par, controller, scalar, prefix)
+    ctx = context(dyn, par, controller, scalar, prefix, closed_form)
     return render(ctx), ctx, par

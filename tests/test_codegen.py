@@ -17,10 +17,11 @@ CONTROLLERS = ["admittance", "impedance", "coupler"]
 _BUILT = {}
 
 
-def built(derived, device, controller="admittance", model="full", scalar="double"):
-    key = (device, controller, model, scalar)
+def built(derived, device, controller="admittance", model="full", scalar="double", closed_form=True):
+    key = (device, controller, model, scalar, closed_form)
     if key not in _BUILT:
-        files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar)
+        files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar,
+                                   closed_form=closed_form)
         _BUILT[key] = (build(files, ctx), par)
     c, par = _BUILT[key]
     c.default_params()
@@ -104,6 +105,16 @@ def test_step_matches_python_reference(derived, device, controller):
     assert wt < 1e-10 and wth < 1e-10
     # the sweep reaches the wall: the environment force was non-zero at some point
     assert controller == "admittance" or np.any(np.abs(ref.s["f_e"]) >= 0)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_newton_loop_path_matches_python_reference(derived, controller):
+    """The pantograph with its loop solved by Newton's method (warm start, predictor), as for loops
+    without a closed form: same law, same agreement, and the state carries the warm start."""
+    c, par = built(derived, "pantograph", controller, closed_form=False)
+    assert "qp" in [f[0] for f in c.state._fields_]
+    wt, wth, _, _ = run_pair(c, par, controller, steps=150)
+    assert wt < 1e-10 and wth < 1e-10
 
 
 def test_long_run_without_resync_stays_close(derived):

@@ -443,7 +443,7 @@ static hg_real solve(int n, hg_real *A, hg_real *B, int m)
     return det;
 }
 
-#if (HAS_TASK && NX > 3) || CLOSED
+#if (HAS_TASK && NX > 3) || (CLOSED && ND > 3)
 /* LU factorization with partial pivoting (in place); returns the product of |pivots| (0 if singular). */
 static hg_real lu_factor(int n, hg_real *A, int *piv)
 {
@@ -550,6 +550,33 @@ static hg_real small_inverse(const hg_real *A, hg_real *Ainv)
 }
 #endif
 
+#if CLOSED && ND <= 3
+/* Ainv = A^-1 for n <= 3 by the adjugate (one division); returns |det A| (0 if singular) */
+static hg_real inverse_n(int n, const hg_real *A, hg_real *Ainv)
+{
+    if (n == 1) {
+        if (!(HG_FABS(A[0]) > HG_R(0.0))) return HG_R(0.0);
+        Ainv[0] = HG_R(1.0) / A[0];
+        return HG_FABS(A[0]);
+    }
+    if (n == 2) {
+        const hg_real det = A[0] * A[3] - A[1] * A[2];
+        if (!(HG_FABS(det) > HG_R(0.0))) return HG_R(0.0);
+        const hg_real r = HG_R(1.0) / det;
+        Ainv[0] = A[3] * r; Ainv[1] = -A[1] * r; Ainv[2] = -A[2] * r; Ainv[3] = A[0] * r;
+        return HG_FABS(det);
+    }
+    const hg_real c0 = A[4] * A[8] - A[5] * A[7], c1 = A[5] * A[6] - A[3] * A[8], c2 = A[3] * A[7] - A[4] * A[6];
+    const hg_real det = A[0] * c0 + A[1] * c1 + A[2] * c2;
+    if (!(HG_FABS(det) > HG_R(0.0))) return HG_R(0.0);
+    const hg_real r = HG_R(1.0) / det;
+    Ainv[0] = c0 * r; Ainv[1] = (A[2] * A[7] - A[1] * A[8]) * r; Ainv[2] = (A[1] * A[5] - A[2] * A[4]) * r;
+    Ainv[3] = c1 * r; Ainv[4] = (A[0] * A[8] - A[2] * A[6]) * r; Ainv[5] = (A[2] * A[3] - A[0] * A[5]) * r;
+    Ainv[6] = c2 * r; Ainv[7] = (A[1] * A[6] - A[0] * A[7]) * r; Ainv[8] = (A[0] * A[4] - A[1] * A[3]) * r;
+    return HG_FABS(det);
+}
+#endif
+
 #if CLOSED
 /* (s, c) <- (sin(q + d), cos(q + d)) without recomputing sin/cos when |d| is small */
 static void rotate(hg_real *s, hg_real *c, hg_real d)
@@ -571,7 +598,7 @@ static void rotate(hg_real *s, hg_real *c, hg_real d)
 
 /* 1 if every v[i] is finite: v * 0 is 0 for finite v and NaN for NaN or +-Inf (IEEE 754), so one test
  * of the sum suffices (no branch per element, no overflow; must not be compiled with -ffast-math) */
-static int all_finite(const hg_real *v, int n)
+static inline int all_finite(const hg_real *v, int n)
 {
     hg_real a0 = HG_R(0.0), a1 = HG_R(0.0), a2 = HG_R(0.0), a3 = HG_R(0.0);   /* 4 chains: latency, not n adds */
     int i = 0;
@@ -674,11 +701,23 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             if (!isfinite(res)) return 3;
             for (int i = 0; i < ND; ++i)
                 for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
+#if ND <= 3
+            if (inverse_n(ND, k->phip, k->Pinv) <= det_min) return 3;
+#else
             if (lu_factor(ND, k->phip, k->phip_piv) <= det_min) return 3;
+#endif
             if (res <= newton_tol) { ok = 1; break; }
             if (it == newton_iter) break;
+#if ND <= 3
+            for (int i = 0; i < ND; ++i) {
+                hg_real acc = HG_R(0.0);
+                for (int l = 0; l < ND; ++l) acc += k->Pinv[i * ND + l] * phi[l];
+                r[i] = acc;
+            }
+#else
             for (int i = 0; i < ND; ++i) r[i] = phi[i];
             lu_solve(ND, k->phip, k->phip_piv, r);
+#endif
             for (int i = 0; i < ND; ++i) {
                 const int t = dep_index[i];
                 k->qt[t] -= r[i];
@@ -686,7 +725,15 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             }
         }
         if (!ok) return 3;
-        /* S: dependent rows = -Phi_p^-1 Phi_a (Phi_p factored at the solution) */
+        /* S: dependent rows = -Phi_p^-1 Phi_a (Phi_p inverted or factored at the solution) */
+#if ND <= 3
+        for (int i = 0; i < ND; ++i)
+            for (int j = 0; j < NQ; ++j) {
+                hg_real acc = HG_R(0.0);
+                for (int l = 0; l < ND; ++l) acc -= k->Pinv[i * ND + l] * phi_q[l * NT + ind_index[j]];
+                k->S[dep_index[i] * NQ + j] = acc;
+            }
+#else
         for (int j = 0; j < NQ; ++j) {
             hg_real b[ND];
             for (int i = 0; i < ND; ++i) b[i] = -phi_q[i * NT + ind_index[j]];
@@ -699,6 +746,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             lu_solve(ND, k->phip, k->phip_piv, e);
             for (int i = 0; i < ND; ++i) k->Pinv[i * ND + j] = e[i];
         }
+#endif
 #if NDYAD
         if (qp) for (int i = 0; i < ND; ++i) qp[i] = HG_ATAN2(k->s[dep_index[i]], k->c[dep_index[i]]);
 #else
@@ -711,10 +759,11 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #endif
     dev_task(k->qt, k->s, k->c, k->x, k->Jt);
 #if CLOSED
+    /* J = J_t S, with the identity rows of S (independent coordinates) taken as such */
     for (int a = 0; a < NX; ++a)
         for (int j = 0; j < NQ; ++j) {
-            hg_real acc = HG_R(0.0);
-            for (int t = 0; t < NT; ++t) acc += k->Jt[a * NT + t] * k->S[t * NQ + j];
+            hg_real acc = k->Jt[a * NT + ind_index[j]];
+            for (int i = 0; i < ND; ++i) acc += k->Jt[a * NT + dep_index[i]] * k->S[dep_index[i] * NQ + j];
             k->J[a * NQ + j] = acc;
         }
 #else
@@ -796,9 +845,17 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 #if CLOSED
     hg_real r[ND];
     dev_closure_dot(k->qt, k->s, k->c, qd_t, v_t, r);
+#if ND <= 3
+    for (int i = 0; i < ND; ++i) {
+        hg_real acc = HG_R(0.0);
+        for (int l = 0; l < ND; ++l) acc -= k->Pinv[i * ND + l] * r[l];
+        out[dep_index[i]] = acc;
+    }
+#else
     for (int i = 0; i < ND; ++i) r[i] = -r[i];
     lu_solve(ND, k->phip, k->phip_piv, r);
     for (int i = 0; i < ND; ++i) out[dep_index[i]] = r[i];
+#endif
 #else
     (void)k; (void)qd_t; (void)v_t;
 #endif
@@ -881,8 +938,10 @@ static int adaptive_law(const pantograph_state *s, const pantograph_params *p, c
      * constant, so velocity noise cannot bias it): dead zone on |s|; sigma- and e-modification, a leak
      * of rate sigma + e |s| [1/s] toward theta0 */
     hg_real sn = HG_R(0.0);
-    for (int a = 0; a < NX; ++a) sn += o->s[a] * o->s[a];
-    sn = HG_SQRT(sn);
+    if (p->adapt_deadzone > HG_R(0.0) || p->adapt_e != HG_R(0.0)) {   /* |s| only if an option needs it */
+        for (int a = 0; a < NX; ++a) sn += o->s[a] * o->s[a];
+        sn = HG_SQRT(sn);
+    }
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
     const hg_real T = p->T, Tdz = T * dz, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);

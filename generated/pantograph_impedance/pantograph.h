@@ -8,9 +8,11 @@
  * Safety contract:
  *   - no dynamic allocation, no I/O, no global mutable state: all state lives in the structs,
  *     so several devices or instances run side by side;
- *   - NaN/Inf inputs, positions outside the workspace box, singular Jacobians or a loop closure
- *     that Newton's method cannot solve make pantograph_step return non-zero with tau = 0 and
- *     the state unchanged (still usable for the next sample);
+ *   - NaN/Inf inputs, positions outside the workspace box, singular Jacobians or a loop that does
+ *     not close make pantograph_step return non-zero with tau = 0 and the state unchanged but for
+ *     the fault counter (still usable for the next sample); the state is never copied whole: the
+ *     inputs and kinematics are checked before anything moves, and a fault found later restores
+ *     the virtual-environment fields saved before they moved;
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max];
  *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
  *
@@ -22,8 +24,9 @@
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
  *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
  *     of positions + exact first-order low-pass);
- *   - closed chains: passive joints by Newton's method warm-started from the previous sample
- *     (plus T times the previous passive velocity), iterated to newton_tol.
+ *   - closed chains: every loop is a planar dyad, solved in closed form (the loop point is the
+ *     intersection of two circles, on the assembly branch; no sin/cos of passive angles and no
+ *     iteration); one Newton check confirms the residual against newton_tol.
  */
 #ifndef PANTOGRAPH_H
 #define PANTOGRAPH_H

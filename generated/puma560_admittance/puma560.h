@@ -8,9 +8,11 @@
  * Safety contract:
  *   - no dynamic allocation, no I/O, no global mutable state: all state lives in the structs,
  *     so several devices or instances run side by side;
- *   - NaN/Inf inputs, positions outside the workspace box, singular Jacobians or a loop closure
- *     that Newton's method cannot solve make puma560_step return non-zero with tau = 0 and
- *     the state unchanged (still usable for the next sample);
+ *   - NaN/Inf inputs, positions outside the workspace box, singular Jacobians or a loop that does
+ *     not close make puma560_step return non-zero with tau = 0 and the state unchanged but for
+ *     the fault counter (still usable for the next sample); the state is never copied whole: the
+ *     inputs and kinematics are checked before anything moves, and a fault found later restores
+ *     the virtual-environment fields saved before they moved;
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max];
  *   - IEEE 754 arithmetic is required: compiling puma560.c with -ffast-math is an error.
  *
