@@ -72,3 +72,5 @@ def test_cortex_m4_stack_from_the_call_graph(tmp_path):
         pytest.skip("arm-none-eabi-gcc not installed")
     r = cortex_m4.measure("hapkit")
     assert r["text"] > 0 and r["step_stack_bytes"] > 0
+    if r["qemu"] is not None:   # qemu-system-arm installed: the bare-metal harness ran every step
+        assert r["qemu"]["faults"] == 0 and r["qemu"]["instructions_per_step"] > 100
