@@ -3,7 +3,8 @@ r"""Code generation stage: device functions printed as C99 with CSE, and the tem
 Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
 ``c[i] = cos q_i`` computed once per sample):
 
-* ``task``: task coordinates ``x`` and the tree task Jacobian ``J_t = dx/dq_t``;
+* ``kinmat``: task coordinates ``x``, the tree task Jacobian ``J_t = dx/dq_t``, ``S`` and
+  ``J = J_t S`` at the solved configuration (:func:`_kinmat_outputs`);
 * ``task_dot``: ``(d/dt J_t) v = sum_{k,l} d^2x/dq_k dq_l qd_k v_l``;
 * ``closure``, ``closure_dot`` (closed chains): loop residual ``Phi``, ``Phi_q``
   and ``(d/dt Phi_q) v``;
@@ -278,25 +279,32 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
         printed[name] = outs
         funcs[name], ops[name] = c_block(outs, smap, prefix, optimizations)
 
-    # task kinematics (identity for joint-space devices)
+    # task kinematics (identity for joint-space devices); x and J_t are printed inside "kinmat" below
+    task_outs = []
     if kin.task is not None:
         x = list(kin.task)
-        outs = [(f"x[{a}]", _expr(ring, xa, geo)) for a, xa in enumerate(x)]
-        outs += [(f"Jt[{a * nt + k}]", _expr(ring, ring.reduce(ring.diff(xa, q)), geo))
-                 for a, xa in enumerate(x) for k, q in enumerate(kin.tree)]
-        block("task", outs, "tk")
+        task_outs = [(f"x[{a}]", _expr(ring, xa, geo)) for a, xa in enumerate(x)]
+        task_outs += [(f"Jt[{a * nt + k}]", _expr(ring, ring.reduce(ring.diff(xa, q)), geo))
+                      for a, xa in enumerate(x) for k, q in enumerate(kin.tree)]
+        printed["task"] = task_outs
         outs = [(f"out[{a}]", _second_derivative_terms(dyn, xa, qd, v)) for a, xa in enumerate(x)]
         block("task_dot", outs, "td")
+    closure_outs = []
     if kin.dependent:
-        outs = [(f"phi[{i}]", _expr(ring, f, geo)) for i, f in enumerate(kin.closure)]
-        outs += [(f"phi_q[{i * nt + k}]", _expr(ring, ring.reduce(ring.diff(f, q)), geo))
-                 for i, f in enumerate(kin.closure) for k, q in enumerate(kin.tree)]
-        block("closure", outs, "cl")
+        closure_outs = [(f"phi[{i}]", _expr(ring, f, geo)) for i, f in enumerate(kin.closure)]
+        closure_outs += [(f"phi_q[{i * nt + k}]", _expr(ring, ring.reduce(ring.diff(f, q)), geo))
+                         for i, f in enumerate(kin.closure) for k, q in enumerate(kin.tree)]
+        block("closure", closure_outs, "cl")
         outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
         block("closure_dot", outs, "cd")
         dyads = planar_dyads(kin) if closed_form else ()
         if dyads:
             block("dyad", _dyad_outputs(ring, dyads, geo), "dy")
+
+    # the kinematic matrices at the solved configuration as one straight-line block
+    outs, kin_smap = _kinmat_outputs(dyn, task_outs, closure_outs)
+    smap.update(kin_smap)
+    block("kinmat", outs, "km")
 
     # tree regressor of the base device columns: two exact forms, the one with fewer operations is printed
     dev_cols = [i for i in par.base if par.columns[i].kind in ("rigid", "viscous")]
@@ -336,6 +344,49 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
     block("plant", outs, "p", None)
     return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form, "outputs": printed,
             "symbols": smap}
+
+
+def _kinmat_outputs(dyn, task_outs: list, closure_outs: list) -> tuple:
+    r"""Outputs of ``dev_kinmat``: ``x``, ``J_t``, ``S`` and ``J = J_t S`` in one block.
+
+    Inputs are the tree trig values (and ``qt``), and for closed chains the numeric ``Phi_q`` of the
+    solved configuration and ``Pinv = Phi_p^{-1}`` (inverted in C after the determinant check):
+    ``S = [I; -Pinv Phi_a]`` with the structurally zero entries of ``Phi_q`` as constants, so that
+    only the products that can be non-zero are printed.  Without a task map ``x`` is the
+    independent coordinates and ``J_t`` selects them.
+    """
+    kin = dyn.kinematics
+    nt, n = len(kin.tree), dyn.n
+    ind = [kin.tree.index(q) for q in kin.independent]
+    dep = [kin.tree.index(q) for q in kin.dependent]
+    nd = len(dep)
+    smap = {}
+    if task_outs:
+        e = dict(task_outs)
+        x = [e[f"x[{a}]"] for a in range(n)]
+        Jt = [[e[f"Jt[{a * nt + t}]"] for t in range(nt)] for a in range(n)]
+    else:
+        qt = [sp.Symbol(f"_kqt{t}") for t in range(nt)]
+        smap.update({s: f"qt[{t}]" for t, s in enumerate(qt)})
+        x = [qt[t] for t in ind]
+        Jt = [[sp.Integer(int(t == ind[a])) for t in range(nt)] for a in range(n)]
+    S = [[sp.Integer(int(ind.index(t) == j)) if t in ind else None for j in range(n)] for t in range(nt)]
+    if nd:
+        printed = dict(closure_outs)
+        phi_q = [[sp.Integer(0) if printed[f"phi_q[{i * nt + t}]"] == 0 else sp.Symbol(f"_kpq{i}_{t}")
+                  for t in range(nt)] for i in range(nd)]
+        smap.update({phi_q[i][t]: f"phi_q[{i * nt + t}]" for i in range(nd) for t in range(nt)
+                     if phi_q[i][t] != 0})
+        Pinv = [[sp.Symbol(f"_kPi{i}_{j}") for j in range(nd)] for i in range(nd)]
+        smap.update({Pinv[i][j]: f"Pinv[{i * nd + j}]" for i in range(nd) for j in range(nd)})
+        for i, t in enumerate(dep):
+            S[t] = [-sum((Pinv[i][m] * phi_q[m][ind[j]] for m in range(nd)), sp.Integer(0)) for j in range(n)]
+    J = [[sum((Jt[a][t] * S[t][j] for t in range(nt)), sp.Integer(0)) for j in range(n)] for a in range(n)]
+    outs = [(f"x[{a}]", x[a]) for a in range(n)]
+    outs += [(f"Jt[{a * nt + t}]", Jt[a][t]) for a in range(n) for t in range(nt)]
+    outs += [(f"S[{t * n + j}]", S[t][j]) for t in range(nt) for j in range(n)]
+    outs += [(f"J[{a * n + j}]", J[a][j]) for a in range(n) for j in range(n)]
+    return outs, smap
 
 
 def _law_outputs(dyn, par, dev_cols, form, geo):
@@ -717,7 +768,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "funcs": gen["funcs"],
         "ops": gen["ops"],
         "ops_total": sum(gen["ops"].values()),
-        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("task", "closure", "dyad", "law")),
+        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("kinmat", "closure", "dyad", "law")),
         "regressor_form": gen["regressor_form"],
         "plant_theta_lines": [", ".join(s.name for s in dyn.theta[i:i + 6]) + ("," if i + 6 < len(dyn.theta) else "")
                               for i in range(0, len(dyn.theta), 6)],
