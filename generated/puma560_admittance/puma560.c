@@ -13,8 +13,13 @@
 #endif
 
 #define HG_R(x) ((hg_real)(x))
+/* HG_SIN / HG_COS may be defined by the build (e.g. a platform's vendor sin/cos of known accuracy);
+ * by default the C library's.  They are the step's trigonometric calls: the revolute joints' angles
+ * (for closed-form loops only the independent ones), and large Newton updates of passive angles. */
+#ifndef HG_SIN
 #define HG_SIN sin
 #define HG_COS cos
+#endif
 #define HG_FABS fabs
 #define HG_EXP exp
 #define HG_SQRT sqrt
@@ -42,7 +47,7 @@ static const int is_revolute[NT] = { 1, 1, 1, 1, 1, 1 };
 static const hg_real assembly[NT] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41 };
 /* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
-static const int robust_mask[NP] = { 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1 };
+static const hg_real robust_mask[NP] = { HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1) };
 /* nominal physical parameters of the plant model, in the order of PUMA560_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[57] = { 0.35, 17.4, -6.33012, 0.1044, 3.9585, 1.03118515, 0.03798072, 1.4401023, 3.727456406, -0.023751, 2.842524056, 4.8, -0.09744, -0.06768, 0.336, 0.090474288, -0.001373904, 0.0068208, 0.111498032, 0.0047376, 0.02543232, 0.82, 0.0, 0.01558, 0.0, 0.00209602, 0.0, 0.0, 0.0013, 0.0, 0.00209602, 0.34, 0.0, 0.0, 0.0, 0.0003, 0.0, 0.0, 0.0004, 0.0, 0.0003, 0.09, 0.0, 0.0, 0.00288, 0.00024216, 0.0, 0.0, 0.00024216, 0.0, 4e-05, 1.0, 1.0, 0.5, 0.1, 0.1, 0.05 };
 static const int hand_index[1] = { 0 };
@@ -2612,8 +2617,8 @@ typedef struct {
 
 /* The adaptive law (eqs. 8, 9, 19) given the task reference: tau, and in o the updated theta_hat and the
  * logged signals (the state s is only read). */
-static int adaptive_law(const puma560_state *s, const puma560_params *p, const kin_t *k, const hg_real *qd,
-                        const hg_real *xdr, const hg_real *xddr, hg_real *tau, step_out *o)
+static int adaptive_law(const puma560_state *restrict s, const puma560_params *restrict p, const kin_t *k,
+                        const hg_real *qd, const hg_real *xdr, const hg_real *xddr, hg_real *tau, step_out *restrict o)
 {
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
@@ -2629,12 +2634,13 @@ static int adaptive_law(const puma560_state *s, const puma560_params *p, const k
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
     const hg_real T = p->T, Tdz = T * dz, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
-    /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j]; branch-free, with
-     * m = robust_mask[j] in {0, 1}: step m T dz + (1 - m) T, leak m T (sigma + e |s|) */
+    /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j]; branch-free (the compiler
+     * vectorizes it), with m = robust_mask[j] in {0, 1}: step m T dz + (1 - m) T, leak m T (sigma + e |s|) */
     for (int j = 0; j < NP; ++j) {
-        const hg_real m = (hg_real)robust_mask[j], th = s->theta_hat[j];
-        const hg_real v = th - (m * Tdz + (HG_R(1.0) - m) * T) * p->Gamma[j] * grad[j] - m * Tleak * (th - p->theta0[j]);
-        o->theta_hat[j] = v < p->theta_min[j] ? p->theta_min[j] : (v > p->theta_max[j] ? p->theta_max[j] : v);
+        const hg_real m = robust_mask[j], th = s->theta_hat[j], lo = p->theta_min[j], hi = p->theta_max[j];
+        hg_real v = th - (m * Tdz + (HG_R(1.0) - m) * T) * p->Gamma[j] * grad[j] - m * Tleak * (th - p->theta0[j]);
+        v = v < lo ? lo : v;   /* a NaN stays NaN here and faults in finish_step */
+        o->theta_hat[j] = v > hi ? hi : v;
     }
     for (int a = 0; a < NX; ++a) o->x[a] = k->x[a];
     return 0;
@@ -2704,7 +2710,8 @@ static int fault(puma560_state *s, int rc, hg_real *tau)
 
 /* Saturate tau, check it and o; commit o into s on success (0).  On a fault: tau = 0, the fault counter
  * counts, nothing of o is committed, and the caller restores the VE fields it saved. */
-static int finish_step(const puma560_params *p, puma560_state *s, const step_out *o, int rc, hg_real *tau)
+static int finish_step(const puma560_params *p, puma560_state *restrict s, const step_out *restrict o, int rc,
+                       hg_real *tau)
 {
     if (rc == 0) {
         for (int i = 0; i < NQ; ++i) {
@@ -2730,11 +2737,11 @@ static int finish_step(const puma560_params *p, puma560_state *s, const step_out
  * mass-spring-damper with plastic impact (3), all along wall_normal. */
 static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_real *fh, hg_real *f_e)
 {
-    const hg_real T = p->T;
+    const hg_real T = p->T, inv_m = HG_R(1.0) / p->m_tool;   /* the division overlaps the wall force */
     hg_real acc[NX], fe[NX];
     for (int a = 0; a < NX; ++a) fe[a] = HG_R(0.0);
     if (p->ve_mode == 1) wall_force(p, s->xe, s->xde, fe);
-    for (int a = 0; a < NX; ++a) acc[a] = (fh[a] + fe[a] - p->b_tool * s->xde[a]) / p->m_tool;
+    for (int a = 0; a < NX; ++a) acc[a] = (fh[a] + fe[a] - p->b_tool * s->xde[a]) * inv_m;
     const hg_real xn = dot_n(p, s->xe) - p->wall_offset, vn = dot_n(p, s->xde), an = dot_n(p, acc);
     const hg_real fhn = dot_n(p, fh);
     const int nstop = p->stop_samples > 0 ? p->stop_samples : 1;
