@@ -10,6 +10,10 @@ one joint's local rotation and the polynomials stay small:
 
 with ``R_rel, p_rel`` the pose of B in its parent, ``a`` the joint axis and
 ``r`` the vector from the axis to B's origin.
+
+:func:`planar_dyads` recognizes loops that have a closed-form solution (planar loops closed by
+two passive revolute joints, such as the pantograph's): the generated code then solves them by a
+circle intersection instead of Newton's method.
 """
 
 from __future__ import annotations
