@@ -1152,12 +1152,22 @@ int pantograph_step(pantograph_state *s, const pantograph_params *p, const hg_re
     step_out o;
     ve_saved b;
     hg_real xd[NX];
-    int rc = begin_step(p, s, q, qd, fh, tau, &k, xd, &o);
-    if (rc) return fault(s, rc, tau);
+    for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
+    if (!all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX)) return fault(s, 1, tau);
     ve_save(&b, s);
-    if (!s->initialized)
+    /* the tool's motion does not depend on the kinematics (after the first sample): integrate it first,
+     * so that its dependency chain overlaps the kinematics'; a kinematic fault restores it */
+    const int moved = s->initialized;
+    if (moved) ve_admittance(s, p, fh, o.f_e);
+    int rc = begin_step(p, s, q, qd, fh, tau, &k, xd, &o);
+    if (rc) {
+        ve_restore(s, &b);
+        return fault(s, rc, tau);
+    }
+    if (!moved) {
         for (int a = 0; a < NX; ++a) { s->xe[a] = k.x[a]; s->xde[a] = xd[a]; s->xdde[a] = HG_R(0.0); }
-    ve_admittance(s, p, fh, o.f_e);
+        ve_admittance(s, p, fh, o.f_e);
+    }
     rc = finish_step(p, s, &o, admittance_core(s, p, &k, qd, xd, tau, &o), tau);
     if (rc) ve_restore(s, &b);
     return rc;
