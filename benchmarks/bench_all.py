@@ -8,6 +8,7 @@ results file under benchmarks/ (the README's tables quote them):
 * bench_derive.py      -> results_derive.json       derive and verify per built-in device
 * bench_parameterize.py -> results_parameterize.json  base parameters, regressor operations
 * bench_step.py        -> results_step.json         ns per step and per control call, CasADi law
+* bench_parts.py       -> results_parts.json        ns per tree regressor and plant (M, b), CasADi of each
 * bench_baselines.py   -> results_baselines.json    Pinocchio rnea / regressor, NumPy step, ratios
 * scaling.py           -> results_scaling.json      n = 1 .. 8 planar and spatial chains (+ scaling.png)
 * cortex_m4.py         -> results_cortex_m4.json    code size and stack on a Cortex-M4F (skips without
@@ -51,16 +52,23 @@ def main() -> None:
     run("bench_derive.py", *j("results_derive.json"))
     run("bench_parameterize.py", *j("results_parameterize.json"))
     run("bench_step.py", *j("results_step.json"))
+    run("bench_parts.py", *j("results_parts.json"))
     run("bench_baselines.py", *j("results_baselines.json"))
     run("scaling.py", "--n-max", "5" if args.quick else "8", *j("results_scaling.json"),
         "--png", os.path.join(HERE, "scaling.png"))
     run("cortex_m4.py", "--install", *j("results_cortex_m4.json"))
     step, base, scal = load("results_step.json"), load("results_baselines.json"), load("results_scaling.json")
+    parts = (load("results_parts.json") or {}).get("rows", {})
     print(f"\n=== summary ({platform.machine()}, {platform.processor() or platform.system()}, "
           f"{os.cpu_count()} cores; ratio > 1: the generated code is faster)")
     for v, r in (step or {}).items():
         if "casadi_law_ns" in r:
             print(f"{v:24s} step {r['ns_per_step']:8.1f} ns   CasADi law / ours {r['casadi_law_ns'] / r['control_ns']:5.2f}")
+    for d, r in parts.items():
+        if min(r["regressor_ns"], r["plant_ns"]) < 1.0:
+            continue   # below the loop's resolution
+        print(f"{d:24s} regressor CasADi / ours {r['casadi_regressor_ns'] / r['regressor_ns']:5.2f}   "
+              f"plant (M, b) CasADi / ours {r['casadi_plant_ns'] / r['plant_ns']:5.2f}")
     for d, r in (base or {}).items():
         print(f"{d:24s} Pinocchio rnea from Python / C step {r['pin_rnea_over_c_step']:6.1f}   "
               f"regressor {r['pin_regressor_over_c_step']:6.1f}   NumPy step {r['numpy_step_over_c_step']:7.0f}")

@@ -23,8 +23,19 @@ def test_casadi_baseline_computes_the_same_law(variant):
 
     r = bench_step.casadi_law_ns(variant, repeats=1, n=2000)
     assert r["control_faults"] == 0 and r["casadi_law_nodes"] > 0
-    # closed chain: CasADi has a fixed number of Newton updates, hapticgen iterates to 1e-14
-    assert r["casadi_max_rel_diff"] < (1e-12 if r["casadi_newton_updates"] == 0 else 1e-5)
+    # the pantograph's loop is solved in closed form by both (same printed expressions)
+    assert r["casadi_max_rel_diff"] < 1e-12
+
+
+@pytest.mark.parametrize("device", ["planar2r", "pantograph"])
+def test_casadi_parts_compute_the_same_functions(device):
+    """bench_parts' CasADi regressor and plant agree with the generated C functions they are timed against."""
+    pytest.importorskip("casadi")
+    import bench_parts
+
+    r = bench_parts.measure(device, repeats=1, n=2000)
+    assert r["regressor_max_rel_diff"] < 1e-12 and r["plant_max_rel_diff"] < 1e-12
+    assert r["casadi_regressor_nodes"] > 0 and r["casadi_plant_nodes"] > 0
 
 
 def test_bench_parameterize_recursive_count(derived):
