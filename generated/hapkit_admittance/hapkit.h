@@ -133,6 +133,8 @@ int hapkit_control(hapkit_state *s, const hapkit_params *p,
                          const hg_real q[HAPKIT_NQ], const hg_real qd[HAPKIT_NQ],
                          const hg_real fh[HAPKIT_NX], const hg_real *ve, hg_real tau[HAPKIT_NQ]);
 
+/* qp_guess (the functions below): unused by a serial chain (pass NULL). */
+
 /* Plant model at the nominal parameters: qdd = M^-1 (tau + J^T fext - C qd - F qd - G)
  * (closed chains reduced through the loop closure).  Returns 0 = ok, 3 = singular. */
 int hapkit_forward_dynamics(const hg_real q[HAPKIT_NQ], const hg_real qd[HAPKIT_NQ],

@@ -134,6 +134,9 @@ int pantograph_control(pantograph_state *s, const pantograph_params *p,
                          const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
                          const hg_real fh[PANTOGRAPH_NX], const hg_real *ve, hg_real tau[PANTOGRAPH_NQ]);
 
+/* qp_guess (the functions below): the passive joint angles, 2 values, or NULL.  The loop is solved
+ * in closed form, so it is an output only: the solution's angles are written to it. */
+
 /* Plant model at the nominal parameters: qdd = M^-1 (tau + J^T fext - C qd - F qd - G)
  * (closed chains reduced through the loop closure).  Returns 0 = ok, 3 = singular. */
 int pantograph_forward_dynamics(const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],

@@ -133,6 +133,8 @@ int phantom3_control(phantom3_state *s, const phantom3_params *p,
                          const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],
                          const hg_real fh[PHANTOM3_NX], const hg_real *ve, hg_real tau[PHANTOM3_NQ]);
 
+/* qp_guess (the functions below): unused by a serial chain (pass NULL). */
+
 /* Plant model at the nominal parameters: qdd = M^-1 (tau + J^T fext - C qd - F qd - G)
  * (closed chains reduced through the loop closure).  Returns 0 = ok, 3 = singular. */
 int phantom3_forward_dynamics(const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],

@@ -133,6 +133,8 @@ int planar2r_control(planar2r_state *s, const planar2r_params *p,
                          const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],
                          const hg_real fh[PLANAR2R_NX], const hg_real *ve, hg_real tau[PLANAR2R_NQ]);
 
+/* qp_guess (the functions below): unused by a serial chain (pass NULL). */
+
 /* Plant model at the nominal parameters: qdd = M^-1 (tau + J^T fext - C qd - F qd - G)
  * (closed chains reduced through the loop closure).  Returns 0 = ok, 3 = singular. */
 int planar2r_forward_dynamics(const hg_real q[PLANAR2R_NQ], const hg_real qd[PLANAR2R_NQ],

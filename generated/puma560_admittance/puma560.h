@@ -133,6 +133,8 @@ int puma560_control(puma560_state *s, const puma560_params *p,
                          const hg_real q[PUMA560_NQ], const hg_real qd[PUMA560_NQ],
                          const hg_real fh[PUMA560_NX], const hg_real *ve, hg_real tau[PUMA560_NQ]);
 
+/* qp_guess (the functions below): unused by a serial chain (pass NULL). */
+
 /* Plant model at the nominal parameters: qdd = M^-1 (tau + J^T fext - C qd - F qd - G)
  * (closed chains reduced through the loop closure).  Returns 0 = ok, 3 = singular. */
 int puma560_forward_dynamics(const hg_real q[PUMA560_NQ], const hg_real qd[PUMA560_NQ],
