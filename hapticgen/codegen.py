@@ -17,7 +17,10 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
   or the recursive Newton–Euler form of :mod:`hapticgen.newton_euler`;
 * ``plant``: ``M_t`` and ``b_t = C_t qd_t + F_t qd_t + G_t`` for physical parameters
   ``theta`` given at run time (the simulated plant may differ from the controller's
-  nominal model); ``b_t`` by the recursive Newton–Euler equations;
+  nominal model); ``b_t`` by the recursive Newton–Euler equations, ``M_t`` column by column
+  from the same recursion (``qd = 0``, ``qdd = e_j``, no gravity) or from the expanded
+  coefficients, whichever has fewer operations (the expanded form only up to
+  :data:`EXPANDED_MAX_TREE` tree coordinates);
 * ``law``: the step's adaptive law as one straight-line block (:func:`_law_outputs`):
   reference velocities and accelerations, the regressor in the chosen form, the
   torque, the adaptation gradient and the logged signals, with the numeric
@@ -328,22 +331,30 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
     pth = [sp.Symbol(f"_pth{k}") for k in range(len(dyn.theta))]
     smap.update({x: f"theta[{k}]" for k, x in enumerate(pth)})
     rigid = {sym: pth[k] for k, sym in enumerate(dyn.theta) if sym in dyn.tree_M.terms}
-    outs = []
-    for i in range(nt):
-        for j in range(nt):
-            e = sum((_expr(ring, dyn.tree_M.terms[sym][i][j], geo) * t for sym, t in rigid.items()
-                     if dyn.tree_M.terms[sym][i][j] != 0), sp.Integer(0))
-            outs.append((f"M[{i * nt + j}]", e))
     b = tree_torques(dyn, rigid, qd, qd, [sp.Integer(0)] * nt, geo)
     col = {q.name: i for i, q in enumerate(kin.tree)}
     for k, sym in enumerate(dyn.theta):
         if sym.name.startswith("fv_"):
             i = col[sym.name[3:]]
             b[i] = b[i] + pth[k] * qd[i]
-    outs += [(f"b[{i}]", e) for i, e in enumerate(b)]
-    block("plant", outs, "p", None)
-    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form, "outputs": printed,
-            "symbols": smap}
+    b_outs = [(f"b[{i}]", e) for i, e in enumerate(b)]
+    # M_t: column j by Newton-Euler with qd = 0, qdd = e_j and no gravity (upper triangle, mirrored), and
+    # up to EXPANDED_MAX_TREE coordinates also from the expanded coefficients; the smaller is printed
+    zeros = [sp.Integer(0)] * nt
+    mcols = [tree_torques(dyn, rigid, zeros, zeros, [sp.Integer(int(i == j)) for i in range(nt)], geo, gravity=False)
+             for j in range(nt)]
+    recursive = [(f"M[{i * nt + j}]", mcols[max(i, j)][min(i, j)]) for i in range(nt) for j in range(nt)]
+    candidates = [("newton-euler", recursive + b_outs)]
+    if nt <= EXPANDED_MAX_TREE:
+        expanded = [(f"M[{i * nt + j}]", sum((_expr(ring, dyn.tree_M.terms[sym][i][j], geo) * t
+                                              for sym, t in rigid.items() if dyn.tree_M.terms[sym][i][j] != 0),
+                                             sp.Integer(0)))
+                    for i in range(nt) for j in range(nt)]
+        candidates.append(("expanded", expanded + b_outs))
+    printed_plant = [(name, outs, c_block(outs, smap, "p", None)) for name, outs in candidates]
+    plant_form, printed["plant"], (funcs["plant"], ops["plant"]) = min(printed_plant, key=lambda c: (c[2][1], c[0]))
+    return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form, "plant_form": plant_form,
+            "outputs": printed, "symbols": smap}
 
 
 def _kinmat_outputs(dyn, task_outs: list, closure_outs: list) -> tuple:
@@ -770,6 +781,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "ops_total": sum(gen["ops"].values()),
         "ops_step": sum(v for k, v in gen["ops"].items() if k in ("kinmat", "closure", "dyad", "law")),
         "regressor_form": gen["regressor_form"],
+        "plant_form": gen["plant_form"],
         "plant_theta_lines": [", ".join(s.name for s in dyn.theta[i:i + 6]) + ("," if i + 6 < len(dyn.theta) else "")
                               for i in range(0, len(dyn.theta), 6)],
         "plant_theta_nominal": [lit(dyn.theta_nominal[s]) for s in dyn.theta],

@@ -103,15 +103,16 @@ def _num(x, geometry):
     return e.xreplace(geometry) if geometry else e
 
 
-def _forward_pass(dyn, qd, qdr, qddr, geometry):
-    """v, v_r, a_r (with gravity) and the ancestors' joint axes of every body, in link frames."""
+def _forward_pass(dyn, qd, qdr, qddr, geometry, gravity: bool = True):
+    """v, v_r, a_r (with gravity unless ``gravity=False``) and the ancestors' joint axes of every body,
+    in link frames."""
     dev = dyn.device
     ring = dyn.ring
     kin = dyn.kinematics
     tree = list(kin.tree)
     col_of = {q.name: i for i, q in enumerate(tree)}
     zero = sp.Integer(0)
-    g = [_num(x, geometry) for x in dev.gravity]
+    g = [_num(x, geometry) for x in dev.gravity] if gravity else [zero] * 3
 
     def const_R(tr):
         return [[_num(tr.R[3 * i + k], geometry) for k in range(3)] for i in range(3)]
@@ -207,16 +208,17 @@ def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
     return out
 
 
-def tree_torques(dyn, theta: dict, qd, qdr, qddr, geometry=None):
+def tree_torques(dyn, theta: dict, qd, qdr, qddr, geometry=None, gravity: bool = True):
     r"""``Y_t(q, qd, qd_r, qdd_r) theta`` for symbolic (or numeric) barycentric parameters, shape (n_tree,).
 
     ``theta`` maps parameter symbols (``m_<body>``, ...) to values or symbols; missing ones are 0.
-    With ``qd_r = qd`` this is the recursive Newton–Euler inverse dynamics ``M qdd + C qd + G``.
+    With ``qd_r = qd`` this is the recursive Newton–Euler inverse dynamics ``M qdd + C qd + G``;
+    ``gravity=False`` drops ``G``, so that ``qd = 0, qdd = e_j`` gives the column ``M e_j``.
     """
     dev = dyn.device
     tree = list(dyn.kinematics.tree)
     zero = sp.Integer(0)
-    v, vr, ar, axes = _forward_pass(dyn, qd, qdr, qddr, geometry)
+    v, vr, ar, axes = _forward_pass(dyn, qd, qdr, qddr, geometry, gravity)
     tau = [zero] * len(tree)
     for b in dev.bodies:
         if b.name not in axes or not axes[b.name]:

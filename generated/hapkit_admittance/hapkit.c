@@ -2,8 +2,9 @@
  * Device hapkit, controller admittance, model full, scalar double.
  * C99, needs only <math.h>; see hapkit.h for the API and the safety contract.
  * Generated device functions: 57 operations after CSE (task_dot 3, kinmat 4, regressor 3, law 40, plant 7).
- * Regressor printed in the expanded form (the smaller of the exact forms tried); the step
- * uses 44 of these operations (the exported regressor and the plant are not part of it).
+ * Regressor printed in the expanded form, the plant's M_t in the expanded form (each the
+ * smaller of the exact forms tried).  The step uses 44 of these operations (the exported
+ * regressor and the plant are not part of it).
  */
 #include <math.h>
 #include "hapkit.h"
