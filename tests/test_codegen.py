@@ -349,8 +349,15 @@ def test_clang_warning_free():
         assert res.returncode == 0, res.stderr
 
 
-def test_sanitizers_random_input_fuzz(tmp_path):
+@pytest.mark.parametrize("loops", ["closed-form", "newton"])
+def test_sanitizers_random_input_fuzz(tmp_path, derived, loops):
+    """Random, NaN, Inf and huge inputs under ASan/UBSan: faults give zero torque, theta_hat stays inside
+    its bounds; for the shipped closed-form pantograph and for its Newton-loop variant."""
     src_dir = os.path.join(os.path.dirname(__file__), "..", "generated", "pantograph_admittance")
+    if loops == "newton":
+        files, _, _ = generate(derived("pantograph"), closed_form=False)
+        src_dir = str(tmp_path / "newton")
+        write_files(files, src_dir)
     harness = tmp_path / "fuzz.c"
     harness.write_text(r"""
 #include <stdio.h>
