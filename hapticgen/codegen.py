@@ -211,11 +211,12 @@ def _dyad_outputs(ring, dyads, geo) -> list:
     return outs
 
 
-def dyad_context(dyn, q_tree, lit) -> list:
+def dyad_context(dyn, dyads: tuple, printed: list, q_tree, lit) -> list:
     """Template constants of the closed-form loop solutions: ``r^2`` per side and the assembly branch.
 
-    ``q_tree`` is a configuration on the wanted branch (tree coordinates, closure satisfied); the branch
-    sign is ``sigma = sign((O_b - O_a) x (P - O_a))`` there.
+    ``dyads`` and ``printed`` are what :func:`device_functions` found and printed (its ``dyads`` and
+    ``outputs["dyad"]``).  ``q_tree`` is a configuration on the wanted branch (tree coordinates, closure
+    satisfied); the branch sign is ``sigma = sign((O_b - O_a) x (P - O_a))`` there.
 
     Raises
     ------
@@ -224,7 +225,6 @@ def dyad_context(dyn, q_tree, lit) -> list:
         branch is undefined.
     """
     kin, ring = dyn.kinematics, dyn.ring
-    dyads = planar_dyads(kin)
     geo = _geometry(dyn)
     vals = dict(geo)
     for q, v in zip(kin.tree, q_tree):
@@ -232,7 +232,7 @@ def dyad_context(dyn, q_tree, lit) -> list:
             vals[ring.sin[q]], vals[ring.cos[q]] = np.sin(v), np.cos(v)
         else:
             vals[q] = v
-    ev = [float(e.xreplace(vals)) for _, e in _dyad_outputs(ring, dyads, geo)]
+    ev = [float(e.xreplace(vals)) for _, e in printed]
     idx = {q: i for i, q in enumerate(kin.tree)}
     out = []
     for li, d in enumerate(dyads):
@@ -260,7 +260,8 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
         ``funcs`` (name -> C lines), ``ops`` (name -> operations after CSE), ``dev_cols`` (indices
         into ``par.columns`` of the regressor's columns), ``regressor_form``, and ``outputs``
         (name -> list of (C lvalue, sympy expression), what was printed) with ``symbols``
-        (sympy symbol -> C name of every input), for outside tools such as the CasADi baseline.
+        (sympy symbol -> C name of every input), for outside tools such as the CasADi baseline;
+        ``plant_form``, and ``dyads`` (the closed-form loops printed as ``dyad``, empty if none).
     """
     ring = dyn.ring
     kin = dyn.kinematics
@@ -292,7 +293,7 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
         printed["task"] = task_outs
         outs = [(f"out[{a}]", _second_derivative_terms(dyn, xa, qd, v)) for a, xa in enumerate(x)]
         block("task_dot", outs, "td")
-    closure_outs = []
+    closure_outs, dyads = [], ()
     if kin.dependent:
         closure_outs = [(f"phi[{i}]", _expr(ring, f, geo)) for i, f in enumerate(kin.closure)]
         closure_outs += [(f"phi_q[{i * nt + k}]", _expr(ring, ring.reduce(ring.diff(f, q)), geo))
@@ -354,7 +355,7 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
     printed_plant = [(name, outs, c_block(outs, smap, "p", None)) for name, outs in candidates]
     plant_form, printed["plant"], (funcs["plant"], ops["plant"]) = min(printed_plant, key=lambda c: (c[2][1], c[0]))
     return {"funcs": funcs, "ops": ops, "dev_cols": dev_cols, "regressor_form": form, "plant_form": plant_form,
-            "outputs": printed, "symbols": smap}
+            "outputs": printed, "symbols": smap, "dyads": dyads}
 
 
 def _kinmat_outputs(dyn, task_outs: list, closure_outs: list) -> tuple:
@@ -631,7 +632,8 @@ def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=No
     ]
 
 
-def state_fields(dyn, par, closed_form: bool = True) -> list:
+def state_fields(dyn, par, warm_start: bool = True) -> list:
+    """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm start (``qp``, ``qpd``)."""
     nx, nd = dyn.n, len(dyn.kinematics.dependent)
     F = Field
     out = [
@@ -658,7 +660,7 @@ def state_fields(dyn, par, closed_form: bool = True) -> list:
         F("initialized", "int", 0, "-", "1 after the first successful step", None),
         F("faults", "int", 0, "-", "number of faulted steps", None),
     ]
-    if nd and not (closed_form and planar_dyads(dyn.kinematics)):   # closed-form loops need no warm start
+    if nd and warm_start:   # closed-form loops need none
         out.insert(0, F("qpd", "real", nd, "rad/s", "passive joint velocities (predictor of the warm start)", None))
         out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
     return out
@@ -775,7 +777,8 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
         "has_task": kin.task is not None,
         "closed": bool(dep),
-        "dyads": dyad_context(dyn, f.tree(start_q), lit) if dep and "dyad" in gen["funcs"] else [],
+        "dyads": (dyad_context(dyn, gen["dyads"], gen["outputs"]["dyad"], f.tree(start_q), lit)
+                  if gen["dyads"] else []),
         "funcs": gen["funcs"],
         "ops": gen["ops"],
         "ops_total": sum(gen["ops"].values()),
@@ -794,7 +797,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "theta_kinds": base_kinds,
         "robust_mask": [0 if k == "exogenous" else 1 for k in base_kinds],
         "params": with_defaults(params_fields(dyn, par, controller, scalar, task_box)),
-        "state": with_defaults(state_fields(dyn, par, closed_form)),
+        "state": with_defaults(state_fields(dyn, par, warm_start=not gen["dyads"])),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in kin.independent],
         "fingerprint": fingerprint,

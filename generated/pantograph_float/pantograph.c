@@ -548,34 +548,8 @@ static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
 
 #endif
 
-#if HAS_TASK && NX <= 3
-/* inverse of an n x n matrix (n = NX <= 3) from the adjugate; returns |det A| (0: singular, Ainv unset) */
-static hg_real small_inverse(const hg_real *A, hg_real *Ainv)
-{
-#if NX == 1
-    const hg_real det = A[0];
-    if (!(HG_FABS(det) > HG_R(0.0))) return HG_R(0.0);
-    Ainv[0] = HG_R(1.0) / det;
-#elif NX == 2
-    const hg_real det = A[0] * A[3] - A[1] * A[2];
-    if (!(HG_FABS(det) > HG_R(0.0))) return HG_R(0.0);
-    const hg_real r = HG_R(1.0) / det;
-    Ainv[0] = A[3] * r; Ainv[1] = -A[1] * r; Ainv[2] = -A[2] * r; Ainv[3] = A[0] * r;
-#else
-    const hg_real c0 = A[4] * A[8] - A[5] * A[7], c1 = A[5] * A[6] - A[3] * A[8], c2 = A[3] * A[7] - A[4] * A[6];
-    const hg_real det = A[0] * c0 + A[1] * c1 + A[2] * c2;
-    if (!(HG_FABS(det) > HG_R(0.0))) return HG_R(0.0);
-    const hg_real r = HG_R(1.0) / det;
-    Ainv[0] = c0 * r; Ainv[1] = (A[2] * A[7] - A[1] * A[8]) * r; Ainv[2] = (A[1] * A[5] - A[2] * A[4]) * r;
-    Ainv[3] = c1 * r; Ainv[4] = (A[0] * A[8] - A[2] * A[6]) * r; Ainv[5] = (A[2] * A[3] - A[0] * A[5]) * r;
-    Ainv[6] = c2 * r; Ainv[7] = (A[1] * A[6] - A[0] * A[7]) * r; Ainv[8] = (A[0] * A[4] - A[1] * A[3]) * r;
-#endif
-    return HG_FABS(det);
-}
-#endif
-
-#if CLOSED && ND <= 3
-/* Ainv = A^-1 for n <= 3 by the adjugate (one division); returns |det A| (0 if singular) */
+#if (HAS_TASK && NX <= 3) || (CLOSED && ND <= 3)
+/* Ainv = A^-1 for n <= 3 (J and Phi_p) by the adjugate (one division); returns |det A| (0: singular, Ainv unset) */
 static hg_real inverse_n(int n, const hg_real *A, hg_real *Ainv)
 {
     if (n == 1) {
@@ -771,7 +745,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
     /* x, J_t, S = [I; -Phi_p^-1 Phi_a] and J = J_t S in one generated block */
     dev_kinmat(k->qt, k->s, k->c, phi_q, k->Pinv, k->x, k->Jt, k->S, k->J);
 #if HAS_TASK && NX <= 3
-    k->detJ = small_inverse(k->J, k->Jinv);
+    k->detJ = inverse_n(NX, k->J, k->Jinv);
 #elif HAS_TASK
     for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
     k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
@@ -977,12 +951,17 @@ static void wall_force(const pantograph_params *p, const hg_real *x, const hg_re
 }
 
 
-/* shared by the controllers: input checks, kinematics, workspace check (the state is only read) */
-static int begin_step(const pantograph_params *p, const pantograph_state *s, const hg_real *q, const hg_real *qd,
-                      const hg_real *fh, hg_real *tau, kin_t *k, hg_real *xd, step_out *o)
+/* tau = 0 until the step succeeds; 1 if an input is not finite */
+static int check_inputs(const hg_real *q, const hg_real *qd, const hg_real *fh, hg_real *tau)
 {
     for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
-    if (!all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX)) return 1;
+    return !all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX);
+}
+
+/* kinematics and workspace check (the state is only read): 0, 2 out of the box, 3 singular or no closure */
+static int begin_kinematics(const pantograph_params *p, const pantograph_state *s, const hg_real *q,
+                            const hg_real *qd, kin_t *k, hg_real *xd, step_out *o)
+{
 #if CLOSED && !NDYAD
     hg_real *qp = o->qp;
     /* first-order predictor of the passive angles (one Newton iteration fewer); skipped for steps
@@ -1010,6 +989,13 @@ static int begin_step(const pantograph_params *p, const pantograph_state *s, con
         xd[a] = acc;
     }
     return 0;
+}
+
+/* shared by the controllers: input checks, then kinematics */
+static int begin_step(const pantograph_params *p, const pantograph_state *s, const hg_real *q, const hg_real *qd,
+                      const hg_real *fh, hg_real *tau, kin_t *k, hg_real *xd, step_out *o)
+{
+    return check_inputs(q, qd, fh, tau) ? 1 : begin_kinematics(p, s, q, qd, k, xd, o);
 }
 
 /* a faulted step: zero torque, the fault counter counts, the state is otherwise untouched */
@@ -1151,14 +1137,13 @@ int pantograph_step(pantograph_state *s, const pantograph_params *p, const hg_re
     step_out o;
     ve_saved b;
     hg_real xd[NX];
-    for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
-    if (!all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX)) return fault(s, 1, tau);
+    if (check_inputs(q, qd, fh, tau)) return fault(s, 1, tau);
     ve_save(&b, s);
     /* the tool's motion does not depend on the kinematics (after the first sample): integrate it first,
      * so that its dependency chain overlaps the kinematics'; a kinematic fault restores it */
     const int moved = s->initialized;
     if (moved) ve_admittance(s, p, fh, o.f_e);
-    int rc = begin_step(p, s, q, qd, fh, tau, &k, xd, &o);
+    int rc = begin_kinematics(p, s, q, qd, &k, xd, &o);
     if (rc) {
         ve_restore(s, &b);
         return fault(s, rc, tau);
