@@ -4,11 +4,17 @@ Usage: python benchmarks/bench_step.py [--json results.json] [--repeats 7] [--n 
 
 For every variant (directory of generated/, e.g. pantograph_admittance) a C harness is compiled
 with the generated source in its own translation unit (cc -O2, or $HG_BENCH_CFLAGS) and calls
-``<prefix>_step`` N times on inputs the compiler cannot fold (a 1 Hz, 0.1 rad sine on every
-joint, sampled at 2048 Hz, with qd its exact derivative); the median over repeats of the mean ns
-per call, minus the input generation alone, is reported.
+``<prefix>_step`` N times on inputs the compiler cannot fold: a 1 Hz, 0.1 rad sine on every joint,
+sampled at 2048 Hz, with qd its exact derivative, precomputed for one period (2048 samples, a table
+that fits in L2) and read from memory.  Reported: the median over repeats of the mean ns per call,
+minus the median of the same loop without the call (index, loads; measured interleaved with the
+repeats, about 1 ns).  Until December 2026 the inputs were computed with sin/cos inside the timed
+loop and the separately timed input loop was subtracted; the compiler had removed half of that
+loop's sin/cos calls (only element 0 was used), so the subtracted overhead was too small and the
+pantograph's step read about 17 ns too slow.
 
-Baseline in the same run, same compiler and flags, same inputs (admittance variants in double):
+Baseline in the same run, same compiler and flags, same inputs (admittance variants in double; the
+inputs, including the VE's x_e, xd_e, xdd_e, come from a precomputed one-period table as above):
 the controller-only law (``<prefix>_control``: kinematics, reference, regressor, torque, projected
 update; no VE) against CasADi-generated C of the same law built from the same sympy expressions
 (benchmarks/casadi_law.py: sympy -> CasADi SX -> CodeGenerator).  The two are also run side by side
@@ -37,40 +43,50 @@ STEP_HARNESS = r"""
 #include <time.h>
 #include <math.h>
 #include "%(prefix)s.h"
+#define NQ %(PREFIX)s_NQ
+#define NX %(PREFIX)s_NX
+#define PERIOD 2048   /* one period of the input motion: the table fits in L2, k %% PERIOD indexes it */
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
+static double median(double *v, int n)
+{
+    for (int i = 0; i < n; ++i) for (int j = i + 1; j < n; ++j) if (v[j] < v[i]) { double t = v[i]; v[i] = v[j]; v[j] = t; }
+    return v[n / 2];
+}
+static hg_real tq[PERIOD][NQ], tqd[PERIOD][NQ], tfh[PERIOD][NX];
 int main(void) {
     %(prefix)s_params p; %(prefix)s_state s;
     %(prefix)s_default_params(&p); %(prefix)s_init(&s, &p);
-    hg_real q0[%(PREFIX)s_NQ] = { %(q0)s }, q[%(PREFIX)s_NQ], qd[%(PREFIX)s_NQ], fh[%(PREFIX)s_NX], tau[%(PREFIX)s_NQ];
+    const double q0[NQ] = { %(q0)s };
+    hg_real tau[NQ];
     const int N = %(N)d;
-    /* a 1 Hz, 0.1 rad joint motion sampled at 2048 Hz, with qd = dq/dt (peak 0.63 rad/s) */
-    const double A = 0.1, w = 2.0 * 3.141592653589793, W = w / 2048.0;
-    double best[%(R)d];
+    /* a 1 Hz, 0.1 rad joint motion sampled at 2048 Hz, with qd = dq/dt (peak 0.63 rad/s), precomputed
+     * for one period: the step reads its inputs from memory, which the compiler cannot fold */
+    const double A = 0.1, w = 2.0 * 3.141592653589793, W = w / PERIOD;
+    for (int k = 0; k < PERIOD; ++k) {
+        const double ph = W * (double)k;
+        for (int i = 0; i < NQ; ++i) { tq[k][i] = (hg_real)(q0[i] + A * sin(ph + i)); tqd[k][i] = (hg_real)(A * w * cos(ph + i)); }
+        for (int a = 0; a < NX; ++a) tfh[k][a] = (hg_real)(0.5 * sin(2.0 * ph + a));
+    }
+    double t_step[%(R)d], t_loop[%(R)d];
     volatile double sink = 0;
     int faults = 0;
     for (int r = 0; r < %(R)d; ++r) {
         double t0 = now();
         for (int k = 0; k < N; ++k) {
-            double ph = W * (double)k;
-            for (int i = 0; i < %(PREFIX)s_NQ; ++i) { q[i] = q0[i] + (hg_real)(A * sin(ph + i)); qd[i] = (hg_real)(A * w * cos(ph + i)); }
-            for (int a = 0; a < %(PREFIX)s_NX; ++a) fh[a] = (hg_real)(0.5 * sin(2.0 * ph + a));
-            faults += %(prefix)s_step(&s, &p, q, qd, fh, tau) != 0;
+            const int j = k %% PERIOD;
+            faults += %(prefix)s_step(&s, &p, tq[j], tqd[j], tfh[j], tau) != 0;
             sink += tau[0];
         }
-        best[r] = (now() - t0) / N;
+        t_step[r] = (now() - t0) / N;
+        /* the loop alone (index, loads, sink), interleaved with the repeats */
+        t0 = now();
+        for (int k = 0; k < N; ++k) {
+            const int j = k %% PERIOD;
+            sink += tq[j][0] + tqd[j][NQ - 1] + tfh[j][NX - 1];
+        }
+        t_loop[r] = (now() - t0) / N;
     }
-    /* median */
-    for (int i = 0; i < %(R)d; ++i) for (int j = i + 1; j < %(R)d; ++j) if (best[j] < best[i]) { double t = best[i]; best[i] = best[j]; best[j] = t; }
-    /* the input-generation loop alone */
-    double t0 = now();
-    for (int k = 0; k < N; ++k) {
-        double ph = W * (double)k;
-        for (int i = 0; i < %(PREFIX)s_NQ; ++i) { q[i] = q0[i] + (hg_real)(A * sin(ph + i)); qd[i] = (hg_real)(A * w * cos(ph + i)); }
-        for (int a = 0; a < %(PREFIX)s_NX; ++a) fh[a] = (hg_real)(0.5 * sin(2.0 * ph + a));
-        sink += q[0] + qd[0] + fh[0];
-    }
-    double overhead = (now() - t0) / N;
-    printf("%%.1f %%.1f %%d\n", best[%(R)d / 2], overhead, faults);
+    printf("%%.1f %%.1f %%d\n", median(t_step, %(R)d), median(t_loop, %(R)d), faults);
     return 0;
 }
 """
@@ -87,16 +103,29 @@ LAW_HARNESS = r"""
 #define NP %(PREFIX)s_NP
 #define ND %(nd)d
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
-static const double A = 0.1, w = 2.0 * 3.141592653589793, W = 2.0 * 3.141592653589793 / 2048.0;
+static const double A = 0.1, w = 2.0 * 3.141592653589793, W = 2.0 * 3.141592653589793 / 2048.0;   /* 1 Hz at 2048 Hz */
 static const double q0[NQ] = { %(q0)s }, x0[NX] = { %(x0)s };
+#define PERIOD 2048   /* one period of the input motion: the table fits in L2, k %% PERIOD indexes it */
+static double tq[PERIOD][NQ], tqd[PERIOD][NQ], tfh[PERIOD][NX], tve[PERIOD][3 * NX];
+static void tables(void)
+{
+    for (int k = 0; k < PERIOD; ++k) {
+        const double ph = W * (double)k;
+        for (int i = 0; i < NQ; ++i) { tq[k][i] = q0[i] + A * sin(ph + i); tqd[k][i] = A * w * cos(ph + i); }
+        for (int a = 0; a < NX; ++a) {
+            tfh[k][a] = 0.5 * sin(2.0 * ph + a);
+            tve[k][a] = x0[a] + 1e-3 * sin(ph + a); tve[k][NX + a] = 1e-3 * w * cos(ph + a);
+            tve[k][2 * NX + a] = -1e-3 * w * w * sin(ph + a);
+        }
+    }
+}
+/* the inputs of step k: copied from the tables into the arrays the CasADi function's arg[] points to */
 static void inputs(int k, double *q, double *qd, double *fh, double *ve)
 {
-    const double ph = W * (double)k;
-    for (int i = 0; i < NQ; ++i) { q[i] = q0[i] + A * sin(ph + i); qd[i] = A * w * cos(ph + i); }
-    for (int a = 0; a < NX; ++a) {
-        fh[a] = 0.5 * sin(2.0 * ph + a);
-        ve[a] = x0[a] + 1e-3 * sin(ph + a); ve[NX + a] = 1e-3 * w * cos(ph + a); ve[2 * NX + a] = -1e-3 * w * w * sin(ph + a);
-    }
+    const int j = k %% PERIOD;
+    for (int i = 0; i < NQ; ++i) { q[i] = tq[j][i]; qd[i] = tqd[j][i]; }
+    for (int a = 0; a < NX; ++a) fh[a] = tfh[j][a];
+    for (int a = 0; a < 3 * NX; ++a) ve[a] = tve[j][a];
 }
 static double median(double *v, int n)
 {
@@ -115,6 +144,7 @@ int main(void) {
     double t_h[%(R)d], t_c[%(R)d], t_o[%(R)d];
     volatile double sink = 0;
     int faults = 0;
+    tables();
     /* agreement: both from the same state along the same inputs */
     double worst = 0.0;
     %(prefix)s_init(&s, &p);
@@ -148,7 +178,7 @@ int main(void) {
         }
         t_c[r] = (now() - t0) / N;
         t0 = now();
-        for (int k = 0; k < N; ++k) { inputs(k, q, qd, fh, ve); sink += q[0] + ve[0]; }
+        for (int k = 0; k < N; ++k) { inputs(k, q, qd, fh, ve); sink += q[0] + qd[NQ - 1] + fh[NX - 1] + ve[3 * NX - 1]; }
         t_o[r] = (now() - t0) / N;
     }
     const double o = median(t_o, %(R)d);
