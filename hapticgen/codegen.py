@@ -10,6 +10,7 @@ Generated per device (all on *tree* coordinates, with ``s[i] = sin q_i`` and
   and ``(d/dt Phi_q) v``;
 * ``dyad`` (closed chains whose loops are planar dyads): the passive joints' positions ``O`` and
   the offset maps ``G = A^T / r^2`` of :class:`~.kinematics.Dyad`, from the active sines and cosines;
+  with it ``closure_q`` (``Phi_q`` alone) replaces ``closure``: the closed form leaves no residual;
 * ``regressor``: the tree regressor ``Y_t(q, qd_t, qd_r_t, qdd_r_t)`` of the base
   device columns, in whichever of two exact forms has fewer operations after
   CSE: the expanded polynomials (``M_k qdd_r + C_k qd_r + G_k``, Christoffel sum
@@ -298,12 +299,15 @@ def device_functions(dyn, par, closed_form: bool = True) -> dict:
         closure_outs = [(f"phi[{i}]", _expr(ring, f, geo)) for i, f in enumerate(kin.closure)]
         closure_outs += [(f"phi_q[{i * nt + k}]", _expr(ring, ring.reduce(ring.diff(f, q)), geo))
                          for i, f in enumerate(kin.closure) for k, q in enumerate(kin.tree)]
-        block("closure", closure_outs, "cl")
         outs = [(f"out[{i}]", _second_derivative_terms(dyn, f, qd, v)) for i, f in enumerate(kin.closure)]
         block("closure_dot", outs, "cd")
         dyads = planar_dyads(kin) if closed_form else ()
-        if dyads:
+        if dyads:   # closed form: Phi_q alone, no residual (the printed closure stays for the baselines)
             block("dyad", _dyad_outputs(ring, dyads, geo), "dy")
+            block("closure_q", [o for o in closure_outs if o[0].startswith("phi_q")], "cl")
+            printed["closure"] = closure_outs
+        else:
+            block("closure", closure_outs, "cl")
 
     # the kinematic matrices at the solved configuration as one straight-line block
     outs, kin_smap = _kinmat_outputs(dyn, task_outs, closure_outs)
@@ -782,7 +786,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "funcs": gen["funcs"],
         "ops": gen["ops"],
         "ops_total": sum(gen["ops"].values()),
-        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("kinmat", "closure", "dyad", "law")),
+        "ops_step": sum(v for k, v in gen["ops"].items() if k in ("kinmat", "closure", "closure_q", "dyad", "law")),
         "regressor_form": gen["regressor_form"],
         "plant_form": gen["plant_form"],
         "plant_theta_lines": [", ".join(s.name for s in dyn.theta[i:i + 6]) + ("," if i + 6 < len(dyn.theta) else "")
@@ -795,7 +799,7 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "n_hand": len(hand_cols),
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
-        "robust_mask": [0 if k == "exogenous" else 1 for k in base_kinds],
+        "projection_runs": _projection_runs(base_kinds),
         "params": with_defaults(params_fields(dyn, par, controller, scalar, task_box)),
         "state": with_defaults(state_fields(dyn, par, warm_start=not gen["dyads"])),
         "joint_names": [q.name for q in kin.independent],
@@ -806,6 +810,23 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "start_passive": [float(f"{float(v):.9g}") for v in start_passive],
     }
     return ctx
+
+
+def _projection_runs(kinds: list) -> list:
+    """Maximal runs of parameters that share the projection's step and leak, in parameter order.
+
+    Physical parameters take the robust step ``T dz`` and leak ``T (sigma + e |s|)``, the exogenous
+    force ``f_h*`` the plain step ``T`` and no leak (C expressions of ``adaptive_law``).
+    """
+    runs = []
+    for j, kind in enumerate(kinds):
+        robust = kind != "exogenous"
+        if runs and runs[-1]["robust"] == robust:
+            runs[-1]["end"] = j + 1
+            continue
+        runs.append({"begin": j, "end": j + 1, "robust": robust, "kind": "physical" if robust else "exogenous f_h*",
+                     "step": "Tdz" if robust else "T", "leak": "Tleak" if robust else "HG_R(0.0)"})
+    return runs
 
 
 def template_dir() -> str:

@@ -26,7 +26,7 @@
  *     of positions + exact first-order low-pass);
  *   - closed chains: every loop is a planar dyad, solved in closed form (the loop point is the
  *     intersection of two circles, on the assembly branch; no sin/cos of passive angles and no
- *     iteration); one Newton check confirms the residual against newton_tol.
+ *     iteration; the closed form is exact, so newton_tol and newton_iter are not used).
  */
 #ifndef PANTOGRAPH_H
 #define PANTOGRAPH_H

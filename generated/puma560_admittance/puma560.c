@@ -47,8 +47,6 @@ static const int dep_index[ND1] = { 0 };
 static const int is_revolute[NT] = { 1, 1, 1, 1, 1, 1 };
 static const hg_real assembly[NT] = { 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41 };
-/* 1 where the robust modifications apply (physical parameters), 0 for the exogenous force f_h* */
-static const hg_real robust_mask[NP] = { HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1), HG_R(1) };
 /* nominal physical parameters of the plant model, in the order of PUMA560_NTHETA (see the header) */
 static const hg_real plant_theta_nominal[57] = { 0.35, 17.4, -6.33012, 0.1044, 3.9585, 1.03118515, 0.03798072, 1.4401023, 3.727456406, -0.023751, 2.842524056, 4.8, -0.09744, -0.06768, 0.336, 0.090474288, -0.001373904, 0.0068208, 0.111498032, 0.0047376, 0.02543232, 0.82, 0.0, 0.01558, 0.0, 0.00209602, 0.0, 0.0, 0.0013, 0.0, 0.00209602, 0.34, 0.0, 0.0, 0.0, 0.0003, 0.0, 0.0, 0.0004, 0.0, 0.0003, 0.09, 0.0, 0.0, 0.00288, 0.00024216, 0.0, 0.0, 0.00024216, 0.0, 4e-05, 1.0, 1.0, 0.5, 0.1, 0.1, 0.05 };
 static const int hand_index[1] = { 0 };
@@ -2037,7 +2035,7 @@ static hg_real inverse_n(int n, const hg_real *A, hg_real *Ainv)
 }
 #endif
 
-#if CLOSED
+#if CLOSED && !NDYAD
 /* (s, c) <- (sin(q + d), cos(q + d)) without recomputing sin/cos when |d| is small */
 static void rotate(hg_real *s, hg_real *c, hg_real d)
 {
@@ -2056,17 +2054,29 @@ static void rotate(hg_real *s, hg_real *c, hg_real d)
 }
 #endif
 
-/* 1 if every v[i] is finite: v * 0 is 0 for finite v and NaN for NaN or +-Inf (IEEE 754), so one test
- * of the sum suffices (no branch per element, no overflow; must not be compiled with -ffast-math) */
-static inline int all_finite(const hg_real *v, int n)
+/* sum of v[i] * 0 (n >= 1): v * 0 is 0 for finite v and NaN for NaN or +-Inf (IEEE 754), so the sum is 0
+ * exactly when every v[i] is finite and one test of it (or of a sum of such sums) checks them all: no
+ * branch per element, no overflow; must not be compiled with -ffast-math */
+static inline hg_real zero_sum(const hg_real *v, int n)
 {
+    if (n < 8) {   /* n is a constant at every call: short vectors as one chain (no adds of zeros) */
+        hg_real a = v[0] * HG_R(0.0);
+        for (int i = 1; i < n; ++i) a += v[i] * HG_R(0.0);
+        return a;
+    }
     hg_real a0 = HG_R(0.0), a1 = HG_R(0.0), a2 = HG_R(0.0), a3 = HG_R(0.0);   /* 4 chains: latency, not n adds */
     int i = 0;
     for (; i + 3 < n; i += 4) {
         a0 += v[i] * HG_R(0.0); a1 += v[i + 1] * HG_R(0.0); a2 += v[i + 2] * HG_R(0.0); a3 += v[i + 3] * HG_R(0.0);
     }
     for (; i < n; ++i) a0 += v[i] * HG_R(0.0);
-    return (a0 + a1) + (a2 + a3) == HG_R(0.0);
+    return (a0 + a1) + (a2 + a3);   /* 0, or NaN if some v[i] is NaN or +-Inf */
+}
+
+/* 1 if every v[i] is finite */
+static inline int all_finite(const hg_real *v, int n)
+{
+    return zero_sum(v, n) == HG_R(0.0);
 }
 
 /* ---- kinematics of the independent coordinates ---------------------------------------- */
@@ -2097,6 +2107,20 @@ static void trig(kin_t *k)
 #endif
 
 
+#if CLOSED
+/* Phi_p (the passive columns of phi_q) inverted or factored into k; 3 if |det| <= det_min */
+static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
+{
+    for (int i = 0; i < ND; ++i)
+        for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
+#if ND <= 3
+    return inverse_n(ND, k->phip, k->Pinv) <= det_min ? 3 : 0;
+#else
+    return lu_factor(ND, k->phip, k->phip_piv) <= det_min ? 3 : 0;
+#endif
+}
+#endif
+
 /* Tree coordinates, S, x, J at q.  qp: passive warm start (in/out, may be NULL if ND == 0). */
 static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int newton_iter,
                     hg_real det_min, kin_t *k)
@@ -2106,31 +2130,25 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
     for (int i = 0; i < NQ; ++i) k->qt[ind_index[i]] = q[i];
 #if CLOSED
     {
+#if NDYAD
+        /* closed form, exact (the dyads' geometry was verified in exact arithmetic when this code was
+         * generated): no residual to check, no Newton update */
+        (void)newton_tol; (void)newton_iter;
+        if (dyad_solve(k)) return 3;
+        for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = HG_R(0.0);   /* the angles only for qp (atan2 below) */
+        dev_closure_q(k->qt, k->s, k->c, phi_q);
+        if (passive_factor(phi_q, det_min, k)) return 3;
+#else
         hg_real phi[ND], r[ND];
         int ok = 0;
-#if NDYAD
-        /* closed form; Newton's method below then only confirms the residual (and would polish it) */
-        if (dyad_solve(k)) return 3;
-        for (int i = 0; i < ND; ++i) {
-            const int t = dep_index[i];
-            k->qt[t] = HG_R(0.0);   /* the angle itself is needed only for qp (atan2 below) */
-        }
-#else
         if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
         trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
-#endif
         for (int it = 0; it <= newton_iter; ++it) {
             dev_closure(k->qt, k->s, k->c, phi, phi_q);
             hg_real res = HG_R(0.0);
             for (int i = 0; i < ND; ++i) res = HG_FABS(phi[i]) > res ? HG_FABS(phi[i]) : res;
             if (!isfinite(res)) return 3;
-            for (int i = 0; i < ND; ++i)
-                for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
-#if ND <= 3
-            if (inverse_n(ND, k->phip, k->Pinv) <= det_min) return 3;
-#else
-            if (lu_factor(ND, k->phip, k->phip_piv) <= det_min) return 3;
-#endif
+            if (passive_factor(phi_q, det_min, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == newton_iter) break;
 #if ND <= 3
@@ -2150,6 +2168,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             }
         }
         if (!ok) return 3;
+#endif
 #if ND > 3
         for (int j = 0; j < ND; ++j) {   /* Pinv from the factors at the solution */
             hg_real e[ND];
@@ -2329,6 +2348,19 @@ typedef struct {
 #endif
 } step_out;
 
+/* theta_j <- clamp(th_j - step Gamma_j grad_j - leak (th_j - theta0_j), theta_min_j, theta_max_j) for j in
+ * [begin, end): branch-free, vectorized by the compiler; a NaN stays NaN and faults in finish_step */
+static inline void project(const hg_real *restrict th, const hg_real *restrict grad, const puma560_params *restrict p,
+                           int begin, int end, hg_real step, hg_real leak, hg_real *restrict out)
+{
+    for (int j = begin; j < end; ++j) {
+        const hg_real t = th[j], lo = p->theta_min[j], hi = p->theta_max[j];
+        hg_real v = t - step * p->Gamma[j] * grad[j] - leak * (t - p->theta0[j]);
+        v = v < lo ? lo : v;
+        out[j] = v > hi ? hi : v;
+    }
+}
+
 /* The adaptive law (eqs. 8, 9, 19) given the task reference: tau, and in o the updated theta_hat and the
  * logged signals (the state s is only read). */
 static int adaptive_law(const puma560_state *restrict s, const puma560_params *restrict p, const kin_t *k,
@@ -2348,14 +2380,9 @@ static int adaptive_law(const puma560_state *restrict s, const puma560_params *r
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
     const hg_real T = p->T, Tdz = T * dz, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
-    /* projection (eq. 19): each theta_hat_j stays in [theta_min_j, theta_max_j]; branch-free (the compiler
-     * vectorizes it), with m = robust_mask[j] in {0, 1}: step m T dz + (1 - m) T, leak m T (sigma + e |s|) */
-    for (int j = 0; j < NP; ++j) {
-        const hg_real m = robust_mask[j], th = s->theta_hat[j], lo = p->theta_min[j], hi = p->theta_max[j];
-        hg_real v = th - (m * Tdz + (HG_R(1.0) - m) * T) * p->Gamma[j] * grad[j] - m * Tleak * (th - p->theta0[j]);
-        v = v < lo ? lo : v;   /* a NaN stays NaN here and faults in finish_step */
-        o->theta_hat[j] = v > hi ? hi : v;
-    }
+    /* projection (eq. 19) over the runs of parameters of one kind: the physical ones with the robust
+     * step T dz and leak T (sigma + e |s|), the exogenous f_h* with step T and no leak */
+    project(s->theta_hat, grad, p, 0, 42, Tdz, Tleak, o->theta_hat);   /* physical */
     for (int a = 0; a < NX; ++a) o->x[a] = k->x[a];
     return 0;
 }
@@ -2383,7 +2410,7 @@ static void wall_force(const puma560_params *p, const hg_real *x, const hg_real 
 static int check_inputs(const hg_real *q, const hg_real *qd, const hg_real *fh, hg_real *tau)
 {
     for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
-    return !all_finite(q, NQ) || !all_finite(qd, NQ) || !all_finite(fh, NX);
+    return !(zero_sum(q, NQ) + zero_sum(qd, NQ) + zero_sum(fh, NX) == HG_R(0.0));
 }
 
 /* kinematics and workspace check (the state is only read): 0, 2 out of the box, 3 singular or no closure */
@@ -2444,7 +2471,7 @@ static int finish_step(const puma560_params *p, puma560_state *restrict s, const
             if (tau[i] > p->tau_max[i]) tau[i] = p->tau_max[i];
             if (tau[i] < -p->tau_max[i]) tau[i] = -p->tau_max[i];
         }
-        if (!all_finite(tau, NQ) || !all_finite(o->theta_hat, NP)) rc = 4;
+        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) == HG_R(0.0))) rc = 4;
     }
     if (rc) return fault(s, rc, tau);
     for (int j = 0; j < NP; ++j) s->theta_hat[j] = o->theta_hat[j];
@@ -2458,16 +2485,12 @@ static int finish_step(const puma560_params *p, puma560_state *restrict s, const
     return 0;
 }
 
-/* Admittance-type VE: virtual tool (m_tool, b_tool) driven by the hand force, in contact with
- * free space (0), a spring-damper wall (1), a constraint-based rigid wall (2) or a double
- * mass-spring-damper with plastic impact (3), all along wall_normal. */
-static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_real *fh, hg_real *f_e)
+/* The rigid contacts of the admittance VE (ve_mode 2: constraint wall, 3: double mass-spring-damper with
+ * plastic impact): contact state, the second mass, and the returned normal acceleration the contact
+ * imposes on the tool beyond its free acceleration acc (target - an). */
+static hg_real ve_contact(puma560_state *s, const puma560_params *p, const hg_real *fh, const hg_real *acc)
 {
-    const hg_real T = p->T, inv_m = HG_R(1.0) / p->m_tool;   /* the division overlaps the wall force */
-    hg_real acc[NX], fe[NX];
-    for (int a = 0; a < NX; ++a) fe[a] = HG_R(0.0);
-    if (p->ve_mode == 1) wall_force(p, s->xe, s->xde, fe);
-    for (int a = 0; a < NX; ++a) acc[a] = (fh[a] + fe[a] - p->b_tool * s->xde[a]) * inv_m;
+    const hg_real T = p->T;
     const hg_real xn = dot_n(p, s->xe) - p->wall_offset, vn = dot_n(p, s->xde), an = dot_n(p, acc);
     const hg_real fhn = dot_n(p, fh);
     const int nstop = p->stop_samples > 0 ? p->stop_samples : 1;
@@ -2479,7 +2502,7 @@ static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_re
             if (fhn < HG_R(0.0)) s->contact = 0;
             else target = HG_R(0.0);
         }
-    } else if (p->ve_mode == 3) {
+    } else {
         const hg_real d = s->m1x - s->m2x, dv = s->m1v - s->m2v;
         hg_real a1 = (-p->k1 * d - p->b1 * dv) / p->M1;
         const hg_real a2 = (p->k1 * d + p->b1 * dv - p->k2 * s->m2x - p->b2 * s->m2v) / p->M2;
@@ -2499,14 +2522,28 @@ static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_re
         s->m1v += T * a1;
         s->m1x += T * s->m1v;
     }
+    return target - an;
+}
+
+/* Admittance-type VE: virtual tool (m_tool, b_tool) driven by the hand force, in contact with
+ * free space (0), a spring-damper wall (1), a constraint-based rigid wall (2) or a double
+ * mass-spring-damper with plastic impact (3), all along wall_normal. */
+static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_real *fh, hg_real *f_e)
+{
+    const hg_real T = p->T, inv_m = HG_R(1.0) / p->m_tool;   /* the division overlaps the wall force */
+    hg_real acc[NX], fe[NX];
+    for (int a = 0; a < NX; ++a) fe[a] = HG_R(0.0);
+    if (p->ve_mode == 1) wall_force(p, s->xe, s->xde, fe);
+    for (int a = 0; a < NX; ++a) acc[a] = (fh[a] + fe[a] - p->b_tool * s->xde[a]) * inv_m;
+    const hg_real dt = p->ve_mode == 2 || p->ve_mode == 3 ? ve_contact(s, p, fh, acc) : HG_R(0.0);
     for (int a = 0; a < NX; ++a) {
-        acc[a] += (target - an) * p->wall_normal[a];
+        acc[a] += dt * p->wall_normal[a];
         if (acc[a] > p->acc_max) acc[a] = p->acc_max;
         if (acc[a] < -p->acc_max) acc[a] = -p->acc_max;
         s->xde[a] += T * acc[a];
         s->xe[a] += T * s->xde[a];
         s->xdde[a] = acc[a];
-        f_e[a] = fe[a] + p->m_tool * (target - an) * p->wall_normal[a];
+        f_e[a] = fe[a] + p->m_tool * dt * p->wall_normal[a];
     }
     if ((p->ve_mode == 2 || p->ve_mode == 3) && s->contact == 1 && --s->stop_left <= 0) {
         s->contact = 2;
