@@ -9,7 +9,8 @@ results file under benchmarks/ (the README's tables quote them):
 * bench_parameterize.py -> results_parameterize.json  base parameters, regressor operations
 * bench_step.py        -> results_step.json         ns per step and per control call, CasADi law
 * bench_parts.py       -> results_parts.json        ns per tree regressor and plant (M, b), CasADi of each
-* bench_baselines.py   -> results_baselines.json    Pinocchio rnea / regressor, NumPy step, ratios
+* bench_baselines.py   -> results_baselines.json    Pinocchio rnea / regressor, a Python step on Pinocchio,
+                                                     NumPy step, ratios
 * scaling.py           -> results_scaling.json      n = 1 .. 8 planar and spatial chains (+ scaling.png)
 * cortex_m4.py         -> results_cortex_m4.json    code size and stack on a Cortex-M4F (skips without
                                                      the arm-none-eabi toolchain)
@@ -71,7 +72,8 @@ def main() -> None:
               f"plant (M, b) CasADi / ours {r['casadi_plant_ns'] / r['plant_ns']:5.2f}")
     for d, r in (base or {}).items():
         print(f"{d:24s} Pinocchio rnea from Python / C step {r['pin_rnea_over_c_step']:6.1f}   "
-              f"regressor {r['pin_regressor_over_c_step']:6.1f}   NumPy step {r['numpy_step_over_c_step']:7.0f}")
+              f"regressor {r['pin_regressor_over_c_step']:6.1f}   Python step on Pinocchio "
+              f"{r.get('pin_python_step_over_c_step', float('nan')):6.1f}   NumPy step {r['numpy_step_over_c_step']:7.0f}")
     for kind, f in ((scal or {}).get("fits") or {}).items():
         print(f"{kind:8s} chains: operations ~ n^{f['ops_exponent']:.2f}, ns/step ~ n^{f['ns_exponent']:.2f}")
 
