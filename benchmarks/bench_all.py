@@ -5,7 +5,7 @@ Usage: python benchmarks/bench_all.py [--quick]
 Runs, one after the other on this machine with the same compiler and flags, each writing its
 results file under benchmarks/ (the README's tables quote them):
 
-* bench_derive.py      -> results_derive.json       derive and verify per built-in device
+* bench_derive.py      -> results_derive.json       every stage (derive ... compile) and peak memory per built-in
 * bench_parameterize.py -> results_parameterize.json  base parameters, regressor operations
 * bench_step.py        -> results_step.json         ns per step and per control call, CasADi law
 * bench_parts.py       -> results_parts.json        ns per tree regressor and plant (M, b), CasADi of each
