@@ -5,7 +5,8 @@ Usage: python benchmarks/bench_derive.py [--json results.json]
 Each device runs in a fresh subprocess (so no in-process caching helps), with HAPTICGEN_NO_CACHE=1:
 load, derive, verify (properties I, II, IV), parameterize, codegen (the admittance controller's
 context and rendered files) and compile (``cc -std=c99 -O2 -c`` of the generated source), the
-process's peak memory and the wall time of the whole run; median of --repeat runs.
+process's peak memory and the wall time of the whole run; median of --repeat runs.  The results
+file also has the operations after CSE of each generated function (``ops``) and of the step.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ with tempfile.TemporaryDirectory() as out:
 terms = sum(len(x) for X in dyn.M.terms.values() for r in X for x in r)
 print(json.dumps({"load": t1 - t0, "derive": t2 - t1, "verify": t3 - t2, "parameterize": t4 - t3,
                   "codegen": t5 - t4, "compile": t7 - t6, "ok": rep.ok, "M_terms": terms,
-                  "n": dyn.n, "p_physical": len(dyn.theta), "p": par.p, "ops_step": ctx["ops_step"],
+                  "n": dyn.n, "p_physical": len(dyn.theta), "p": par.p, "ops_step": ctx["ops_step"], "ops": ctx["ops"],
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 """
 
