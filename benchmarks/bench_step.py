@@ -9,9 +9,9 @@ sampled at 2048 Hz, with qd its exact derivative, precomputed for one period (20
 that fits in L2) and read from memory.  Reported: the median over repeats of the mean ns per call,
 minus the median of the same loop without the call (index, loads; measured interleaved with the
 repeats, about 1 ns).  Until December 2026 the inputs were computed with sin/cos inside the timed
-loop and the separately timed input loop was subtracted; the compiler had removed half of that
-loop's sin/cos calls (only element 0 was used), so the subtracted overhead was too small and the
-pantograph's step read about 17 ns too slow.
+loop and the separately timed input loop was subtracted; the compiler had removed that loop's
+sin/cos calls for every element but element 0 (the only one used), so the subtracted overhead was
+too small and the pantograph's step read about 17 ns too slow.
 
 Baseline in the same run, same compiler and flags, same inputs (admittance variants in double; the
 inputs, including the VE's x_e, xd_e, xdd_e, come from a precomputed one-period table as above):
