@@ -188,6 +188,13 @@ int main(void) {
 """
 
 
+def variant_info(variant: str) -> tuple:
+    """(directory, manifest entry) of one generated variant, e.g. ``pantograph_admittance``."""
+    manifest = json.load(open(os.path.join(ROOT, "generated", "MANIFEST.json")))
+    return (os.path.join(ROOT, "generated", variant),
+            next(v for v in manifest["variants"] if v["directory"] == variant))
+
+
 def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
     """hapticgen's ``<prefix>_control`` against CasADi-generated C of the same law, same inputs, same flags.
 
@@ -206,9 +213,7 @@ def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
     from hapticgen import codegen
     from hapticgen.dynamics import derive
 
-    d = os.path.join(ROOT, "generated", variant)
-    manifest = json.load(open(os.path.join(ROOT, "generated", "MANIFEST.json")))
-    info = next(v for v in manifest["variants"] if v["directory"] == variant)
+    d, info = variant_info(variant)
     if info["controller"] != "admittance":
         return None
     prefix = info["device"]
@@ -248,9 +253,7 @@ def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
 
 
 def time_step(variant: str, repeats: int, n: int) -> dict:
-    d = os.path.join(ROOT, "generated", variant)
-    manifest = json.load(open(os.path.join(ROOT, "generated", "MANIFEST.json")))
-    info = next(v for v in manifest["variants"] if v["directory"] == variant)
+    d, info = variant_info(variant)
     prefix = info["device"]
     sys.path.insert(0, ROOT)
     from hapticgen.codegen import _start

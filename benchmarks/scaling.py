@@ -58,6 +58,8 @@ def chain_urdf(n: int, spatial: bool, seed: int = 0) -> str:
     return f'<robot name="chain{n}{"s" if spatial else "p"}">' + "".join(links + joints) + "</robot>"
 
 
+#: One fresh process from a device (built-in name or file) to the compiled admittance controller, every
+#: stage timed, cache off; prints one JSON line.  Also used by bench_derive.py for the built-ins.
 CHILD = r"""
 import json, os, resource, subprocess, sys, time
 os.environ["HAPTICGEN_NO_CACHE"] = "1"
@@ -68,9 +70,9 @@ t0 = time.perf_counter()
 import hapticgen
 from hapticgen import codegen
 from hapticgen.build import write_files
-dev = hapticgen.load_device(%(path)r)
+dev = hapticgen.load_device(%(path)r); t["load"] = time.perf_counter() - t0
 t1 = time.perf_counter(); dyn = hapticgen.derive(dev); t["derive"] = time.perf_counter() - t1
-t1 = time.perf_counter(); rep = hapticgen.verify(dyn, samples=100); t["verify"] = time.perf_counter() - t1
+t1 = time.perf_counter(); rep = hapticgen.verify(dyn, samples=%(samples)d); t["verify"] = time.perf_counter() - t1
 t1 = time.perf_counter(); par = hapticgen.parameterize(dyn); t["parameterize"] = time.perf_counter() - t1
 t1 = time.perf_counter(); ctx = codegen.context(dyn, par, "admittance", "double", None); files = codegen.render(ctx)
 t["codegen"] = time.perf_counter() - t1
@@ -81,7 +83,9 @@ subprocess.run(["cc", "-std=c99", "-O2", "-c", os.path.join(out, ctx["prefix"] +
                check=True)
 t["compile"] = time.perf_counter() - t1
 t["total"] = time.perf_counter() - t0
+terms = sum(len(x) for X in dyn.M.terms.values() for r in X for x in r)
 print(json.dumps({"times": t, "ok": bool(rep.ok), "p": par.p, "ops": ctx["ops"], "ops_step": ctx["ops_step"],
+                  "n": dyn.n, "p_physical": len(dyn.theta), "M_terms": terms,
                   "regressor_form": ctx["regressor_form"], "prefix": ctx["prefix"], "start": ctx["start"],
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 """
@@ -97,7 +101,8 @@ def run_one(n: int, spatial: bool, timeout: float, repeats: int) -> dict:
             fh.write(chain_urdf(n, spatial))
         out = os.path.join(tmp, "out")
         try:
-            res = subprocess.run([sys.executable, "-c", CHILD % {"root": ROOT, "here": HERE, "path": path, "out": out}],
+            res = subprocess.run([sys.executable, "-c", CHILD % {"root": ROOT, "here": HERE, "path": path, "out": out,
+                                                                 "samples": 100}],
                                  capture_output=True, text=True, timeout=timeout)
         except subprocess.TimeoutExpired:
             return {"n": n, "spatial": spatial, "timeout": timeout}
