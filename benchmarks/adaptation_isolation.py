@@ -14,8 +14,8 @@ import ctypes
 
 import numpy as np
 
-from hapticgen import experiments as ex
-from hapticgen.simulate import Hand, Sensors
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import Hand, Sensors
 
 GROUPS = {
     "full": {"rigid + friction": ("rigid", "viscous"), "hand mass": ("hand_mass",),

@@ -5,7 +5,7 @@ Usage: python benchmarks/bench_baselines.py [--json benchmarks/results_baselines
 For each serial built-in (joint space): Pinocchio's ``rnea`` and ``computeJointTorqueRegressor``
 called from Python (the model built from the same device tree as tests/oracle.py), the binding
 overhead alone (``rnea`` of a 1-joint model: the floor of any Pinocchio call from Python), the
-NumPy reference of the whole controller step (hapticgen.controllaws.ReferenceController, the
+NumPy reference of the whole controller step (hapticgen.control.reference.ReferenceController, the
 Python oracle of the generated code), the cheapest adaptive step a Python-side controller could write
 on Pinocchio (:func:`python_step_on_pinocchio`: one regressor call and the law's vector algebra in
 NumPy, a floor of what such a controller pays per sample), and the generated step timed in a C loop
@@ -68,9 +68,9 @@ def measure(device: str) -> dict:
     from oracle import pin_config, pin_model_from_device
 
     import hapticgen
-    from hapticgen import codegen
+    from hapticgen import pipeline
     from hapticgen.build import build
-    from hapticgen.controllaws import ReferenceController, params_dict
+    from hapticgen.control.reference import ReferenceController, params_dict
 
     dev = hapticgen.load_device(device)
     model = pin_model_from_device(dev)
@@ -89,7 +89,7 @@ def measure(device: str) -> dict:
     out["pin_binding_floor_us"] = per_call_us(lambda: pin.rnea(one, d1, z, z, z), 20000)
     out["pin_python_step_us"] = per_call_us(python_step_on_pinocchio(pin, model, data, q, v), 5000)
     # the NumPy reference of the same controller step
-    files, ctx, par = codegen.generate(device, "admittance")
+    files, ctx, par = pipeline.generate(device, "admittance")
     c = build(files, ctx)
     ref = ReferenceController(par, "admittance", params_dict(c))
     q0 = np.array(ctx["start"])

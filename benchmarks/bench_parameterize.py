@@ -8,7 +8,7 @@ and operations after sympy CSE of the device columns of Y_r(q, qd, qd_r, qdd_r)
 and of Y(q, qd, qd, qdd) (qd_r = qd, comparable with an inverse-dynamics
 regressor).  Anchor from the issue, not measured here: SymPyBotics' PUMA 560
 base regressor Y(q, qd, qdd) compiles to about 1,300 operations.  "NE" columns: the same base columns in
-the recursive Newton–Euler form (hapticgen.newton_euler; tree coordinates, so for the closed-chain
+the recursive Newton–Euler form (hapticgen.model.newton_euler; tree coordinates, so for the closed-chain
 pantograph they are the tree regressor before the projection with S).  The last column is the form the
 generated C uses (the smaller of the two tree forms, plus the loop closure and its time derivative for
 closed chains, projected with a numeric S at run time).
@@ -23,9 +23,10 @@ import time
 import sympy as sp
 
 import hapticgen
-from hapticgen.codegen import _geometry, device_functions
-from hapticgen.expressions import cse_operation_count, regressor_columns, substitute_geometry
-from hapticgen.newton_euler import tree_regressor
+from hapticgen.codegen.device_functions import device_functions
+from hapticgen.model.expressions import cse_operation_count, regressor_columns, substitute_geometry
+from hapticgen.model.expressions import geometry_values as _geometry
+from hapticgen.model.newton_euler import tree_regressor
 
 
 def recursive_ops(dyn, par, same: bool) -> int:
@@ -67,7 +68,7 @@ def main() -> None:
         res["ne_Yr_ops"], res["ne_Y_same_ops"] = recursive_ops(dyn, par, False), recursive_ops(dyn, par, True)
         # the form the generated C uses: tree regressor (+ closure and its derivative for closed chains),
         # projected with a numeric S at run time
-        ops = device_functions(dyn, par)["ops"]
+        ops = device_functions(dyn, par).ops
         res["generated_ops"] = ops["regressor"] + ops.get("closure", 0) + ops.get("closure_dot", 0)
         rows[name] = res
         print(f"{name:12s} {par.p:3d} {t_par:6.2f}s {res['Yr_ops']:8d} {res['Yr_tmps']:6d} {res['Y_same_ops']:15d} "

@@ -133,14 +133,14 @@ def build_parts(dyn, gen: dict, nt: int, nth: int):
     import casadi as ca
     from casadi_law import _function
 
-    outs, smap = gen["outputs"], gen["symbols"]
+    outs, smap = gen.outputs, gen.symbols
     s, c, qt = ca.SX.sym("s", nt), ca.SX.sym("c", nt), ca.SX.sym("qt", nt)
     qd, qdr, qddr, th = ca.SX.sym("qd", nt), ca.SX.sym("qdr", nt), ca.SX.sym("qddr", nt), ca.SX.sym("theta", nth)
     named = {}
     for name, v in (("s", s), ("c", c), ("qt", qt), ("qd", qd), ("qdr", qdr), ("qddr", qddr), ("theta", th)):
         for i in range(v.shape[0]):
             named[f"{name}[{i}]"] = v[i]
-    npd = len(gen["dev_cols"])
+    npd = len(gen.dev_cols)
     y = _function(outs["regressor"], smap, named).get("Y", {})
     Y = ca.vertcat(*[y.get(i, ca.SX(0.0)) for i in range(nt * npd)])
     pl = _function(outs["plant"], smap, named)
@@ -156,13 +156,14 @@ def measure(device: str, repeats: int, n: int) -> dict | None:
     sys.path.insert(0, HERE)
     import casadi as ca
 
-    from hapticgen import codegen
+    from hapticgen import pipeline
     from hapticgen.build import write_files
-    from hapticgen.dynamics import derive
+    from hapticgen.codegen.device_functions import device_functions
+    from hapticgen.pipeline import derive
 
     dyn = derive(device)
-    files, ctx, par = codegen.generate(dyn, "admittance", "full", "double")
-    gen = codegen.device_functions(dyn, par)
+    files, ctx, par = pipeline.generate(dyn, "admittance", "full", "double")
+    gen = device_functions(dyn, par)
     nt, nth = ctx["nt"], ctx["nth"]
     reg, plant, npd = build_parts(dyn, gen, nt, nth)
     if not npd:
@@ -188,8 +189,8 @@ def measure(device: str, repeats: int, n: int) -> dict | None:
                        check=True, capture_output=True)
         out = subprocess.run([exe], capture_output=True, text=True, check=True).stdout.split()
     r1, r2, p1, p2, wy, wp = (float(x) for x in out)
-    return {"regressor_form": gen["regressor_form"], "regressor_ops": gen["ops"]["regressor"],
-            "plant_ops": gen["ops"]["plant"], "regressor_ns": r1, "casadi_regressor_ns": r2, "plant_ns": p1,
+    return {"regressor_form": gen.regressor_form, "regressor_ops": gen.ops["regressor"],
+            "plant_ops": gen.ops["plant"], "regressor_ns": r1, "casadi_regressor_ns": r2, "plant_ns": p1,
             "casadi_plant_ns": p2, "regressor_max_rel_diff": wy, "plant_max_rel_diff": wp,
             "casadi_regressor_nodes": int(reg.n_nodes()), "casadi_plant_nodes": int(plant.n_nodes())}
 

@@ -210,18 +210,19 @@ def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
     import casadi_law
     import numpy as np
 
-    from hapticgen import codegen
-    from hapticgen.dynamics import derive
+    from hapticgen import pipeline
+    from hapticgen.codegen.device_functions import device_functions
+    from hapticgen.pipeline import derive
 
     d, info = variant_info(variant)
     if info["controller"] != "admittance":
         return None
     prefix = info["device"]
     dyn = derive(prefix)
-    files, ctx, par = codegen.generate(dyn, "admittance", info["model"], info["scalar"])
+    files, ctx, par = pipeline.generate(dyn, "admittance", info["model"], info["scalar"])
     if ctx["scalar"] != "double":
         return None
-    gen = codegen.device_functions(dyn, par)
+    gen = device_functions(dyn, par)
     law = casadi_law.build_law(dyn, par, ctx, gen)
     f = dyn.joint.numeric()
     q0 = np.array(ctx["start"], dtype=float)
@@ -256,8 +257,8 @@ def time_step(variant: str, repeats: int, n: int) -> dict:
     d, info = variant_info(variant)
     prefix = info["device"]
     sys.path.insert(0, ROOT)
-    from hapticgen.codegen import _start
-    from hapticgen.dynamics import derive
+    from hapticgen.model.workspace import start_configuration as _start
+    from hapticgen.pipeline import derive
 
     dyn = derive(info["device"])
     q0, _ = _start(dyn, dyn.joint.numeric())

@@ -16,8 +16,6 @@ Gamma, theta_min, theta_max, tau_max.  Outputs: tau, theta, qp.
 
 from __future__ import annotations
 
-import re
-
 import sympy as sp
 
 NEWTON_UPDATES = 2   # closed chains: hapticgen's step needs 1.5 updates on average in the timing loop
@@ -58,14 +56,13 @@ def _converter(lookup: dict):
 
 
 def _function(outputs, inputs: dict, ca_inputs: dict):
-    """Evaluate printed outputs [(lvalue 'name[i]', expr)] with CasADi inputs -> {name: {i: SX}}."""
-    from hapticgen.expressions import float_coefficients
+    """Evaluate printed outputs [(Slot, expr)] with CasADi inputs -> {name: {i: SX}}."""
+    from hapticgen.model.expressions import float_coefficients
 
-    conv = _converter({sym: ca_inputs[name] for sym, name in inputs.items() if name in ca_inputs})
+    conv = _converter({sym: ca_inputs[str(slot)] for sym, slot in inputs.items() if str(slot) in ca_inputs})
     res: dict = {}
-    for lv, e in outputs:
-        name, idx = re.fullmatch(r"(\w+)\[(\d+)\]", lv).groups()
-        res.setdefault(name, {})[int(idx)] = conv(float_coefficients(sp.sympify(e)))
+    for slot, e in outputs:
+        res.setdefault(slot.array, {})[slot.index] = conv(float_coefficients(sp.sympify(e)))
     return res
 
 
@@ -83,8 +80,8 @@ def build_law(dyn, par, ctx: dict, gen: dict):
     T, Kd, Lam = ca.SX.sym("T"), ca.SX.sym("Kd", nx), ca.SX.sym("Lambda", nx)
     Gam, th_lo, th_hi, tau_max = (ca.SX.sym(n, k) for n, k in (("Gamma", npar), ("theta_min", npar),
                                                                 ("theta_max", npar), ("tau_max", nq)))
-    smap = gen["symbols"]
-    outs = gen["outputs"]
+    smap = gen.symbols
+    outs = gen.outputs
 
     def trig_inputs(qt):
         d = {}

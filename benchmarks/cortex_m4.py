@@ -189,10 +189,10 @@ def worst_stack(ci_files: list, root: str) -> int | None:
 
 def measure(device: str) -> dict:
     sys.path.insert(0, ROOT)
-    from hapticgen import codegen
+    from hapticgen import pipeline
     from hapticgen.build import write_files
 
-    files, ctx, par = codegen.generate(device, "admittance", scalar="float")
+    files, ctx, par = pipeline.generate(device, "admittance", scalar="float")
     prefix = ctx["prefix"]
     with tempfile.TemporaryDirectory() as tmp:
         write_files(files, tmp)

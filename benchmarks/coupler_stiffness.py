@@ -3,7 +3,7 @@
 Usage: python benchmarks/coupler_stiffness.py [--json benchmarks/results_coupler.json]
 
 Pantograph, 3 s ramp-and-hold push of 5 N, default sensing (20 000 counts/rev, velocity estimate,
-one-sample delay), 0.1 kg hand; stability as documented in hapticgen.experiments.  The paper saw
+one-sample delay), 0.1 kg hand; stability as documented in hapticgen.sim.experiments.  The paper saw
 its hardware coupler go unstable at 4000 N/m with 40 N s/m.
 """
 
@@ -12,8 +12,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from hapticgen import experiments as ex
-from hapticgen.simulate import PlantEffects, Sensors
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import PlantEffects, Sensors
 
 EFFECTS = {
     "rigid plant, ideal sensing": (PlantEffects(), Sensors(counts_per_rev=0, exact_velocity=True, delay=0)),

@@ -5,7 +5,7 @@ Usage: python benchmarks/results_table.py [--json benchmarks/results_table.json]
 
 Default setup: 20 000 counts/rev encoders, velocity estimate (100 Hz), one-sample delay, rigid
 plant, hand 0.1 kg / 2 N s/m behind the force sensor, 5 N ramp-and-hold push from 0.02 m before the
-wall, Table 1's gains; stability as documented in hapticgen.experiments.  Largest stiffness by
+wall, Table 1's gains; stability as documented in hapticgen.sim.experiments.  Largest stiffness by
 bisection in log k over [500, 200 000] N/m at each controller's wall damping.
 """
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from hapticgen import experiments as ex
+from hapticgen.sim import experiments as ex
 
 ROWS = [  # label, controller, model, wall damping, wall scenario, free-motion scenario
     ("coupler (b = 40 N s/m)", "coupler", "full", 40.0, "coupler", None),

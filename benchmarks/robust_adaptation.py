@@ -7,7 +7,7 @@ Usage: python benchmarks/robust_adaptation.py [--duration 60] [--model lumped|fu
 hand with and without mass behind the force sensor.  Reported per adaptation setting: the fraction
 of the time after the first 5 s that some parameter sits on a bound, the largest drift of an
 estimate between 10 s (or mid-run for runs under 20 s) and the end (fraction of its range per minute), parameters on a bound at the
-end, chatter, stability and steady penetration of the contact (hapticgen.experiments.metrics).
+end, chatter, stability and steady penetration of the contact (hapticgen.sim.experiments.metrics).
 The generated defaults (dead zone 0.03 m/s, sigma 1/s) were chosen from this table.
 """
 
@@ -18,8 +18,8 @@ import json
 
 import numpy as np
 
-from hapticgen import experiments as ex
-from hapticgen.simulate import Hand
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import Hand
 
 OFF = {"adapt_deadzone": 0.0, "adapt_sigma": 0.0, "adapt_e": 0.0}
 SETTINGS = {

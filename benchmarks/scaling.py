@@ -68,13 +68,14 @@ sys.path.insert(0, %(here)r)
 t = {}
 t0 = time.perf_counter()
 import hapticgen
-from hapticgen import codegen
+from hapticgen.codegen.context import context
+from hapticgen.codegen.render import render
 from hapticgen.build import write_files
 dev = hapticgen.load_device(%(path)r); t["load"] = time.perf_counter() - t0
 t1 = time.perf_counter(); dyn = hapticgen.derive(dev); t["derive"] = time.perf_counter() - t1
 t1 = time.perf_counter(); rep = hapticgen.verify(dyn, samples=%(samples)d); t["verify"] = time.perf_counter() - t1
 t1 = time.perf_counter(); par = hapticgen.parameterize(dyn); t["parameterize"] = time.perf_counter() - t1
-t1 = time.perf_counter(); ctx = codegen.context(dyn, par, "admittance", "double", None); files = codegen.render(ctx)
+t1 = time.perf_counter(); ctx = context(dyn, par, "admittance", "double", None); files = render(ctx)
 t["codegen"] = time.perf_counter() - t1
 out = %(out)r
 write_files(files, out)

@@ -1,8 +1,16 @@
 """hapticgen: provably stable adaptive haptic controllers in plain C from a device description.
 
-The pipeline, one module per stage: :mod:`hapticgen.device` (load and
-validate) -> :mod:`hapticgen.kinematics` -> :mod:`hapticgen.dynamics` ->
-:mod:`hapticgen.properties`, with :mod:`hapticgen.cli` on top.
+The pipeline, one package or module per stage, data flowing one way::
+
+    device/           load and validate a URDF, YAML or built-in description -> Device
+    model/            exact ring (symbolic), kinematics, dynamics, Newton-Euler, numeric views, workspace
+    properties.py     proofs and bounds of Properties I, II, IV
+    identification/   the linear parameterization Y_r theta and the base parameters (Property III)
+    control/          controller options and defaults, the symbolic law, the Python reference controller
+    codegen/          printer -> device functions -> template context -> rendered C (+ runtime/ fixed C)
+    build.py          compile and load (the only stage besides the CLI that touches the disk)
+    sim/              closed-loop simulation, the paper's experiments, the linearized sampled loop
+    pipeline.py       derive (with the on-disk cache) and generate; cli.py on top
 
 Importing the package is cheap: sympy work starts only when a function is
 called.
@@ -10,12 +18,11 @@ called.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
+from ._version import __version__
 from .errors import DerivationError, DeviceError, HapticgenError, PropertyError
 
 __all__ = [
-    "load_device", "derive", "verify", "parameterize", "builtin_devices",
+    "load_device", "derive", "verify", "parameterize", "generate", "builtin_devices",
     "DeviceError", "DerivationError", "HapticgenError", "PropertyError", "__version__",
 ]
 
@@ -35,8 +42,8 @@ def builtin_devices() -> dict:
 
 
 def derive(device, progress=None, cache: bool = True):
-    """Derive exact dynamics (see :func:`hapticgen.dynamics.derive`)."""
-    from .dynamics import derive as _derive
+    """Derive exact dynamics (see :func:`hapticgen.pipeline.derive`)."""
+    from .pipeline import derive as _derive
 
     return _derive(device, progress=progress, cache=cache)
 
@@ -51,8 +58,15 @@ def verify(dyn, **kwargs):
 def parameterize(dyn, **kwargs):
     """Linear parameterization ``Y_r theta`` and base parameters.
 
-    See :func:`hapticgen.parameterization.parameterize`.
+    See :func:`hapticgen.identification.parameterization.parameterize`.
     """
-    from .parameterization import parameterize as _p
+    from .identification.parameterization import parameterize as _p
 
     return _p(dyn, **kwargs)
+
+
+def generate(device, **kwargs):
+    """Generated C files of a device: ``(files, ctx, par)`` (see :func:`hapticgen.pipeline.generate`)."""
+    from .pipeline import generate as _g
+
+    return _g(device, **kwargs)

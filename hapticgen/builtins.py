@@ -23,8 +23,8 @@ def render_all(variants=VARIANTS) -> dict:
     import sympy
 
     from . import __version__
-    from .codegen import generate, render_example
-    from .dynamics import derive
+    from .codegen.render import render_example
+    from .pipeline import derive, generate
 
     files, manifest = {}, []
     dyns = {}

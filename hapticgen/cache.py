@@ -17,6 +17,9 @@ import tempfile
 import sympy as sp
 from sympy import QQ
 
+from .model.dynamics import DERIVATION_VERSION, Dynamics, Quantity
+from .model.kinematics import derive_kinematics
+
 
 def cache_dir() -> str:
     return os.environ.get("HAPTICGEN_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "hapticgen")
@@ -27,8 +30,6 @@ def enabled() -> bool:
 
 
 def _key(device, kind: str) -> str:
-    from .dynamics import DERIVATION_VERSION
-
     return f"{kind}-{device.name}-{device.fingerprint()[:24]}-v{DERIVATION_VERSION}.json"
 
 
@@ -50,8 +51,6 @@ def _enc_quantity(q):
 
 
 def _dec_quantity(R, d):
-    from .dynamics import Quantity
-
     terms = {}
     for name, X in d["terms"]:
         terms[None if name is None else sp.Symbol(name, real=True)] = _decode(R, X)
@@ -98,9 +97,6 @@ def load_dynamics(device):
             data = json.load(fh)
     except (OSError, ValueError):
         return None
-    from .dynamics import Dynamics
-    from .kinematics import derive_kinematics
-
     kin = derive_kinematics(device)
     R = kin.ring.R
     theta = tuple(sp.Symbol(n, real=True) for n in data["theta"])

@@ -26,7 +26,7 @@ def cmd_devices(args) -> int:
 
 def cmd_verify(args) -> int:
     from .device import load_device
-    from .dynamics import derive
+    from .pipeline import derive
     from .properties import verify
 
     t0 = time.perf_counter()
@@ -40,7 +40,7 @@ def cmd_verify(args) -> int:
     ok = report.ok
     text = report.format().split("\n")
     # Property III (parameterization stage), inserted before the timing lines
-    from .parameterization import format_property_iii, parameterize, property_iii_residual
+    from .identification.parameterization import format_property_iii, parameterize, property_iii_residual
 
     t3 = time.perf_counter()
     extra = []
@@ -61,7 +61,7 @@ def cmd_verify(args) -> int:
 
 def cmd_generate(args) -> int:
     from .build import compile_shared, write_files
-    from .codegen import generate
+    from .pipeline import generate
 
     t0 = time.perf_counter()
     files, ctx, par = generate(args.device, controller=args.controller, model=args.model, scalar=args.scalar,
@@ -113,8 +113,8 @@ def cmd_simulate(args) -> int:
 
     import numpy as np
 
-    from . import experiments as ex
-    from .simulate import Hand, PlantEffects, Sensors
+    from .sim import experiments as ex
+    from .sim.simulate import Hand, PlantEffects, Sensors
 
     if args.scenario not in ex.SCENARIOS:
         raise ValueError(f"unknown scenario {args.scenario!r}: expected one of {', '.join(ex.SCENARIOS)}")
@@ -164,9 +164,9 @@ def cmd_zwidth(args) -> int:
 
     import numpy as np
 
-    from . import analysis as an
-    from . import experiments as ex
-    from .simulate import PlantEffects, Sensors
+    from .sim import analysis as an
+    from .sim import experiments as ex
+    from .sim.simulate import PlantEffects, Sensors
 
     scenario = {"coupler": "coupler", "admittance": "wall", "impedance": "impedance"}[args.controller]
     t0 = time.perf_counter()
@@ -249,7 +249,7 @@ def plot(res, sim, sc, path: str) -> None:
 
 def example_program(ctx: dict) -> str:
     """A small fixed-rate embedding example: the controller against the generated plant model."""
-    from .codegen import render_example
+    from .codegen.render import render_example
 
     return render_example(ctx)
 

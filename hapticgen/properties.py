@@ -14,14 +14,14 @@ continuum and the report says so.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
 
-from .spaces import christoffel_C
-from .symbolic import TrigRing
+from .model.spaces import christoffel_C
+from .model.symbolic import TrigRing
+from .model.workspace import workspace_samples
 from .timing import StageTimer
 
 #: Condition number of the task Jacobian above which a sample counts as near-singular.
@@ -238,58 +238,6 @@ class PropertyReport:
         L.append("  times: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.timings.items()))
         L.append("result: " + ("all properties hold" if self.ok else "PROPERTY FAILURE"))
         return "\n".join(L)
-
-
-def workspace_samples(dyn, f, rng, max_samples: int = 400) -> list:
-    """Independent-coordinate samples covering the declared workspace.
-
-    A grid (serpentine order, so Newton's method for the inverse kinematics
-    can warm-start from the previous point and stays on one branch) for
-    ``n <= 3``; random points plus the box corners otherwise.
-    """
-    dev = dyn.device
-    n = dyn.n
-    ws = dev.workspace
-    if ws is None:
-        lo = np.array([-np.pi] * n)
-        hi = np.array([np.pi] * n)
-        space = "joint"
-        names = [q.name for q in dyn.q]
-    else:
-        space = ws.space
-        rng_map = {r[0]: (r[1], r[2]) for r in ws.ranges}
-        names = ["xyz"[a] for a in dev.task.axes] if space == "task" else [q.name for q in dyn.q]
-        lo = np.array([rng_map[nm][0] for nm in names])
-        hi = np.array([rng_map[nm][1] for nm in names])
-    if n <= 3:
-        k = max(2, int(round(max_samples ** (1.0 / n))))
-        axes = [np.linspace(lo[i], hi[i], k) for i in range(n)]
-        pts = []
-        for idx in itertools.product(range(k), repeat=n):
-            # serpentine: reverse every other row for continuity
-            idx = list(idx)
-            for d in range(1, n):
-                if sum(idx[:d]) % 2:
-                    idx[d] = k - 1 - idx[d]
-            pts.append([axes[i][idx[i]] for i in range(n)])
-        pts = np.array(pts)
-    else:
-        corners = np.array(list(itertools.product(*[(lo[i], hi[i]) for i in range(n)])))
-        pts = np.vstack([corners[: max_samples // 4], lo + (hi - lo) * rng.random((max_samples, n))])
-    if space == "joint":
-        return [np.array(p) for p in pts]
-    out, q = [], None
-    for x in pts:
-        try:
-            q = f.ik(x, q0=q)
-        except (ValueError, np.linalg.LinAlgError):
-            try:
-                q = f.ik(x)
-            except (ValueError, np.linalg.LinAlgError):
-                q = None
-                continue
-        out.append(q)
-    return out
 
 
 def _eta_at(Cfun, q, n, rng, dirs: int = 8) -> float:

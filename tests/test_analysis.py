@@ -13,10 +13,10 @@ import ctypes
 import numpy as np
 import pytest
 
-from hapticgen import analysis as an
-from hapticgen import codegen
-from hapticgen import experiments as ex
-from hapticgen.simulate import Hand, Sensors, Simulator
+from hapticgen import pipeline
+from hapticgen.sim import analysis as an
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import Hand, Sensors, Simulator
 
 MASS, B_PHYS, T = 0.5, 2.0, 1.0 / 2048.0
 SLIDER = f"""
@@ -79,7 +79,7 @@ def exact_k_max(B, hi=1e7):
 def slider_coupler(tmp_path_factory):
     path = tmp_path_factory.mktemp("dev") / "slider.yaml"
     path.write_text(SLIDER)
-    files, ctx, _ = codegen.generate(str(path), controller="coupler")
+    files, ctx, _ = pipeline.generate(str(path), controller="coupler")
     return Simulator(files, ctx)
 
 

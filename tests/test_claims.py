@@ -4,14 +4,14 @@ computation delay, a 0.1 kg hand (2 N s/m) behind the force sensor, 2048 Hz, Tab
 
 Each test states the condition under which a claim holds and, where it fails, asserts the failure
 too, so that the documented boundary (README "Results") cannot drift silently.  Stability is
-``hapticgen.experiments.metrics``' criterion (no fault, < 1 % saturation, no sustained oscillation).
+``hapticgen.sim.experiments.metrics``' criterion (no fault, < 1 % saturation, no sustained oscillation).
 """
 
 import numpy as np
 import pytest
 
-from hapticgen import experiments as ex
-from hapticgen.simulate import Hand, PlantEffects, Sensors
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import Hand, PlantEffects, Sensors
 
 IDEAL = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
 _SIM = {}

@@ -120,7 +120,7 @@ def test_task_space_matches_jacobian_congruence(panto, rng):
 
 def test_dyad_recognition(derived):
     """The pantograph's loop is a planar RRR dyad (closed form); serial chains have none."""
-    from hapticgen.kinematics import planar_dyads
+    from hapticgen.model.kinematics import planar_dyads
 
     (d,) = planar_dyads(derived("pantograph").kinematics)
     assert [q.name for q in d.passive] == ["q2", "q4"] and d.plane == (0, 1)
@@ -139,7 +139,7 @@ def test_closed_form_loop_against_numpy_newton(tmp_path, swap, rng):
 
     import hapticgen
     from hapticgen.build import build
-    from hapticgen.codegen import generate
+    from hapticgen.pipeline import generate
 
     text = resources.files("hapticgen.devices").joinpath("pantograph.yaml").read_text()
     if swap:

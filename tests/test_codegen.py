@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hapticgen.build import BuildError, build, compile_shared, write_files
-from hapticgen.codegen import generate
-from hapticgen.controllaws import ReferenceController, params_dict
+from hapticgen.control.reference import ReferenceController, params_dict
+from hapticgen.pipeline import generate
 
 DEVICES = ["pantograph", "planar2r", "phantom3", "hapkit"]
 CONTROLLERS = ["admittance", "impedance", "coupler"]
@@ -502,7 +502,7 @@ def test_urdf_with_generic_rotations_generates_correct_c(tmp_path, rng):
 def test_perturbed_plant_matches_the_symbolic_model_with_the_same_parameters(derived, device):
     """forward_dynamics_theta (a plant that differs from the controller's nominal model) against the
     numeric symbolic model evaluated with the same perturbed physical parameters."""
-    from hapticgen.spaces import JointNumeric
+    from hapticgen.model.spaces import JointNumeric
 
     c, par = built(derived, device, "admittance")
     dyn = par.dyn

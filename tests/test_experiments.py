@@ -4,8 +4,8 @@ examined in the notes, not asserted here until the simulator reproduces them).""
 import numpy as np
 import pytest
 
-from hapticgen import experiments as ex
-from hapticgen.simulate import Hand, Sensors
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import Hand, Sensors
 
 IDEAL = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
 NO_HAND = Hand((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
@@ -60,10 +60,10 @@ def test_lyapunov_function_does_not_increase_in_the_continuous_time_limit():
     """Eq. (17) along a smooth run (free-space VE, compliant hand, constant push; 20 kHz, exact
     sensing, the plant equal to the model): V never increases beyond round-off, and s decays."""
 
-    from hapticgen import codegen
-    from hapticgen.simulate import Simulator
+    from hapticgen import pipeline
+    from hapticgen.sim.simulate import Simulator
 
-    files, ctx, par = codegen.generate("pantograph", "admittance")
+    files, ctx, par = pipeline.generate("pantograph", "admittance")
     s = Simulator(files, ctx)
     c = s.controller
     c.params.T, c.params.ve_mode = 1.0 / 20000.0, 0

@@ -6,10 +6,10 @@ import sympy as sp
 from oracle import pin_config, pin_model_from_device, random_urdf
 
 import hapticgen
-from hapticgen import codegen
-from hapticgen.expressions import float_coefficients
-from hapticgen.newton_euler import tree_regressor
-from hapticgen.symbolic import christoffel
+from hapticgen import pipeline
+from hapticgen.model.expressions import float_coefficients, geometry_values, ring_expr
+from hapticgen.model.newton_euler import tree_regressor
+from hapticgen.model.symbolic import christoffel
 
 pin = pytest.importorskip("pinocchio")
 
@@ -49,13 +49,13 @@ def _expanded(dyn, sym, qd, qdr, qddr, geo):
     D = [[[ring.reduce(ring.diff(Mt[i][j], q)) for j in range(nt)] for i in range(nt)] for q in tree]
     col = []
     for i in range(nt):
-        e = sum((codegen._expr(ring, Mt[i][j], geo) * qddr[j] for j in range(nt)), sp.Integer(0))
+        e = sum((ring_expr(ring, Mt[i][j], geo) * qddr[j] for j in range(nt)), sp.Integer(0))
         for j in range(nt):
             for k in range(nt):
                 g = christoffel(ring, D, i, j, k)
                 if g != 0:
-                    e += codegen._expr(ring, g, geo) * qd[k] * qdr[j]
-        col.append(e + codegen._expr(ring, Gt[i], geo))
+                    e += ring_expr(ring, g, geo) * qd[k] * qdr[j]
+        col.append(e + ring_expr(ring, Gt[i], geo))
     return col
 
 
@@ -74,7 +74,7 @@ def test_recursive_columns_equal_the_expanded_christoffel_columns(derived, tmp_p
     dyn = _device(derived, tmp_path, name)
     nt = len(dyn.kinematics.tree)
     syms = _symbols(nt)
-    geo = codegen._geometry(dyn)
+    geo = geometry_values(dyn)
     rigid = [s for s in dyn.theta if s in dyn.tree_M.terms]
     ne = tree_regressor(dyn, rigid, *syms, geo)
     ref = [_expanded(dyn, s, *syms, geo) for s in rigid]
@@ -94,7 +94,7 @@ def test_recursive_regressor_times_nominal_parameters_is_pinocchio_rnea(derived,
     n = dyn.n
     syms = _symbols(n)
     rigid = [s for s in dyn.theta if s in dyn.tree_M.terms]
-    ne = tree_regressor(dyn, rigid, syms[0], syms[0], syms[2], codegen._geometry(dyn))
+    ne = tree_regressor(dyn, rigid, syms[0], syms[0], syms[2], geometry_values(dyn))
     theta = np.array([dyn.theta_nominal[s] for s in rigid])
     model = pin_model_from_device(dyn.device)
     data = model.createData()
@@ -109,12 +109,13 @@ def test_recursive_regressor_times_nominal_parameters_is_pinocchio_rnea(derived,
 
 def test_generated_c_in_recursive_form_matches_the_symbolic_regressor(tmp_path, rng, monkeypatch):
     """Force the recursive form on a small chain with prismatic, continuous and fixed joints."""
+    import hapticgen.codegen.device_functions
     from hapticgen.build import build
 
-    monkeypatch.setattr(codegen, "EXPANDED_MAX_TREE", 0)
+    monkeypatch.setattr(hapticgen.codegen.device_functions, "EXPANDED_MAX_TREE", 0)
     (tmp_path / "arm.urdf").write_text(random_urdf(np.random.default_rng(5), 3))
     dyn = hapticgen.derive(tmp_path / "arm.urdf")
-    files, ctx, par = codegen.generate(dyn)
+    files, ctx, par = pipeline.generate(dyn)
     assert ctx["regressor_form"] == "newton-euler"
     c = build(files, ctx)
     y = par.numeric()

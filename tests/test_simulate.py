@@ -4,16 +4,16 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hapticgen import codegen
-from hapticgen.simulate import Hand, Sensors, Simulator
-from hapticgen.spaces import JointNumeric
+from hapticgen import pipeline
+from hapticgen.model.spaces import JointNumeric
+from hapticgen.sim.simulate import Hand, Sensors, Simulator
 
 _SIMS = {}
 
 
 def simulator(derived, device):
     if device not in _SIMS:
-        files, ctx, par = codegen.generate(derived(device), "admittance")
+        files, ctx, par = pipeline.generate(derived(device), "admittance")
         _SIMS[device] = (Simulator(files, ctx), par)
     sim, par = _SIMS[device]
     c = sim.controller
@@ -97,7 +97,7 @@ def test_bad_plant_parameters_are_a_clear_error(derived):
 def test_plant_effects_reduce_to_the_rigid_plant_in_their_limits(derived):
     """Open loop, a very stiff, well-damped handle behaves as a rigid one carrying the handle's mass in
     the hand's; closed loop, a 10 us amplifier behaves as an ideal one (same inputs)."""
-    from hapticgen.simulate import PlantEffects
+    from hapticgen.sim.simulate import PlantEffects
 
     sim, par = simulator(derived, "pantograph")
     n = 1024

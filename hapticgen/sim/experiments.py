@@ -179,7 +179,7 @@ def for_controller(sc: Scenario, controller: str) -> Scenario:
 
 def simulator(device="pantograph", controller: str = "admittance", model: str = "full", **par_kwargs) -> Simulator:
     """Generate and compile ``controller`` for ``device`` with its simulator driver."""
-    from .codegen import generate
+    from ..pipeline import generate
 
     files, ctx, _ = generate(device, controller=controller, model=model, **par_kwargs)
     return Simulator(files, ctx)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .device.model import Device
+from ..device.model import Device
 from .symbolic import TrigRing
 
 

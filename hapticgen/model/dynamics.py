@@ -38,10 +38,10 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from .device.model import Device
+from ..device.model import Device
+from ..timing import StageTimer
 from .kinematics import Kinematics, derive_kinematics
 from .symbolic import TrigRing, det_adj, mat_mul, mat_T
-from .timing import StageTimer
 
 INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
 
@@ -100,7 +100,7 @@ class _Reducer:
         d, adj = det_adj(ring, Phi_p)
         self.delta = red(d)
         if self.delta == 0:
-            from .errors import DerivationError
+            from ..errors import DerivationError
 
             raise DerivationError("loop closure Jacobian w.r.t. the passive joints is identically singular")
         dep_rows = [[red(-x) for x in row] for row in mat_mul(adj, Phi_a)]
@@ -275,39 +275,19 @@ class Dynamics:
         return TaskSpaceDynamics(self)
 
 
-def derive(device, progress=None, cache: bool = True) -> Dynamics:
-    """Derive the exact dynamics of a device.
+def derive_dynamics(device: Device, progress=None) -> Dynamics:
+    """Derive the exact dynamics of a loaded device (no cache: see :func:`hapticgen.pipeline.derive`).
 
     Parameters
     ----------
-    device : Device or str or os.PathLike
-        A device, or anything :func:`hapticgen.load_device` accepts.
+    device : Device
     progress : callable, optional
         ``progress(stage: str, seconds: float)`` called after each stage.
-    cache : bool
-        Read and write the on-disk cache (see :mod:`hapticgen.cache`).
 
     Returns
     -------
     Dynamics
     """
-    from . import cache as _cache
-    from .device import load_device
-
-    device = load_device(device)
-    if cache:
-        hit = _cache.load_dynamics(device)
-        if hit is not None:
-            if progress:
-                progress("loaded from cache", 0.0)
-            return hit
-    dyn = _derive(device, progress)
-    if cache:
-        _cache.store_dynamics(dyn)
-    return dyn
-
-
-def _derive(device: Device, progress=None) -> Dynamics:
     timer = StageTimer(progress)
     tick, timings = timer.tick, timer.timings
 

@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 from sympy import QQ
 
-from .device.numeric import TreeFK
+from ..device.numeric import TreeFK
 
 
 def _qq(v: float):

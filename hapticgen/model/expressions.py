@@ -14,10 +14,34 @@ the ring (so the Christoffel sum cancels exactly before printing).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import sympy as sp
 
 from .symbolic import christoffel
+
+
+class Slot(NamedTuple):
+    """One element of a C array: ``array[index]`` (the array's name is C text only when printed)."""
+
+    array: str
+    index: int
+
+    def __str__(self) -> str:
+        return f"{self.array}[{self.index}]"
+
+
+def slots(array: str, values) -> list:
+    """``[(Slot(array, i), values[i]), ...]``: the outputs of a flat (row-major) array."""
+    return [(Slot(array, i), v) for i, v in enumerate(values)]
+
+
+def by_array(outputs) -> dict:
+    """``{array: {index: expression}}`` of a list of outputs ``(Slot, expression)``."""
+    out: dict = {}
+    for slot, e in outputs:
+        out.setdefault(slot.array, {})[slot.index] = e
+    return out
 
 
 @dataclass(frozen=True)
@@ -109,7 +133,7 @@ def regressor_columns(par, same_velocity: bool = False):
 
 def substitute_geometry(exprs, dyn):
     """Replace geometric parameters by their nominal values (exact decimals)."""
-    vals = {p.symbol: sp.Rational(repr(p.nominal)) for p in dyn.device.parameters}
+    vals = geometry_values(dyn)
     return [[e.xreplace(vals) for e in col] for col in exprs] if vals else exprs
 
 
@@ -143,3 +167,35 @@ def cse_operation_count(exprs: list, optimizations="basic") -> tuple:
     repl, reduced = sp.cse(flat, optimizations=optimizations, order="none")
     ops = sum(sp.count_ops(v) for _, v in repl) + sum(sp.count_ops(e) for e in reduced)
     return int(ops), len(repl)
+
+
+def geometry_values(dyn) -> dict:
+    """Geometric parameter symbol -> its nominal value as an exact rational (the decimal the device file gives)."""
+    return {p.symbol: sp.Rational(repr(p.nominal)) for p in dyn.device.parameters}
+
+
+def ring_expr(ring, p, geo: dict):
+    """Ring element ``p`` as a sympy expression in the generator symbols, geometry replaced by ``geo``."""
+    e = ring.to_sympy(p, trig=False)
+    return e.xreplace(geo) if geo else e
+
+
+def second_derivative_terms(dyn, f, qd_syms, v_syms):
+    r"""``sum_{k,l} d^2 f / dq_k dq_l qd_k v_l`` of a ring element ``f`` (tree coordinates), as a sympy expression.
+
+    This is ``(d/dt (df/dq)) v`` along ``qd``: the velocity-product term of the task map's and the
+    loop closure's second derivative.
+    """
+    ring = dyn.ring
+    tree = dyn.kinematics.tree
+    geo = geometry_values(dyn)
+    out = sp.Integer(0)
+    for k, qk in enumerate(tree):
+        dk = ring.diff(f, qk)
+        if dk == 0:
+            continue
+        for l_, ql in enumerate(tree):
+            h = ring.reduce(ring.diff(dk, ql))
+            if h != 0:
+                out += ring_expr(ring, h, geo) * qd_syms[k] * v_syms[l_]
+    return out

@@ -129,12 +129,12 @@ class Simulator:
     Parameters
     ----------
     files, ctx : dict
-        Output of :func:`hapticgen.codegen.generate` (the controller).
+        Output of :func:`hapticgen.pipeline.generate` (the controller).
     """
 
     def __init__(self, files: dict, ctx: dict):
-        from .build import build
-        from .codegen import render_sim
+        from ..build import build
+        from ..codegen.render import render_sim
 
         self.ctx = ctx
         sim_files = render_sim(ctx)

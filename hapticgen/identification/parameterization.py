@@ -38,8 +38,8 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from .dynamics import INERTIAL_NAMES, Dynamics
-from .spaces import JointNumeric, PolyEvaluator, _flatten
+from ..model.dynamics import INERTIAL_NAMES, Dynamics
+from ..model.spaces import JointNumeric, PolyEvaluator, _flatten
 
 #: Order in which a body's parameters are offered as base columns.
 COLUMN_ORDER = ("ZZ", "YZ", "XZ", "YY", "XY", "XX", "MZ", "MY", "MX", "m")
@@ -274,7 +274,7 @@ def _physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, frictio
     if model == "lumped":
         f = dyn.joint.numeric()
         tn = dyn.task.numeric() if (dyn.J is not None and space == "task") else None
-        from .properties import workspace_samples
+        from ..properties import workspace_samples
 
         qs = workspace_samples(dyn, f, np.random.default_rng(0), 200)
         diag = np.array([np.diag(tn.M(q) if tn is not None else f.M(q)) for q in qs])
@@ -350,7 +350,7 @@ _WS_CACHE: dict = {}
 
 
 def _sample_states(dyn: Dynamics, jn: JointNumeric, rng, count: int, space: str) -> list:
-    from .properties import workspace_samples
+    from ..properties import workspace_samples
 
     # the workspace configurations (inverse kinematics on a grid) depend only on the device and
     # its geometry values: compute them once per (device, geometry)
@@ -567,7 +567,7 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
 
 def _with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: float) -> Parameterization:
     """``Gamma_k = gamma / (N mu_k^2)`` for rigid-body and friction parameters (see :func:`parameterize`)."""
-    from .properties import workspace_samples
+    from ..properties import workspace_samples
 
     dyn = par.dyn
     rn = par.numeric()
@@ -825,7 +825,7 @@ def symbolic_regressor(par: Parameterization) -> sp.Matrix:
                 Ms = sp.Matrix(n, n, lambda a, b, M=M: ring.to_sympy(M[a][b])) / den ** dyn.M.power
                 Ds = [sp.Matrix(n, n, lambda a, b, k=k, s=s: ring.to_sympy(dyn.dM[k].terms[s][a][b]))
                       / den ** dyn.dM[k].power for k in range(n)]
-                from .spaces import christoffel_C
+                from ..model.spaces import christoffel_C
 
                 Cs = sp.Matrix(christoffel_C([D.tolist() for D in Ds], list(qd)))
                 Gs = sp.Matrix([ring.to_sympy(x) for x in dyn.G.terms[s]]) / den ** dyn.G.power

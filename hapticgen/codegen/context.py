@@ -1,0 +1,190 @@
+"""The template context: one plain dict (strings, numbers, lists, booleans) per device and controller.
+
+Everything the templates need is decided here; the templates only substitute and loop.  Semantic
+flags (``closed``, ``has_task``, ``robust`` per projection run, ...) are passed, not C expressions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+from .._version import __version__
+from ..control.options import CONTROLLERS, NEWTON_ITER_COLD, NEWTON_TOL, SCALARS, params_fields, state_fields
+from ..model.workspace import start_configuration, task_box
+from .device_functions import device_functions, dyad_context
+
+#: Base-parameter kinds of the hand and lumped columns -> the code of the signal they multiply in the
+#: exported regressor (0: acceleration, 1: velocity, 2: position, 3: constant -1).
+_HAND_KIND_CODE = {"hand_mass": 0, "hand_damping": 1, "hand_stiffness": 2, "exogenous": 3, "lumped_mass": 0,
+                   "lumped_damping": 1}
+#: The device functions the step evaluates (the exported regressor and the plant are not part of it).
+_STEP_FUNCTIONS = ("kinmat", "closure", "closure_q", "dyad", "law")
+
+
+def literal(scalar: str):
+    """The function printing a default value as a C literal of ``scalar`` type.
+
+    Defaults come from floating-point computations (sampled bounds, Newton solutions): they are printed
+    to 12 significant digits so that last-ulp differences between machines do not change the files.
+    """
+    def lit(v) -> str:
+        text = repr(float(f"{float(v):.12g}"))
+        return text + "f" if scalar == "float" else text
+    return lit
+
+
+def c_exponent_literal(v: float) -> str:
+    """``5e-08`` -> ``"5e-8"``: a short decimal literal for a tolerance."""
+    mantissa, exponent = f"{v:e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+
+
+def struct_context(fields: list, lit) -> list:
+    """Template rows of struct fields (:class:`~hapticgen.control.options.Field`) with printed defaults."""
+    out = []
+    for f in fields:
+        d = f.default
+        if d is None:
+            vals = []
+        else:
+            vals = [lit(x) if f.ctype == "real" else str(int(x)) for x in (d if f.length else [d])]
+        out.append({"name": f.name, "ctype": "hg_real" if f.ctype == "real" else "int", "length": f.length,
+                    "unit": f.unit, "doc": f.doc, "defaults": vals})
+    return out
+
+
+def projection_runs(kinds: list) -> list:
+    """Maximal runs of parameters that share the projection's step and leak, in parameter order.
+
+    ``robust`` runs are the physical parameters (robust step ``T dz`` and leak ``T (sigma + e |s|)``);
+    the others are the exogenous force ``f_h*`` (plain step ``T``, no leak).
+    """
+    runs = []
+    for j, kind in enumerate(kinds):
+        robust = kind != "exogenous"
+        if runs and runs[-1]["robust"] == robust:
+            runs[-1]["end"] = j + 1
+            continue
+        runs.append({"begin": j, "end": j + 1, "robust": robust})
+    return runs
+
+
+def _hand_columns(par) -> list:
+    out = []
+    for b, i in enumerate(par.base):
+        c = par.columns[i]
+        code = _HAND_KIND_CODE.get(c.kind)
+        if code is not None:
+            out.append({"index": b, "kind": code, "axis": c.axis})
+    return out
+
+
+def _check_choices(controller: str, scalar: str, prefix: str) -> None:
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, found {controller!r}")
+    if scalar not in SCALARS:
+        raise ValueError(f"scalar must be 'double' or 'float', found {scalar!r}")
+    if not prefix.isidentifier():
+        raise ValueError(f"prefix must be a C identifier, found {prefix!r}")
+
+
+def _plant_context(dyn, lit) -> dict:
+    names = [s.name for s in dyn.theta]
+    return {
+        "plant_theta_lines": [", ".join(names[i:i + 6]) + ("," if i + 6 < len(names) else "")
+                              for i in range(0, len(names), 6)],
+        "plant_theta_nominal": [lit(dyn.theta_nominal[s]) for s in dyn.theta],
+        "plant_theta_names_flat": names,
+        "nth": len(names),
+    }
+
+
+def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
+    kin = dyn.kinematics
+    ind = [kin.tree.index(q) for q in kin.independent]
+    dep = [kin.tree.index(q) for q in kin.dependent]
+    revolute = [1 if q in dyn.ring.revolute else 0 for q in kin.tree]
+    assembly = dict(dyn.device.assembly)
+    return {
+        "nq": dyn.n, "nx": dyn.n, "nt": len(kin.tree), "nd": len(dep),
+        "ind_index": ind,
+        "dep_index": dep or [0],
+        "revolute": revolute,
+        "revolute_independent": [revolute[t] for t in ind],
+        "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
+        "has_task": kin.task is not None,
+        "closed": bool(dep),
+        "dyads": dyad_context(dyn, gen.dyads, gen.outputs["dyad"], q_tree, lit) if gen.dyads else [],
+        "joint_names": [q.name for q in kin.independent],
+        "task_axes": (["xyz"[a] for a in dyn.device.task.axes] if dyn.device.task is not None
+                      else [q.name for q in kin.independent]),
+    }
+
+
+def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None,
+            closed_form: bool = True) -> dict:
+    """The plain template context for one device and controller.
+
+    Parameters
+    ----------
+    dyn : Dynamics
+    par : Parameterization
+    controller : {"admittance", "impedance", "coupler"}
+    scalar : {"double", "float"}
+    prefix : str, optional
+        C prefix of every exported name (default: the device name).
+    closed_form : bool
+        ``False`` solves every loop by Newton's method even where a closed form exists
+        (:func:`~hapticgen.model.kinematics.planar_dyads`), for comparison and to keep that path tested.
+
+    Returns
+    -------
+    dict
+    """
+    dev = dyn.device
+    prefix = prefix or dev.name
+    _check_choices(controller, scalar, prefix)
+    gen = device_functions(dyn, par, closed_form)
+    f = dyn.joint.numeric()
+    start_q, start_passive = start_configuration(dyn, f)
+    lit = literal(scalar)
+    base_kinds = [par.columns[i].kind for i in par.base]
+    hand_cols = _hand_columns(par)
+    ops = gen.ops
+    fingerprint = hashlib.sha256(repr((dev.fingerprint(), controller, par.model, scalar, prefix,
+                                       [s.name for s in par.theta])).encode()).hexdigest()[:16]
+    return {
+        "prefix": prefix,
+        "PREFIX": prefix.upper(),
+        "device": dev.name,
+        "source": dev.source,
+        "description": dev.description.strip().splitlines()[0] if dev.description else "",
+        "controller": controller,
+        "model": par.model,
+        "space": par.space,
+        "scalar": scalar,
+        "np": par.p,
+        "npd": len(gen.dev_cols),
+        **_kinematics_context(dyn, gen, f.tree(start_q), lit),
+        "funcs": gen.funcs,
+        "ops": ops,
+        "ops_total": sum(ops.values()),
+        "ops_step": sum(v for k, v in ops.items() if k in _STEP_FUNCTIONS),
+        "regressor_form": gen.regressor_form,
+        "plant_form": gen.plant_form,
+        **_plant_context(dyn, lit),
+        "dev_index": [par.base.index(i) for i in gen.dev_cols] or [0],
+        "hand_cols": hand_cols,
+        "n_hand": len(hand_cols),
+        "theta_names": [s.name for s in par.theta],
+        "theta_kinds": base_kinds,
+        "projection_runs": projection_runs(base_kinds),
+        "params": struct_context(params_fields(dyn, par, controller, scalar, task_box(dyn, f, start_q)), lit),
+        "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads), lit),
+        "newton_tol": c_exponent_literal(NEWTON_TOL[scalar]),
+        "newton_iter_cold": NEWTON_ITER_COLD,
+        "fingerprint": fingerprint,
+        "version": __version__,
+        "start": [float(f"{float(v):.9g}") for v in start_q],
+        "start_passive": [float(f"{float(v):.9g}") for v in start_passive],
+    }

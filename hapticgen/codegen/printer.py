@@ -1,0 +1,119 @@
+r"""The C99 printer: sympy expressions to straight-line C statements after common-subexpression elimination.
+
+The mathematics of a generated function is a list of outputs ``(Slot, expression)``; a
+:class:`Slot` names an element of a C array (``Slot("J", 3)`` is ``J[3]``), and the inputs are a
+map from sympy symbols to slots.  Array names become C text only here, at print time
+(:func:`print_block`), as SymForce's ``codegen_util.print_code`` does with its ``PrintCodeResult``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from ..model.expressions import float_coefficients
+
+
+class HgPrinter(C99CodePrinter):
+    """C99 printer: symbols mapped to array elements, integer powers as products,
+    constants as ``HG_R(literal)`` (exact decimal of the double, cast to hg_real).
+
+    Parameters
+    ----------
+    symbol_map : dict
+        sympy symbol -> :class:`Slot` or C name; symbols not in it print as their name.
+    """
+
+    def __init__(self, symbol_map: dict):
+        super().__init__()
+        self.symbol_map = symbol_map
+
+    def _print_Symbol(self, expr):
+        return str(self.symbol_map.get(expr, expr.name))
+
+    def _print_Pow(self, expr):
+        b, e = expr.as_base_exp()
+        if e.is_Integer and 1 <= int(e) <= 8:
+            base = self._print(b)
+            if not (b.is_Symbol or b.is_Number):
+                base = f"({base})"
+            return "*".join([base] * int(e))
+        if e.is_Integer and -8 <= int(e) <= -1:
+            return f"(HG_R(1.0)/({self._print(b ** (-e))}))"
+        raise ValueError(f"non-polynomial power in generated code: {expr}")
+
+    def _print_Rational(self, expr):
+        # exact integer division is correctly rounded even for huge numerators and denominators
+        # (float(Rational) overflows to inf when both exceed the double range)
+        return f"HG_R({int(expr.p) / int(expr.q)!r})"
+
+    def _print_Integer(self, expr):
+        return f"HG_R({float(int(expr))!r})"
+
+    def _print_Float(self, expr):
+        return f"HG_R({float(expr)!r})"
+
+    def _print_Half(self, expr):
+        return "HG_R(0.5)"
+
+    def _print_One(self, expr):
+        return "HG_R(1.0)"
+
+    def _print_NegativeOne(self, expr):
+        return "HG_R(-1.0)"
+
+    def _print_Zero(self, expr):
+        return "HG_R(0.0)"
+
+
+@dataclass(frozen=True)
+class PrintedBlock:
+    """One printed function body.
+
+    Attributes
+    ----------
+    lines : tuple of str
+        C statements: ``const hg_real tK = ...;`` temporaries, then one assignment per output.
+    ops : int
+        Operations after CSE (sympy ``count_ops`` of the temporaries and the reduced outputs).
+    outputs : tuple of (Slot, sympy.Expr)
+        What was printed, before CSE (for outside tools such as the CasADi baseline).
+    """
+
+    lines: tuple
+    ops: int
+    outputs: tuple
+
+
+def print_block(outputs: list, symbol_map: dict, prefix: str = "t", optimizations="basic") -> PrintedBlock:
+    """CSE over all outputs of one function, printed as C statements.
+
+    Parameters
+    ----------
+    outputs : list of (Slot, sympy.Expr)
+        Output element and expression (coefficients are printed as doubles, see
+        :func:`~hapticgen.model.expressions.float_coefficients`).
+    symbol_map : dict
+        Input symbol -> :class:`Slot` (or C name).
+    prefix : str
+        Name prefix of the temporaries (``prefix0``, ``prefix1``, ...).
+    optimizations : str or None
+        Passed to ``sympy.cse`` (``None`` is much faster on deep unexpanded trees).
+
+    Returns
+    -------
+    PrintedBlock
+    """
+    exprs = [float_coefficients(e) for _, e in outputs]
+    syms = sp.numbered_symbols(prefix)
+    repl, reduced = sp.cse(exprs, symbols=syms, optimizations=optimizations, order="canonical")
+    smap = dict(symbol_map)
+    for s, _ in repl:
+        smap[s] = s.name
+    pr = HgPrinter(smap)
+    lines = [f"const hg_real {s.name} = {pr.doprint(v)};" for s, v in repl]
+    lines += [f"{lv} = {pr.doprint(e)};" for (lv, _), e in zip(outputs, reduced)]
+    ops = sum(sp.count_ops(v) for _, v in repl) + sum(sp.count_ops(e) for e in reduced)
+    return PrintedBlock(tuple(lines), int(ops), tuple(outputs))

@@ -1,0 +1,155 @@
+"""Controller options: the controllers, models and scalar types offered, and the params and state structs.
+
+One definition of every choice and default the generated controller exposes: the lists the CLI offers
+(:data:`CONTROLLERS`, :data:`MODELS`, :data:`SCALARS`), the loop-closure solver's tolerance and
+iteration counts, the robust-adaptation defaults, and the fields of the generated ``params`` and
+``state`` structs with their units, documentation and defaults (Table 1 of the paper where it applies).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import workspace
+
+#: The controllers: the adaptive law with an admittance-type VE (eqs. 8-12), with an impedance-type
+#: VE (eqs. 13-16), and the conventional spring-damper coupler (the baseline).
+CONTROLLERS = ("admittance", "impedance", "coupler")
+#: Parameter models: the device's base parameters with friction and the hand ("full"), per-axis mass,
+#: damping and exogenous force ("lumped", the paper's Fig. 7), and the device alone ("device").
+MODELS = ("full", "lumped", "device")
+#: Scalar types of the generated code.
+SCALARS = ("double", "float")
+
+#: Loop-closure residual accepted by Newton's method, per scalar type (float: above the ~3e-8
+#: rounding floor of the pantograph's closure and below the 1e-5 torque accuracy).
+NEWTON_TOL = {"double": 1e-14, "float": 5e-8}
+#: Newton iterations per sample of the step (warm-started from the previous sample).
+NEWTON_ITER = 8
+#: Newton iterations of the exported functions that start cold from the caller's guess.
+NEWTON_ITER_COLD = 20
+
+
+@dataclass(frozen=True)
+class Field:
+    """One struct field: C name, C type (``real`` or ``int``), length (0 = scalar), unit, doc, default."""
+
+    name: str
+    ctype: str
+    length: int
+    unit: str
+    doc: str
+    default: object
+
+
+#: Defaults of the robust adaptation options, chosen by measurement
+#: (``python benchmarks/robust_adaptation.py``: 60 s push-and-slide on the pantograph's constraint
+#: wall, 20 000 counts/rev, 100 Hz velocity filter, one-sample delay).  Velocity quantization noise
+#: ``n`` enters both ``s`` (+n) and ``xdd_r`` (-Lambda n), so the plain gradient of a mass parameter
+#: has the bias ``Gamma Lambda E[n^2] > 0`` and pushes it onto its upper bound within a second; the
+#: dead zone (about twice the RMS noise of s) removes most of that bias and the leak brings back
+#: what remains.
+ROBUST_DEFAULTS = {"adapt_deadzone": 0.03, "adapt_sigma": 1.0}
+
+
+def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=None) -> list:
+    """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies).
+
+    ``task_box``: (x_min, x_max, centre) from :func:`~hapticgen.model.workspace.task_box` (computed here if not given).
+    """
+    nx = dyn.n
+    if task_box is None:
+        f = dyn.joint.numeric()
+        task_box = workspace.task_box(dyn, f, workspace.start_configuration(dyn, f)[0])
+    xmin, xmax, center = task_box
+    wall = {"admittance": (10000.0, 300.0), "impedance": (1000.0, 20.0), "coupler": (4000.0, 40.0)}[controller]
+    normal = [1.0] + [0.0] * (nx - 1)
+    margin = [0.25 * (b - a) for a, b in zip(xmin, xmax)]
+    F = Field
+    return [
+        F("T", "real", 0, "s", "sample period", 1.0 / 2048.0),
+        F("Kd", "real", nx, "N s/m", "feedback gain K_d per task axis (eq. 8)", [10.0] * nx),
+        F("Lambda", "real", nx, "1/s", "reference gain Lambda per task axis (eq. 11)", [100.0] * nx),
+        F("Gamma", "real", par.p, "-", "adaptation gains (diagonal of Gamma, eq. 19)", list(par.gamma)),
+        F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
+        F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
+        F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
+        F("adapt_deadzone", "real", 0, "m/s", "dead zone on |s| for the physical parameters: their gradient is "
+          "scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README)",
+          ROBUST_DEFAULTS["adapt_deadzone"]),
+        F("adapt_sigma", "real", 0, "1/s", "sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the "
+          "physical parameters, not on f_h* (0: off; default measured, see README)", ROBUST_DEFAULTS["adapt_sigma"]),
+        F("adapt_e", "real", 0, "1/m", "e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters "
+          "(0: off)", 0.0),
+        F("m_tool", "real", 0, "kg", "virtual tool mass (admittance VE)", 0.35),
+        F("b_tool", "real", 0, "N s/m", "virtual tool damping (admittance VE)", 0.0),
+        F("A", "real", 0, "m/(N s)", "impedance-VE reference gain A (eq. 13)", 0.01),
+        F("C", "real", 0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)", 400.0),
+        F("beta", "real", 0, "-", "impedance-VE velocity weight beta (eq. 13; not legible in the paper, "
+                                  "chosen: damping A^-1 beta = 5 N s/m)", 0.05),
+        F("imp_velocity", "int", 0, "-", "velocity fed back in eq. 13: 0 the filtered device velocity (the paper), "
+          "1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on "
+          "s or on the velocity estimate's lag; default, see README)", 1),
+        F("k_wall", "real", 0, "N/m", "wall stiffness", wall[0]),
+        F("b_wall", "real", 0, "N s/m", "wall damping", wall[1]),
+        F("wall_normal", "real", nx, "-", "unit wall normal; contact where dot(wall_normal, x) > wall_offset",
+          normal),
+        F("wall_offset", "real", 0, "m", "wall position along the normal (0.02 m from the workspace centre)",
+          float(np.dot(normal, center) + 0.02)),
+        F("tau_max", "real", dyn.n, "N m or N", "actuator saturation per joint", [5.0] * dyn.n),
+        F("acc_max", "real", 0, "m/s^2", "saturation of the VE acceleration xdd_e", 100.0),
+        F("x_min", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
+          [a - m for a, m in zip(xmin, margin)]),
+        F("x_max", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
+          [b + m for b, m in zip(xmax, margin)]),
+        F("ve_mode", "int", 0, "-", "admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, "
+                                    "3 double mass-spring-damper", 1),
+        F("stop_samples", "int", 0, "-", "samples to stop the tool at a constraint wall / plastic impact", 10),
+        F("M1", "real", 0, "kg", "double mass-spring-damper: first mass", 0.5),
+        F("M2", "real", 0, "kg", "double mass-spring-damper: second mass", 0.5),
+        F("k1", "real", 0, "N/m", "double mass: spring M1-M2", 1000.0),
+        F("k2", "real", 0, "N/m", "double mass: spring M2-ground", 1000.0),
+        F("b1", "real", 0, "N s/m", "double mass: damper M1-M2", 3.0),
+        F("b2", "real", 0, "N s/m", "double mass: damper M2-ground", 3.0),
+        F("det_min", "real", 0, "-", "|det J| (and |det Phi_p|) below which the step faults", 1e-6),
+        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method (float: 5e-8, "
+          "above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy)",
+          NEWTON_TOL[scalar]),
+        F("newton_iter", "int", 0, "-", "maximum Newton iterations per sample", NEWTON_ITER),
+    ]
+
+
+def state_fields(dyn, par, warm_start: bool = True) -> list:
+    """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm start (``qp``, ``qpd``)."""
+    nx, nd = dyn.n, len(dyn.kinematics.dependent)
+    F = Field
+    out = [
+        F("theta_hat", "real", par.p, "-", "adapted parameters", None),
+        F("xe", "real", nx, "m", "VE tool position", None),
+        F("xde", "real", nx, "m/s", "VE tool velocity", None),
+        F("xdde", "real", nx, "m/s^2", "VE tool acceleration (saturated)", None),
+        F("x0", "real", nx, "m", "tool stop position at a constraint wall", None),
+        F("fh_bar", "real", nx, "N", "filtered hand force (impedance VE)", None),
+        F("fe_bar", "real", nx, "N", "filtered environment force (impedance VE)", None),
+        F("xd_bar", "real", nx, "m/s", "filtered velocity (impedance VE)", None),
+        F("x", "real", nx, "m", "last task position", None),
+        F("s", "real", nx, "m/s", "last sliding variable s = xd - xd_r", None),
+        F("f_ff", "real", nx, "N", "last feedforward force Y_r theta_hat (task space)", None),
+        F("f_fb", "real", nx, "N", "last feedback force -K_d s", None),
+        F("f_e", "real", nx, "N", "last environment force", None),
+        F("m1x", "real", 0, "m", "double mass: M1 displacement along the normal", None),
+        F("m1v", "real", 0, "m/s", "double mass: M1 velocity", None),
+        F("m2x", "real", 0, "m", "double mass: M2 displacement", None),
+        F("m2v", "real", 0, "m/s", "double mass: M2 velocity", None),
+        F("vc", "real", 0, "m/s", "plastic impact: common target velocity", None),
+        F("contact", "int", 0, "-", "contact phase: 0 free, 1 stopping, 2 held / coupled", None),
+        F("stop_left", "int", 0, "-", "samples left in the stopping phase", None),
+        F("initialized", "int", 0, "-", "1 after the first successful step", None),
+        F("faults", "int", 0, "-", "number of faulted steps", None),
+    ]
+    if nd and warm_start:   # closed-form loops need none
+        out.insert(0, F("qpd", "real", nd, "rad/s", "passive joint velocities (predictor of the warm start)", None))
+        out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))
+    return out

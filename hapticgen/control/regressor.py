@@ -1,0 +1,69 @@
+"""The tree regressor ``Y_t(q, qd_t, qd_r_t, qdd_r_t)`` of the base device columns, in two exact forms.
+
+Both give the same polynomials; code generation prints whichever has fewer operations after CSE.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from ..model.expressions import Slot, ring_expr
+from ..model.newton_euler import tree_regressor
+from ..model.symbolic import christoffel
+
+
+def regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
+    """Outputs ``Y[i * npd + b]`` of the tree regressor from the expanded polynomials.
+
+    Column ``b`` is base device column ``dev_cols[b]``: ``M_k qdd_r + C_k qd_r + G_k`` with the
+    Christoffel sum reduced exactly in the ring, or ``qd_r`` on its joint for a viscous friction column.
+    ``qd``, ``qdr``, ``qddr`` are sympy inputs of length ``n_t`` (tree coordinates).
+    """
+    ring = dyn.ring
+    kin = dyn.kinematics
+    nt = len(kin.tree)
+    outs = []
+    dM = {}
+    for b, i_col in enumerate(dev_cols):
+        c = par.columns[i_col]
+        s = c.symbol
+        Mt = dyn.tree_M.terms.get(s)
+        Gt = dyn.tree_G.terms.get(s)
+        if s not in dM and Mt is not None:
+            dM[s] = [[[ring.reduce(ring.diff(Mt[i][j], q)) for j in range(nt)] for i in range(nt)] for q in kin.tree]
+        for i in range(nt):
+            e = sp.Integer(0)
+            if c.kind == "viscous":
+                if c.axis == i:
+                    e = qdr[i]
+            else:
+                D = dM[s]
+                for j in range(nt):
+                    if Mt[i][j] != 0:
+                        e += ring_expr(ring, Mt[i][j], geo) * qddr[j]
+                for j in range(nt):
+                    for l_ in range(nt):
+                        g = christoffel(ring, D, i, j, l_)
+                        if g != 0:
+                            e += ring_expr(ring, g, geo) * qd[l_] * qdr[j]
+                if Gt is not None and Gt[i] != 0:
+                    e += ring_expr(ring, Gt[i], geo)
+            outs.append((Slot("Y", i * len(dev_cols) + b), e))
+    return outs
+
+
+def regressor_recursive(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
+    """The same outputs from the recursive Newton–Euler form (:mod:`hapticgen.model.newton_euler`)."""
+    nt = len(dyn.kinematics.tree)
+    rigid = [i for i in dev_cols if par.columns[i].kind == "rigid"]
+    Y = tree_regressor(dyn, [par.columns[i].symbol for i in rigid], qd, qdr, qddr, geo)
+    outs = []
+    for b, i_col in enumerate(dev_cols):
+        c = par.columns[i_col]
+        for i in range(nt):
+            if c.kind == "viscous":
+                e = qdr[i] if c.axis == i else sp.Integer(0)
+            else:
+                e = Y[i][rigid.index(i_col)]
+            outs.append((Slot("Y", i * len(dev_cols) + b), e))
+    return outs

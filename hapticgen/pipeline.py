@@ -1,0 +1,76 @@
+"""The pipeline end to end: a device to its derived dynamics (cached on disk) and to generated C files.
+
+``derive`` is the only place that reads and writes the derivation cache (:mod:`hapticgen.cache`);
+``generate`` runs device -> dynamics -> parameterization -> template context -> rendered files, with
+no other disk I/O.
+"""
+
+from __future__ import annotations
+
+from . import cache as _cache
+from .codegen.context import context
+from .codegen.render import render
+from .control.options import MODELS
+from .device import load_device
+from .identification.parameterization import parameterize
+from .model.dynamics import Dynamics, derive_dynamics
+
+
+def derive(device, progress=None, cache: bool = True) -> Dynamics:
+    """Derive the exact dynamics of a device, through the on-disk cache.
+
+    Parameters
+    ----------
+    device : Device or str or os.PathLike
+        A device, or anything :func:`hapticgen.load_device` accepts.
+    progress : callable, optional
+        ``progress(stage: str, seconds: float)`` called after each stage.
+    cache : bool
+        Read and write the on-disk cache (see :mod:`hapticgen.cache`).
+
+    Returns
+    -------
+    Dynamics
+    """
+    device = load_device(device)
+    if cache:
+        hit = _cache.load_dynamics(device)
+        if hit is not None:
+            if progress:
+                progress("loaded from cache", 0.0)
+            return hit
+    dyn = derive_dynamics(device, progress)
+    if cache:
+        _cache.store_dynamics(dyn)
+    return dyn
+
+
+def generate(device, controller: str = "admittance", model: str = "full", scalar: str = "double",
+             prefix: str | None = None, closed_form: bool = True, **par_kwargs) -> tuple:
+    """Device (or Dynamics) -> generated files.
+
+    Parameters
+    ----------
+    device : Dynamics or Device or str
+        Derived dynamics, or anything :func:`derive` accepts.
+    controller, scalar, prefix, closed_form
+        See :func:`hapticgen.codegen.context.context`.
+    model : {"full", "lumped", "device"}
+        The parameter model (:data:`hapticgen.control.options.MODELS`).
+    **par_kwargs
+        Passed to :func:`hapticgen.identification.parameterization.parameterize`.
+
+    Returns
+    -------
+    files : dict
+        File name -> text (the header, the source, ``CMakeLists.txt``, ``README.md``).
+    ctx : dict
+        The template context.
+    par : Parameterization
+    """
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {', '.join(MODELS)}, found {model!r}")
+    dyn = device if isinstance(device, Dynamics) else derive(device)
+    par = parameterize(dyn, model=model, **par_kwargs)
+    ctx = context(dyn, par, controller, scalar, prefix, closed_form)
+    return render(ctx), ctx, par
