@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import json
 
+import sympy
+
+from ._version import __version__
+from .codegen.render import render_example
+from .pipeline import derive, generate
+
 #: (directory, device, controller, model, scalar)
 VARIANTS = (
     ("pantograph_admittance", "pantograph", "admittance", "full", "double"),
@@ -20,12 +26,6 @@ VARIANTS = (
 
 def render_all(variants=VARIANTS) -> dict:
     """Relative path -> text for every variant, plus ``MANIFEST.json``."""
-    import sympy
-
-    from . import __version__
-    from .codegen.render import render_example
-    from .pipeline import derive, generate
-
     files, manifest = {}, []
     dyns = {}
     for dirname, device, controller, model, scalar in variants:

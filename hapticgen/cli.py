@@ -1,10 +1,16 @@
-"""Command-line interface: ``hapticgen devices | verify | generate | simulate | regenerate``."""
+"""Command-line interface: ``hapticgen devices | verify | generate | simulate | zwidth | regenerate``.
+
+A thin layer over the pipeline: it parses, calls one stage, prints and writes files.  The stages are
+imported inside the commands so that ``hapticgen --help`` does not load sympy, the compiler or matplotlib.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+
+from .control.options import CONTROLLERS, MODELS, SCALARS, SIMULATED_MODELS
 
 
 def _progress_printer(stream=sys.stderr):
@@ -26,7 +32,7 @@ def cmd_devices(args) -> int:
 
 def cmd_verify(args) -> int:
     from .device import load_device
-    from .pipeline import derive
+    from .pipeline import derive, property_iii_sections
     from .properties import verify
 
     t0 = time.perf_counter()
@@ -37,26 +43,14 @@ def cmd_verify(args) -> int:
     dyn = derive(dev, progress=progress, cache=not args.no_cache)
     t_derive = time.perf_counter() - t0
     report = verify(dyn, samples=args.samples, seed=args.seed, progress=progress)
-    ok = report.ok
-    text = report.format().split("\n")
-    # Property III (parameterization stage), inserted before the timing lines
-    from .identification.parameterization import format_property_iii, parameterize, property_iii_residual
-
     t3 = time.perf_counter()
-    extra = []
-    variants = [dict(space="joint", hand=False, friction=False, model="device"), dict()]
-    for kw in variants:
-        par = parameterize(dyn, **kw)
-        res = property_iii_residual(par)
-        ok = ok and res < 1e-9 and not par.verification.startswith("EXACT CHECK FAILED")
-        extra.append(format_property_iii(par, res))
+    sections, sections_ok = property_iii_sections(dyn)
     if progress:
         progress("property III", time.perf_counter() - t3)
-    text = text[:-2] + extra + text[-2:-1] + ["result: " + ("all properties hold" if ok else "PROPERTY FAILURE")]
-    print("\n".join(text))
+    print(report.format(sections, sections_ok))
     print(f"derivation {t_derive:.2f} s" + (" (from cache)" if dyn.timings.get("cached") else "")
           + f", total {time.perf_counter() - t0:.2f} s")
-    return 0 if ok else 1
+    return 0 if report.ok and sections_ok else 1
 
 
 def cmd_generate(args) -> int:
@@ -114,6 +108,7 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from .sim import experiments as ex
+    from .sim import plots
     from .sim.simulate import Hand, PlantEffects, Sensors
 
     if args.scenario not in ex.SCENARIOS:
@@ -140,16 +135,10 @@ def cmd_simulate(args) -> int:
         progress(f"simulated {res.t[-1] + res.t[1]:g} s at {1.0 / res.t[1]:g} Hz", time.perf_counter() - t1)
     os.makedirs(args.output, exist_ok=True)
     csv = os.path.join(args.output, f"{sc.name}.csv")
-    cols, names = [res.t[:, None]], ["t"]
-    for key in ("x", "xd", "xe", "fh", "f_ff", "f_fb", "tau", "theta_hat"):
-        a = getattr(res, key)
-        cols.append(a)
-        names += [f"{key}_{i}" for i in range(a.shape[1])]
-    cols.append(res.rc[:, None])
-    names.append("rc")
-    np.savetxt(csv, np.hstack(cols), delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    header, data = plots.run_table(res)
+    np.savetxt(csv, data, delimiter=",", header=header, comments="", fmt="%.9g")
     png = os.path.join(args.output, f"{sc.name}.png")
-    plot(res, sim, sc, png)
+    _save_figure(plots.run_figure(res, sim, sc), png, dpi=90)
     print(f"scenario    {sc.name}: {sc.description}")
     print(f"controller  {sc.controller}, model {sim.ctx['model']}, device {sim.ctx['device']}")
     for k, v in m.items():
@@ -166,6 +155,7 @@ def cmd_zwidth(args) -> int:
 
     from .sim import analysis as an
     from .sim import experiments as ex
+    from .sim import plots
     from .sim.simulate import PlantEffects, Sensors
 
     scenario = {"coupler": "coupler", "admittance": "wall", "impedance": "impedance"}[args.controller]
@@ -184,24 +174,10 @@ def cmd_zwidth(args) -> int:
     os.makedirs(args.output, exist_ok=True)
     stem = os.path.join(args.output, f"zwidth_{args.device if os.path.sep not in args.device else 'device'}"
                                      f"_{args.controller}")
-    K, B = np.meshgrid(ks, bs)
-    np.savetxt(stem + ".csv", np.column_stack([K.ravel(), B.ravel(), rho.ravel(), (rho < 1.0).ravel()]),
-               delimiter=",", header="k_wall,b_wall,spectral_radius,stable", comments="", fmt="%.9g")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    ax.contourf(K, B, (rho < 1.0).astype(float), levels=[-0.5, 0.5, 1.5], colors=["#f4c7c3", "#c9e7c9"])
-    ax.contour(K, B, rho, levels=[1.0], colors="k", linewidths=1.2)
-    ax.set_xscale("log")
-    ax.set_xlabel("wall stiffness k [N/m]")
-    ax.set_ylabel("wall damping b [N s/m]")
-    ax.set_title(f"{args.device}, {args.controller} ({sim.ctx['model']}): stable (green), linearized loop")
-    fig.tight_layout()
-    fig.savefig(stem + ".png", dpi=120)
-    plt.close(fig)
+    header, data = plots.zwidth_table(ks, bs, rho)
+    np.savetxt(stem + ".csv", data, delimiter=",", header=header, comments="", fmt="%.9g")
+    title = f"{args.device}, {args.controller} ({sim.ctx['model']}): stable (green), linearized loop"
+    _save_figure(plots.zwidth_figure(ks, bs, rho, title), stem + ".png", dpi=120)
     print(f"device      {args.device}, controller {args.controller}, model {sim.ctx['model']}")
     print(f"grid        {args.n} x {args.n}: k {args.k_min:g} .. {args.k_max:g} N/m (log), b 0 .. {b_hi:g} N s/m")
     print(f"loop        delay {args.delay}, velocity {'exact' if args.exact_velocity else 'estimate'}, "
@@ -212,38 +188,10 @@ def cmd_zwidth(args) -> int:
     return 0
 
 
-def plot(res, sim, sc, path: str) -> None:
-    """Position against the wall, forces, feedforward/feedback parts and theta_hat (Figs. 5-11 style)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def _save_figure(fig, path: str, dpi: int) -> None:
     import matplotlib.pyplot as plt
-    import numpy as np
 
-    c = sim.controller
-    n = c.get(c.params, "wall_normal")
-    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
-    ax[0].plot(res.t, 1e3 * (res.x @ n), label="device x . n")
-    ax[0].plot(res.t, 1e3 * (res.xe @ n), "--", label="tool x_e . n")
-    ax[0].axhline(1e3 * c.params.wall_offset, color="k", lw=0.8, label="wall")
-    ax[0].set_ylabel("mm")
-    ax[0].legend(loc="best")
-    ax[1].plot(res.t, res.fh @ n, label="measured hand force . n")
-    ax[1].set_ylabel("N")
-    ax[1].legend(loc="best")
-    ax[2].plot(res.t, res.f_ff @ n, label="feedforward Y theta_hat . n")
-    ax[2].plot(res.t, res.f_fb @ n, label="feedback -K_d s . n")
-    ax[2].set_ylabel("N")
-    ax[2].legend(loc="best")
-    lo = c.get(c.params, "theta_min")
-    hi = c.get(c.params, "theta_max")
-    ax[3].plot(res.t, (res.theta_hat - lo) / np.maximum(hi - lo, 1e-300))
-    ax[3].set_ylabel("theta_hat in its bounds")
-    ax[3].set_ylim(-0.05, 1.05)
-    ax[3].set_xlabel("t [s]")
-    fig.suptitle(f"{sc.name}: {sc.description}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
 
@@ -269,9 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", help="generate the C controller for a device")
     g.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
     g.add_argument("-o", "--output", required=True, help="output directory (written atomically)")
-    g.add_argument("--controller", choices=["admittance", "impedance", "coupler"], default="admittance")
-    g.add_argument("--model", choices=["full", "lumped", "device"], default="full")
-    g.add_argument("--scalar", choices=["double", "float"], default="double")
+    g.add_argument("--controller", choices=CONTROLLERS, default="admittance")
+    g.add_argument("--model", choices=MODELS, default="full")
+    g.add_argument("--scalar", choices=SCALARS, default="double")
     g.add_argument("--prefix", help="C prefix (default: the device name)")
     g.add_argument("--newton-loops", action="store_true",
                    help="solve loop closures by Newton's method even where a closed form exists")
@@ -282,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="free, chirp, wall, constraint, tapping, sliding, double_mass, impedance, "
                                      "impedance_free, coupler")
     s.add_argument("--device", default="pantograph")
-    s.add_argument("--model", choices=["full", "lumped"], default="full")
+    s.add_argument("--model", choices=SIMULATED_MODELS, default="full")
     s.add_argument("--duration", type=float, help="seconds (default: the scenario's)")
     s.add_argument("--k-wall", type=float)
     s.add_argument("--b-wall", type=float)
@@ -299,8 +247,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_simulate)
     z = sub.add_parser("zwidth", help="Z-width map: stability of the linearized sampled loop over (k_wall, b_wall)")
     z.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
-    z.add_argument("--controller", choices=["coupler", "admittance", "impedance"], default="coupler")
-    z.add_argument("--model", choices=["full", "lumped"], default="full")
+    z.add_argument("--controller", choices=CONTROLLERS, default="coupler")
+    z.add_argument("--model", choices=SIMULATED_MODELS, default="full")
     z.add_argument("-o", "--output", required=True, help="output directory (CSV and PNG)")
     z.add_argument("--n", type=int, default=40, help="grid points per axis")
     z.add_argument("--k-min", type=float, default=500.0)

@@ -13,6 +13,7 @@ from .codegen.render import render
 from .control.options import MODELS
 from .device import load_device
 from .identification.parameterization import parameterize
+from .identification.verify import format_property_iii, property_iii_residual
 from .model.dynamics import Dynamics, derive_dynamics
 
 
@@ -43,6 +44,22 @@ def derive(device, progress=None, cache: bool = True) -> Dynamics:
     if cache:
         _cache.store_dynamics(dyn)
     return dyn
+
+
+#: The parameterizations whose Property III ``hapticgen verify`` checks: the device alone in joint space
+#: (no friction, no hand), and the default model (task space with hand and friction, where declared).
+VERIFY_PARAMETERIZATIONS = ({"space": "joint", "hand": False, "friction": False, "model": "device"}, {})
+
+
+def property_iii_sections(dyn: Dynamics) -> tuple:
+    """Property III for :data:`VERIFY_PARAMETERIZATIONS`: ``(report lines, all hold)``."""
+    lines, ok = [], True
+    for kw in VERIFY_PARAMETERIZATIONS:
+        par = parameterize(dyn, **kw)
+        res = property_iii_residual(par)
+        ok = ok and res < 1e-9 and not par.verification.startswith("EXACT CHECK FAILED")
+        lines.append(format_property_iii(par, res))
+    return tuple(lines), ok
 
 
 def generate(device, controller: str = "admittance", model: str = "full", scalar: str = "double",

@@ -19,8 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sympy as sp
 
-from .model.spaces import christoffel_C
-from .model.symbolic import TrigRing
+from .model.symbolic import TrigRing, christoffel_C
 from .model.workspace import workspace_samples
 from .timing import StageTimer
 
@@ -205,8 +204,17 @@ class PropertyReport:
             bad = bad or not self.task.m1 > 0 or self.det_sign_change or (self.cond_max or 0) > 1e8
         return not bad
 
-    def format(self) -> str:
-        """Human-readable report."""
+    def format(self, sections: tuple = (), sections_ok: bool = True) -> str:
+        """Human-readable report.
+
+        Parameters
+        ----------
+        sections : tuple of str
+            Further checked lines (e.g. Property III of the parameterization stage), printed before
+            the timings.
+        sections_ok : bool
+            Whether those hold; the result line covers them.
+        """
         ok = lambda b: "PASS" if b else "FAIL"  # noqa: E731
         L = [f"device {self.device}: n = {self.n}, workspace {self.workspace}"]
         L.append(f"  [{ok(self.symmetric)}] M symmetric: exact (M - M^T reduced to 0)")
@@ -235,8 +243,9 @@ class PropertyReport:
                 L.append(f"         near-singular at {cfg}")
         if self.closure_det_min is not None:
             L.append(f"         loop closure: min |det Phi_p| = {self.closure_det_min:.4g}")
+        L.extend(sections)
         L.append("  times: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.timings.items()))
-        L.append("result: " + ("all properties hold" if self.ok else "PROPERTY FAILURE"))
+        L.append("result: " + ("all properties hold" if self.ok and sections_ok else "PROPERTY FAILURE"))
         return "\n".join(L)
 
 

@@ -164,7 +164,7 @@ def test_hand_column_relations_are_exact_in_task_space(derived, name):
 
 def test_exact_grouping_check_rejects_a_wrong_beta(derived, rng):
     """The exact check can fail: a beta off by 1e-6 relative is caught by the ring reduction."""
-    from hapticgen.identification.parameterization import _verify_grouping
+    from hapticgen.identification.verify import verify_grouping as _verify_grouping
 
     par = hapticgen.parameterize(derived("phantom3"))
     (i, j), b = next(((k, v) for k, v in par.beta.items() if par.columns[k[1]].kind == "exogenous"))

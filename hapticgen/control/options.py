@@ -12,14 +12,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..identification.columns import MODELS
 from ..model import workspace
+
+__all__ = ["CONTROLLERS", "MODELS", "SCALARS", "SIMULATED_MODELS", "NEWTON_TOL", "NEWTON_ITER", "NEWTON_ITER_COLD",
+           "ROBUST_DEFAULTS", "Field", "params_fields", "state_fields"]
 
 #: The controllers: the adaptive law with an admittance-type VE (eqs. 8-12), with an impedance-type
 #: VE (eqs. 13-16), and the conventional spring-damper coupler (the baseline).
 CONTROLLERS = ("admittance", "impedance", "coupler")
-#: Parameter models: the device's base parameters with friction and the hand ("full"), per-axis mass,
-#: damping and exogenous force ("lumped", the paper's Fig. 7), and the device alone ("device").
-MODELS = ("full", "lumped", "device")
+#: The models the closed-loop experiments and the Z-width analysis offer (both adapt the hand's force).
+SIMULATED_MODELS = ("full", "lumped")
 #: Scalar types of the generated code.
 SCALARS = ("double", "float")
 

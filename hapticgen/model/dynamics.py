@@ -39,8 +39,10 @@ import numpy as np
 import sympy as sp
 
 from ..device.model import Device
+from ..errors import DerivationError
 from ..timing import StageTimer
 from .kinematics import Kinematics, derive_kinematics
+from .spaces import JointSpace, TaskSpaceDynamics
 from .symbolic import TrigRing, det_adj, mat_mul, mat_T
 
 INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
@@ -100,8 +102,6 @@ class _Reducer:
         d, adj = det_adj(ring, Phi_p)
         self.delta = red(d)
         if self.delta == 0:
-            from ..errors import DerivationError
-
             raise DerivationError("loop closure Jacobian w.r.t. the passive joints is identically singular")
         dep_rows = [[red(-x) for x in row] for row in mat_mul(adj, Phi_a)]
         rows = {}
@@ -260,18 +260,14 @@ class Dynamics:
 
     @cached_property
     def joint(self):
-        """Joint-space sympy matrices and numeric callables (:class:`~hapticgen.spaces.JointSpace`)."""
-        from .spaces import JointSpace
-
+        """Joint-space sympy matrices and numeric callables (:class:`~hapticgen.model.spaces.JointSpace`)."""
         return JointSpace(self)
 
     @cached_property
     def task(self):
-        """Task-space dynamics (:class:`~hapticgen.spaces.TaskSpaceDynamics`), or None."""
+        """Task-space dynamics (:class:`~hapticgen.model.spaces.TaskSpaceDynamics`), or None."""
         if self.J is None:
             return None
-        from .spaces import TaskSpaceDynamics
-
         return TaskSpaceDynamics(self)
 
 

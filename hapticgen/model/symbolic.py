@@ -204,3 +204,20 @@ def christoffel(ring: TrigRing, D: list, i: int, j: int, k: int):
     ``C_ij = sum_k christoffel(i, j, k) qd_k``.
     """
     return ring.reduce((D[k][i][j] + D[j][i][k] - D[i][j][k]) * QQ(1, 2))
+
+
+def christoffel_C(dM: list, qd) -> list:
+    """``C_ij = sum_k 1/2 (dM_k[i][j] + dM_j[i][k] - dM_i[j][k]) qd_k``.
+
+    Parameters
+    ----------
+    dM : list of n matrices
+        ``dM[k] = dM/dq_k``, entries supporting + and *.
+    qd : sequence of n
+        Velocities (symbols, numbers or ring elements).
+    """
+    n = len(dM)
+    half = sp.Rational(1, 2)
+    return [[sum(half * (dM[k][i][j] + dM[j][i][k] - dM[i][j][k]) * qd[k] for k in range(n)) for j in range(n)]
+            for i in range(n)]
+

@@ -33,7 +33,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import sympy as sp
+from scipy.signal import butter, sosfiltfilt
 
+from ..pipeline import generate
 from .simulate import Hand, Sensors, SimResult, Simulator
 
 DEFAULT_SENSORS = Sensors()
@@ -147,8 +150,6 @@ def metrics(res: SimResult, params) -> dict:
     # perceived mass and damping along x: f_h ~ m xdd + b xd, both sides low-passed without phase
     # (the relation is linear, so it survives the filter), because sample-rate jitter from velocity
     # quantization in xdd would otherwise bias the least-squares mass toward zero (errors in variables)
-    from scipy.signal import butter, sosfiltfilt
-
     sos = butter(4, FIT_BANDWIDTH, fs=1.0 / T, output="sos")
     v = sosfiltfilt(sos, res.xd[:, 0])
     f = sosfiltfilt(sos, res.fh[:, 0])
@@ -179,8 +180,6 @@ def for_controller(sc: Scenario, controller: str) -> Scenario:
 
 def simulator(device="pantograph", controller: str = "admittance", model: str = "full", **par_kwargs) -> Simulator:
     """Generate and compile ``controller`` for ``device`` with its simulator driver."""
-    from ..pipeline import generate
-
     files, ctx, _ = generate(device, controller=controller, model=model, **par_kwargs)
     return Simulator(files, ctx)
 
@@ -246,8 +245,6 @@ def true_parameters(par, hand: Hand, fstar, x0, plant_values: dict | None = None
     with rest position ``x0`` and constant exogenous force ``fstar`` appears in the regressor as
     ``M_H xdd_r + B_H xd_r + K_H x - f_h*`` with ``f_h* = fstar + K_H x0``.
     """
-    import sympy as sp
-
     dyn = par.dyn
     vals = dict(dyn.theta_nominal if plant_values is None else plant_values)
     vals.update(dyn.device.parameter_values())

@@ -23,6 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..build import build
+from ..codegen.render import render_sim
+
 
 @dataclass(frozen=True)
 class Hand:
@@ -133,9 +136,6 @@ class Simulator:
     """
 
     def __init__(self, files: dict, ctx: dict):
-        from ..build import build
-        from ..codegen.render import render_sim
-
         self.ctx = ctx
         sim_files = render_sim(ctx)
         self.controller = build({**files, **sim_files}, ctx, extra_sources=list(sim_files))

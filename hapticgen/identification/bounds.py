@@ -1,0 +1,99 @@
+"""Identification stage 4: the base parameters, their nominal values, bounds and adaptation gains.
+
+A base parameter is a kept column plus its regrouped dependent columns, ``theta_i = p_i + sum_j beta_ij p_j``.
+Its bounds are the interval sum of the regrouped columns' bounds, taken over the nominal geometry and
+every corner of the declared geometric parameter ranges.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import numpy as np
+import sympy as sp
+
+from ..model.workspace import workspace_samples
+from .columns import LUMPED_GAMMA
+from .regressor import Parameterization
+
+#: Default adaptation gain per column kind (the paper's Table 1 gains for mass-, damping- and
+#: force-like parameters); rigid-body and friction parameters are rescaled by :func:`with_scaled_gamma`.
+KIND_GAMMA = {"lumped_mass": LUMPED_GAMMA[0], "lumped_damping": LUMPED_GAMMA[1], "exogenous": LUMPED_GAMMA[2],
+              "hand_mass": LUMPED_GAMMA[0], "hand_damping": LUMPED_GAMMA[1], "hand_stiffness": LUMPED_GAMMA[1]}
+
+
+def geometry_corners(dyn) -> list:
+    """The nominal geometry values, then every corner of the declared geometric parameter ranges."""
+    nominal_values = dyn.device.parameter_values()
+    geo = list(dyn.ring.parameters)
+    corners = [nominal_values]
+    if geo:
+        dev_params = {p.symbol: p for p in dyn.device.parameters}
+        corners += [dict(zip(geo, c)) for c in itertools.product(*[(dev_params[s].lower, dev_params[s].upper)
+                                                                      for s in geo])]
+    return corners
+
+
+def base_parameters(dyn, cols: list, keep: list, dependent: list, beta: dict) -> dict:
+    """Symbols, expressions, nominal values, bounds and default gains of the base parameters.
+
+    Returns
+    -------
+    dict
+        ``theta`` (tuple of sympy.Symbol: a regrouped parameter gets the suffix ``R``),
+        ``expressions`` (symbol -> expression in the physical parameters), ``nominal``, ``lower``,
+        ``upper``, ``gamma`` (numpy arrays of shape (p,)).
+    """
+    nominal_values = dyn.device.parameter_values()
+    corners = geometry_corners(dyn)
+    theta, nom, lo, hi, gamma, exprs = [], [], [], [], [], {}
+    for i in keep:
+        c = cols[i]
+        group = [(j, beta[(i, j)]) for j in dependent if (i, j) in beta]
+        expr = c.symbol + sum((b * cols[j].symbol for j, b in group), sp.Integer(0))
+        sym = c.symbol if not group else sp.Symbol(c.symbol.name + "R", real=True)
+        exprs[sym] = expr
+        theta.append(sym)
+        nom.append(c.nominal + sum(float(b.subs(nominal_values)) * cols[j].nominal for j, b in group))
+        lows, highs = [], []
+        for gv in corners:
+            l_, h_ = c.lower, c.upper
+            for j, b in group:
+                bv = float(b.subs(gv))
+                l_ += min(bv * cols[j].lower, bv * cols[j].upper)
+                h_ += max(bv * cols[j].lower, bv * cols[j].upper)
+            lows.append(l_)
+            highs.append(h_)
+        lo.append(min(lows))
+        hi.append(max(highs))
+        gamma.append(KIND_GAMMA.get(c.kind, 1.0))
+    return {"theta": tuple(theta), "expressions": exprs, "nominal": np.array(nom), "lower": np.array(lo),
+            "upper": np.array(hi), "gamma": np.array(gamma)}
+
+
+def with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: float) -> Parameterization:
+    """``Gamma_k = gamma / (N mu_k^2)`` for rigid-body and friction parameters.
+
+    See ``gamma_mass`` and ``gamma_damping`` of :func:`~hapticgen.identification.parameterization.parameterize`.
+    """
+    dyn = par.dyn
+    rn = par.numeric()
+    qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), 25)
+    n, p = dyn.n, par.p
+    zero = np.zeros(n)
+    mass2, damp2 = np.zeros(p), np.zeros(p)
+    for q in qs:
+        for a in range(n):
+            e = np.eye(n)[a]
+            mass2 += np.sum(rn.Y(q, zero, zero, e) ** 2, axis=0)
+            damp2 += np.sum(rn.Y(q, zero, e, zero) ** 2, axis=0)
+    mass2 /= len(qs)
+    damp2 /= len(qs)
+    kinds = [par.columns[i].kind for i in par.base]
+    gamma = np.array(par.gamma, dtype=float)
+    for kind, mu2, g in (("rigid", mass2, gamma_mass), ("viscous", damp2, gamma_damping)):
+        idx = [k for k in range(p) if kinds[k] == kind and mu2[k] > 1e-12 * max(mu2.max(), 1e-300)]
+        for k in idx:
+            gamma[k] = float(f"{g / (len(idx) * mu2[k]):.6g}")
+    return dataclasses.replace(par, gamma=gamma)

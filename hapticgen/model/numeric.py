@@ -1,0 +1,313 @@
+"""Numeric views of a :class:`~hapticgen.model.dynamics.Dynamics`: fast evaluation at the nominal (or given) parameters.
+
+:class:`PolyEvaluator` evaluates many ring polynomials at once (monomial table, one matrix product);
+:class:`JointNumeric` gives ``M``, ``C``, ``G``, ``F``, the task map and the loop closure's passive
+coordinates as numpy callables for tests, bounds and simulation; :class:`TaskNumeric` the task-space
+dynamics ``M_x = J^{-T} M J^{-1}`` etc.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+from sympy import QQ
+
+from ..device.numeric import TreeFK
+
+
+def _qq(v: float):
+    return QQ.convert(sp.Rational(repr(float(v))))
+
+
+
+def combine(dyn, quantity, weights: dict):
+    """``sum_k w_k X_k`` of a Quantity's terms as nested lists of ring elements."""
+    ring = dyn.ring
+    out = None
+    for sym, X in quantity.terms.items():
+        w = weights.get(sym, None) if sym is not None else 1
+        if w is None or w == 0:
+            continue
+        wq = ring.R.one * (_qq(w) if not isinstance(w, int) else w)
+
+        def scale(x, wq=wq):
+            return [scale(y) for y in x] if isinstance(x, list) else x * wq
+
+        Xs = scale(X)
+        out = Xs if out is None else _add(out, Xs)
+    return out
+
+
+
+def _add(a, b):
+    return [_add(x, y) for x, y in zip(a, b)] if isinstance(a, list) else a + b
+
+
+
+def _shape_zero(dyn, quantity):
+    X = next(iter(quantity.terms.values()))
+    z = dyn.ring.zero
+    return [[z for _ in row] for row in X] if isinstance(X[0], list) else [z for _ in X]
+
+
+
+class PolyEvaluator:
+    """Evaluate many ring polynomials at once with numpy (no code generation).
+
+    ``value_e = sum_t c_t prod_g x_g ** E_tg`` for every entry e; all
+    monomials are stacked so one call does one vectorized product and one
+    ``bincount``.
+    """
+
+    def __init__(self, polys: list, ngens: int, shape: tuple):
+        E, c, idx = [], [], []
+        for e, p in enumerate(polys):
+            for mono, coef in p.terms():
+                E.append(mono)
+                c.append(int(coef.numerator) / int(coef.denominator))
+                idx.append(e)
+        self.E = np.array(E, dtype=np.int64).reshape(-1, ngens)
+        self.c = np.array(c, dtype=float)
+        self.idx = np.array(idx, dtype=np.int64)
+        self.size = len(polys)
+        self.shape = shape
+        self._cols = [g for g in range(ngens) if self.E.size and self.E[:, g].any()]
+        self._maxexp = {g: int(self.E[:, g].max()) for g in self._cols}
+        self._Ecols = {g: np.ascontiguousarray(self.E[:, g]) for g in self._cols}
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if not self.c.size:
+            return np.zeros(self.shape)
+        terms = self.c.copy()
+        for g in self._cols:
+            # table of x_g ** k, indexed by the exponents (cheaper than a float power per term)
+            table = np.cumprod(np.concatenate(([1.0], np.full(self._maxexp[g], x[g]))))
+            terms *= table[self._Ecols[g]]
+        return np.bincount(self.idx, weights=terms, minlength=self.size).reshape(self.shape)
+
+
+
+def flatten(X):
+    """A matrix (list of rows) or vector of ring elements -> ``(flat list, shape)``."""
+    if isinstance(X[0], list):
+        return [x for row in X for x in row], (len(X), len(X[0]))
+    return list(X), (len(X),)
+
+
+
+class JointNumeric:
+    """Numeric dynamics at the nominal parameters, in independent coordinates.
+
+    All methods take ``q`` (shape (n,), independent coordinates in the
+    device's order) and return numpy arrays.  For closed chains the passive
+    joints are solved from the loop closure by Newton's method.
+    """
+
+    def __init__(self, dyn, theta: dict | None = None, values: dict | None = None):
+        self.dyn = dyn
+        self.n = dyn.n
+        kin = dyn.kinematics
+        ring = dyn.ring
+        weights = dict(dyn.theta_nominal if theta is None else theta)
+        # values of the geometric parameters (default: nominal)
+        self._values = dict(dyn.device.parameter_values() if values is None else values)
+        self._fk = TreeFK(dyn.device) if kin.dependent else None
+        self._tree_index = {q: i for i, q in enumerate(kin.tree)}
+        ng = len(ring.symbols)
+
+        def ev(quantity):
+            X = combine(dyn, quantity, weights)
+            if X is None:
+                X = _shape_zero(dyn, quantity)
+            flat, shape = flatten(X)
+            return PolyEvaluator(flat, ng, shape), quantity.power
+
+        self._M = ev(dyn.M)
+        self._G = ev(dyn.G)
+        self._F = ev(dyn.F)
+        self._dM = [ev(q) for q in dyn.dM]
+        if dyn.J is not None:
+            self._J = ev(dyn.J)
+            self._x = ev(dyn.x)
+            self._dJ = [ev(q) for q in dyn.dJ]
+        self._delta = PolyEvaluator([dyn.delta], ng, ())
+        nc = len(kin.closure)
+        self._closure = PolyEvaluator(list(kin.closure), ng, (nc,))
+        self._closure_jac = PolyEvaluator(
+            [ring.diff(f, p) for f in kin.closure for p in kin.dependent], ng, (nc, len(kin.dependent))
+        )
+        self._dep_index = [self._tree_index[p] for p in kin.dependent]
+        self._ind_index = [self._tree_index[p] for p in kin.independent]
+        assembly = dict(dyn.device.assembly)
+        self._assembly = np.array([assembly.get(p.name, 0.0) for p in kin.tree])
+        self._last = None
+        self._memo = (None, None)
+        self._dM_memo = (None, None)
+        self._dJ_memo = (None, None)
+        self._branch = None
+        if kin.dependent:
+            full, res = self._newton(self._assembly[self._ind_index], self._assembly.copy())
+            self._branch = np.sign(self._delta(self._gens_tree(full)))
+
+    def _eval(self, pair, g):
+        f, power = pair
+        out = f(g)
+        return out / self._delta(g) ** power if power else out
+
+    # -- coordinates ---------------------------------------------------------
+    def tree(self, q) -> np.ndarray:
+        """Tree coordinates (passive joints solved for closed chains)."""
+        q = np.asarray(q, dtype=float).reshape(self.n)
+        if self._fk is None:
+            return q.copy()
+        for start in ((self._last, self._assembly) if self._last is not None else (self._assembly,)):
+            full, res = self._newton(q, start.copy())
+            # accept only the assembly mode of the declared configuration (sign of det Phi_p)
+            if res < 1e-11 and np.sign(self._delta(self._gens_tree(full))) == self._branch:
+                self._last = full
+                return full
+        raise ValueError(f"loop closure cannot be solved at q = {q.tolist()} (residual {res:.3g})")
+
+    def _newton(self, q, full):
+        """Newton's method on the passive joints with the exact closure Jacobian."""
+        full[self._ind_index] = q
+        res = np.inf
+        for _ in range(30):
+            g = self._gens_tree(full)
+            r = self._closure(g)
+            res = float(np.max(np.abs(r)))
+            if res < 2e-16 or not np.isfinite(res):
+                break
+            try:
+                full[self._dep_index] -= np.linalg.solve(self._closure_jac(g), r)
+            except np.linalg.LinAlgError:
+                return full, np.inf
+        return full, res
+
+    def gens(self, q) -> np.ndarray:
+        """Values of the ring generators (sin, cos, prismatic q, parameters)."""
+        q = np.asarray(q, dtype=float)
+        last_q, last_g = self._memo
+        if last_q is not None and np.array_equal(last_q, q):
+            return last_g
+        g = self._gens_tree(self.tree(q))
+        self._memo = (q.copy(), g)
+        return g
+
+    def _gens_tree(self, qt) -> np.ndarray:
+        kin = self.dyn.kinematics
+        ring = self.dyn.ring
+        vals = []
+        for qs in ring.revolute:
+            v = qt[self._tree_index[qs]]
+            vals += [np.sin(v), np.cos(v)]
+        vals += [qt[self._tree_index[qs]] for qs in ring.prismatic]
+        vals += [self._values[p] for p in ring.parameters]
+        if not vals:
+            vals = [0.0]
+        del kin
+        return np.array(vals, dtype=float)
+
+    # -- quantities ------------------------------------------------------------
+    def M(self, q) -> np.ndarray:
+        """Inertia matrix, shape (n, n)."""
+        return self._eval(self._M, self.gens(q))
+
+    def dM(self, q) -> np.ndarray:
+        """``dM/dq_k`` stacked, shape (n, n, n) with index k first."""
+        g = self.gens(q)
+        if self._dM_memo[0] is g:
+            return self._dM_memo[1]
+        out = np.array([self._eval(f, g) for f in self._dM]).reshape(self.n, self.n, self.n)
+        self._dM_memo = (g, out)
+        return out
+
+    def dJ(self, q) -> np.ndarray:
+        """``dJ/dq_k`` stacked, shape (n, n, n) with index k first."""
+        g = self.gens(q)
+        if self._dJ_memo[0] is g:
+            return self._dJ_memo[1]
+        out = np.array([self._eval(f, g) for f in self._dJ]).reshape(self.n, self.n, self.n)
+        self._dJ_memo = (g, out)
+        return out
+
+    def Jdot(self, q, qd) -> np.ndarray:
+        """``dJ/dt = sum_k dJ/dq_k qd_k`` (exact)."""
+        return np.einsum("kij,k->ij", self.dJ(q), np.asarray(qd, dtype=float))
+
+    def C(self, q, qd) -> np.ndarray:
+        """Christoffel Coriolis/centrifugal matrix, shape (n, n)."""
+        D = self.dM(q)
+        qd = np.asarray(qd, dtype=float).reshape(self.n)
+        return 0.5 * (np.einsum("kij,k->ij", D, qd) + np.einsum("jik,k->ij", D, qd) - np.einsum("ijk,k->ij", D, qd))
+
+    def G(self, q) -> np.ndarray:
+        """Gravity vector, shape (n,)."""
+        return self._eval(self._G, self.gens(q))
+
+    def F(self, q) -> np.ndarray:
+        """Viscous friction matrix, shape (n, n) (diagonal for serial chains)."""
+        return self._eval(self._F, self.gens(q))
+
+    def J(self, q) -> np.ndarray:
+        """Task Jacobian ``dx/dq``, shape (n, n)."""
+        return self._eval(self._J, self.gens(q))
+
+    def x(self, q) -> np.ndarray:
+        """Task coordinates, shape (n,)."""
+        return self._eval(self._x, self.gens(q))
+
+    def delta(self, q) -> float:
+        """Determinant of the loop-closure Jacobian w.r.t. the passive joints (1 for serial chains)."""
+        return float(self._delta(self.gens(q)))
+
+    def tau(self, q, qd, qdd) -> np.ndarray:
+        """Inverse dynamics ``M qdd + C qd + F qd + G``."""
+        qd = np.asarray(qd, dtype=float)
+        return self.M(q) @ qdd + self.C(q, qd) @ qd + self.F(q) @ qd + self.G(q)
+
+    def ik(self, x, q0=None, tol: float = 1e-12):
+        """Independent coordinates that put the task point at ``x`` (Newton)."""
+        x = np.asarray(x, dtype=float)
+        q = np.array([dict(self.dyn.device.assembly).get(qs.name, 0.0) for qs in self.dyn.q]) if q0 is None \
+            else np.asarray(q0, dtype=float).copy()
+        for _ in range(60):
+            r = self.x(q) - x
+            if np.max(np.abs(r)) < tol:
+                break
+            q = q - np.linalg.solve(self.J(q), r)
+        if not np.max(np.abs(self.x(q) - x)) < 1e-9:
+            raise ValueError(f"inverse kinematics did not converge for x = {x.tolist()}")
+        return q
+
+
+
+class TaskNumeric:
+    """Numeric task-space dynamics (``M_x``, ``C_x``, ``G_x``, ``F_x``) at ``q``."""
+
+    def __init__(self, joint: JointNumeric):
+        self.joint = joint
+        self.n = joint.n
+
+    def Jdot(self, q, qd) -> np.ndarray:
+        return self.joint.Jdot(q, qd)
+
+    def M(self, q):
+        Ji = np.linalg.inv(self.joint.J(q))
+        return Ji.T @ self.joint.M(q) @ Ji
+
+    def C(self, q, xd):
+        """``C_x(q, xd)``; linear in the task velocity ``xd``."""
+        J = self.joint.J(q)
+        Ji = np.linalg.inv(J)
+        qd = Ji @ np.asarray(xd, dtype=float)
+        M = self.joint.M(q)
+        return Ji.T @ (self.joint.C(q, qd) - M @ Ji @ self.Jdot(q, qd)) @ Ji
+
+    def G(self, q):
+        return np.linalg.solve(self.joint.J(q).T, self.joint.G(q))
+
+    def F(self, q):
+        Ji = np.linalg.inv(self.joint.J(q))
+        return Ji.T @ self.joint.F(q) @ Ji
+

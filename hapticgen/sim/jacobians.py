@@ -1,0 +1,257 @@
+"""Jacobians of the sampled loop's pieces at an operating point, by central differences of the generated C.
+
+The controller step (the compiled C, physical estimates frozen, the f_h* estimates adapting) and the
+plant with the hand attached (the generated forward dynamics); see :mod:`hapticgen.sim.linearize`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from . import experiments as ex
+from .simulate import Hand, PlantEffects, Sensors
+
+#: Controller state fields that are not dynamics of the loop: frozen estimates and Newton warm starts.
+_NOT_STATE = ("theta_hat", "qp", "qpd")
+
+
+
+def operating_point(sim, scenario, overrides: dict | None = None, hand: Hand | None = None,
+                    duration: float = 3.0, plant_theta=None, sensors: Sensors | None = None,
+                    effects: PlantEffects | None = None):
+    """Simulate ``scenario`` with ideal sensing and return the state at its end.
+
+    The estimates theta_hat are frozen there.  With ``sensors`` (and ``effects``) given, they are
+    first taken from a run with those sensors (quantized encoders drive the mass estimates onto
+    their bounds, and the loop's stability depends on where they sit); the ideal-sensing run then
+    settles with theta_hat fixed at those values.
+
+    Returns a dict with the plant's ``q``, ``qd``, the applied torque ``tau``, the measured
+    force ``fh``, the constant exogenous force ``fstar``, the controller state (bytes of the
+    struct) and the hand.
+    """
+    sc = ex.SCENARIOS[scenario] if isinstance(scenario, str) else scenario
+    ideal = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
+    overrides = dict(overrides or {})
+    c = sim.controller
+    # a push against a wall in reach must end in contact
+    contact = (sc.force == "push" and sc.amplitude > 0 and sc.params.get("ve_mode", 1) != 0
+               and sc.params.get("wall_offset", 0.0) < 1.0)
+    if sensors is not None and c.np:
+        try:
+            res, _ = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, duration=duration,
+                            plant_theta=plant_theta, effects=effects)
+            th = res.theta_hat[-1]
+        except RuntimeError:   # the sensed run left the assembly: keep the estimates of the ideal run
+            th = None
+        if th is not None and np.all(np.isfinite(th)):
+            # physical estimates frozen where the sensed run left them; f_h* still adapts to the push
+            arr = type(c.params.Gamma)
+            c.default_params()
+            gamma = [g if k == "exogenous" else 0.0 for g, k in zip(c.params.Gamma, sim.ctx["theta_kinds"])]
+            overrides = {**overrides, "theta0": arr(*th), "Gamma": arr(*gamma)}
+    # the equilibrium does not depend on the wall's damping (at rest it exerts no force): if the run
+    # does not settle, settle it with more damping, then restore the requested value
+    b_req = overrides.get("b_wall")
+    for b_run in ([None] if b_req is None else [b_req, 4.0 * b_req + 50.0, 16.0 * b_req + 400.0]):
+        run_over = overrides if b_run is None else {**overrides, "b_wall": b_run}
+        try:
+            res, m = ex.run(sc, sim, overrides=run_over, hand=hand, sensors=ideal, duration=duration,
+                            plant_theta=plant_theta)
+        except RuntimeError:
+            continue
+        # near rest at the end (a soft wall behind 300 N s/m may still creep: that is close enough),
+        # and a push must end in contact with the wall
+        pen = float(np.dot(c.get(c.params, "wall_normal"), res.x[-1]) - c.params.wall_offset)
+        settled = (not res.rc.any() and m["saturated_fraction"] < 0.01 and np.max(np.abs(res.qd[-1])) < 0.02
+                   and (not contact or pen > 0.0))
+        if settled:
+            break
+    else:
+        raise RuntimeError(f"operating point of {sc.name!r}: no settled run (with ideal sensing, even with more "
+                           "wall damping)")
+    if b_req is not None:
+        c.params.b_wall = b_req
+    T = float(c.params.T)
+    t = np.arange(len(res.t)) * T
+    fstar = ex.force_profile(sc.force, sc.amplitude, t, sim.ctx["nx"])[-1]
+    return {"q": res.q[-1].copy(), "qd": res.qd[-1].copy(), "tau": res.tau[-1].copy(), "fh": res.fh[-1].copy(),
+            "fstar": fstar, "state": bytes(c.state), "params": bytes(c.params), "hand": hand or sc.hand,
+            "x": res.x[-1].copy(), "metrics": m, "scenario": sc.name}
+
+
+
+def _real_fields(struct):
+    """(name, length) of the real-valued fields of a ctypes struct that are loop states."""
+    out = []
+    for name, ctype in struct._fields_:
+        array = issubclass(ctype, ctypes.Array)
+        if name not in _NOT_STATE and (ctype._type_ if array else ctype) in (ctypes.c_double, ctypes.c_float):
+            out.append((name, ctype._length_ if array else 1))
+    return out
+
+
+
+def controller_jacobians(c, op, overrides: dict, reduce: bool = True, kinds=()):
+    """Linearize the compiled step at the operating point: (Az, Bz, Cz, Dz, names).
+
+    The physical estimates are frozen (their Gamma set to 0); the exogenous force estimates
+    (``kinds`` of the base parameters, "exogenous") keep adapting and are states of the loop: with a
+    constant regressor column they are a linear integrator of s, as fast as Gamma_f makes them.
+    """
+    nq = c.nq
+    elems = []
+    for name, ln in _real_fields(type(c.state)):
+        elems += [(name, i) for i in range(ln)] if hasattr(getattr(c.state, name), "__len__") else [(name, None)]
+    elems += [("theta_hat", j) for j, k in enumerate(kinds) if k == "exogenous"]
+    names = tuple(n if i is None else f"{n}[{i}]" for n, i in elems)
+    base_state = op["state"]
+    params = type(c.params).from_buffer_copy(op["params"])
+    for k, v in overrides.items():
+        setattr(params, k, v)
+    gamma = [g if (j < len(kinds) and kinds[j] == "exogenous") else 0.0 for j, g in enumerate(params.Gamma)]
+    params.Gamma = (type(params.Gamma))(*gamma)
+    saved = bytes(c.params)
+    ctypes.memmove(ctypes.addressof(c.params), ctypes.addressof(params), ctypes.sizeof(params))
+
+    def read_z(st):
+        return np.array([getattr(st, n) if i is None else getattr(st, n)[i] for n, i in elems], dtype=float)
+
+    def write_z(st, z):
+        for (n, i), v in zip(elems, z):
+            if i is None:
+                setattr(st, n, v)
+            else:
+                getattr(st, n)[i] = v
+
+    def step(z, y):
+        ctypes.memmove(ctypes.addressof(c.state), base_state, len(base_state))
+        write_z(c.state, z)
+        rc, tau = c.step(y[:nq], y[nq:2 * nq], y[2 * nq:])
+        if rc:
+            raise RuntimeError(f"linearization: the controller step faulted (rc {rc}) near the operating point")
+        return read_z(c.state), tau
+
+    try:
+        st0 = type(c.state).from_buffer_copy(base_state)
+        z0 = read_z(st0)
+        y0 = np.concatenate([op["q"], np.zeros(nq), op["fh"]])
+        nz, ny = len(z0), len(y0)
+        Az, Cz = np.zeros((nz, nz)), np.zeros((nq, nz))
+        Bz, Dz = np.zeros((nz, ny)), np.zeros((nq, ny))
+        for j in range(nz):
+            h = 1e-6 * max(1.0, abs(z0[j]))
+            e = np.zeros(nz)
+            e[j] = h
+            zp, tp = step(z0 + e, y0)
+            zm, tm = step(z0 - e, y0)
+            Az[:, j], Cz[:, j] = (zp - zm) / (2 * h), (tp - tm) / (2 * h)
+        for j in range(ny):
+            h = 1e-6 * max(1.0, abs(y0[j]))
+            e = np.zeros(ny)
+            e[j] = h
+            zp, tp = step(z0, y0 + e)
+            zm, tm = step(z0, y0 - e)
+            Bz[:, j], Dz[:, j] = (zp - zm) / (2 * h), (tp - tm) / (2 * h)
+    finally:
+        ctypes.memmove(ctypes.addressof(c.params), saved, len(saved))
+        ctypes.memmove(ctypes.addressof(c.state), base_state, len(base_state))
+    if not reduce:
+        return Az, Bz, Cz, Dz, names
+    # keep the states that reach the torque, directly or through other states (the rest, e.g. the
+    # fields of another VE mode or logged signals, are carried along unchanged and never feed back)
+    tol = 1e-12 * max(1.0, np.abs(Az).max(), np.abs(Cz).max())
+    keep = set(np.flatnonzero(np.abs(Cz).max(axis=0) > tol))
+    while True:
+        more = {j for j in range(nz) if j not in keep and np.abs(Az[sorted(keep), j]).max(initial=0.0) > tol}
+        if not more:
+            break
+        keep |= more
+    keep = sorted(keep)
+    return Az[np.ix_(keep, keep)], Bz[keep], Cz[:, keep], Dz, tuple(names[j] for j in keep)
+
+
+
+def plant_jacobians(sim, op, effects: PlantEffects, plant_theta=None):
+    """Continuous plant with the hand attached, linearized at (q, qd = 0, tau_op)."""
+    c = sim.controller
+    nq, nx = c.nq, c.nx
+    theta = sim.nominal_theta if plant_theta is None else np.asarray(plant_theta, dtype=float)
+    hand = op["hand"]
+    MH, BH, KH = (np.asarray(v, dtype=float) for v in (hand.mass, hand.damping, hand.stiffness))
+    _, x_start, _ = c.kinematics(np.asarray(sim.ctx["start"], dtype=float))
+    x0 = x_start  # the hand's rest position: the run's start (as in the simulator)
+
+    def kin(q):
+        rc, x, J = c.kinematics(q)
+        if rc:
+            raise RuntimeError("linearization: the plant left its assembly near the operating point")
+        return x, J
+
+    def accel(q, qd, tau, fstar):
+        """qdd and the measured hand force, the hand attached rigidly (J-dot qd neglected: qd = 0 at the op)."""
+        x, J = kin(q)
+        fk = fstar - BH * (J @ qd) - KH * (x - x0)
+        rc, a0 = c.forward_dynamics(q, qd, tau, np.zeros(nx), theta=theta)
+        P = np.zeros((nq, nx))
+        for a in range(nx):
+            e = np.zeros(nx)
+            e[a] = 1.0
+            _, ae = c.forward_dynamics(q, qd, tau, e, theta=theta)
+            P[:, a] = ae - a0
+        # (I + P M_H J) qdd = a0 + P fk
+        qdd = np.linalg.solve(np.eye(nq) + P @ (MH[:, None] * J), a0 + P @ fk)
+        fh = fk - MH * (J @ qdd)
+        return qdd, fh, x, J
+
+    q0, tau0, f0 = op["q"], op["tau"], op["fstar"]
+    amp = effects.amplifier_tau > 0
+    nxp = 2 * nq + (nq if amp else 0)
+    Ac, Bc, Ec = np.zeros((nxp, nxp)), np.zeros((nxp, nq)), np.zeros((nxp, nx))
+    Cf, Df, Ff = np.zeros((nx, nxp)), np.zeros((nx, nq)), np.zeros((nx, nx))
+    Ac[:nq, nq:2 * nq] = np.eye(nq)
+    hq = 1e-7
+    for j in range(nq):                       # d/dq and d/dqd
+        for col, off in ((j, 0), (nq + j, 1)):
+            e = np.zeros(nq)
+            e[j] = hq
+            if off == 0:
+                ap, fp, _, _ = accel(q0 + e, np.zeros(nq), tau0, f0)
+                am, fm, _, _ = accel(q0 - e, np.zeros(nq), tau0, f0)
+            else:
+                ap, fp, _, _ = accel(q0, e, tau0, f0)
+                am, fm, _, _ = accel(q0, -e, tau0, f0)
+            Ac[nq:2 * nq, col] = (ap - am) / (2 * hq)
+            Cf[:, col] = (fp - fm) / (2 * hq)
+    G = np.zeros((nq, nq))
+    for j in range(nq):                       # d/dtau
+        e = np.zeros(nq)
+        e[j] = 1e-4
+        ap, fp, _, _ = accel(q0, np.zeros(nq), tau0 + e, f0)
+        am, fm, _, _ = accel(q0, np.zeros(nq), tau0 - e, f0)
+        G[:, j] = (ap - am) / 2e-4
+        Df[:, j] = (fp - fm) / 2e-4
+    for a in range(nx):                       # d/df*
+        e = np.zeros(nx)
+        e[a] = 1e-4
+        ap, fp, _, _ = accel(q0, np.zeros(nq), tau0, f0 + e)
+        am, fm, _, _ = accel(q0, np.zeros(nq), tau0, f0 - e)
+        Ec[nq:2 * nq, a] = (ap - am) / 2e-4
+        Ff[:, a] = (fp - fm) / 2e-4
+    if amp:   # the torque reaches the joints through tau_a' = (u - tau_a) / tau_amp
+        ta = slice(2 * nq, 3 * nq)
+        Ac[nq:2 * nq, ta] = G
+        Ac[ta, ta] = -np.eye(nq) / effects.amplifier_tau
+        Bc[ta, :] = np.eye(nq) / effects.amplifier_tau
+        Cf_t, Df = Df.copy(), np.zeros((nx, nq))
+        Cf[:, ta] = Cf_t
+    else:
+        Bc[nq:2 * nq, :] = G
+    _, J = kin(q0)
+    Cq = np.hstack([np.eye(nq), np.zeros((nq, nxp - nq))])
+    Cv = np.hstack([np.zeros((nq, nq)), np.eye(nq), np.zeros((nq, nxp - 2 * nq))])
+    Cx, Cxd = J @ Cq, J @ Cv
+    return Ac, Bc, Ec, Cq, Cv, Cf, Df, Ff, Cx, Cxd
+
