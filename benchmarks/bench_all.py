@@ -3,7 +3,7 @@
 Usage: python benchmarks/bench_all.py [--quick]
 
 Runs, one after the other on this machine with the same compiler and flags, each writing its
-results file under benchmarks/ (the README's tables quote them):
+results file under benchmarks/ (the tables of docs/benchmarks.md quote them):
 
 * bench_derive.py      -> results_derive.json       every stage (derive ... compile) and peak memory per built-in
 * bench_parameterize.py -> results_parameterize.json  base parameters, regressor operations

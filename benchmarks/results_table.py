@@ -1,4 +1,4 @@
-"""The README's results table: per controller, the largest stable wall stiffness, the penetration at
+"""The results table of docs/simulation.md: per controller, the largest stable wall stiffness, the penetration at
 10 000 N/m and the perceived free-motion mass, in the default pantograph setup.
 
 Usage: python benchmarks/results_table.py [--json benchmarks/results_table.json]

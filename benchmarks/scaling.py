@@ -181,7 +181,7 @@ def main() -> None:
 
 
 def plot(rows: list, fits: dict, path: str) -> None:
-    """The three panels of the README's scaling figure (plain integer ticks on log axes)."""
+    """The three panels of the scaling figure in docs/benchmarks.md (plain integer ticks on log axes)."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -6,7 +6,7 @@ and the task Jacobian's conditioning over the declared workspace
 (SPEC section 2).  Property III belongs to the parameterization stage.
 
 Proofs are exact: entries are reduced to the normal form of
-:mod:`hapticgen.symbolic`, where zero means identically zero.  Bounds are
+:mod:`hapticgen.model.symbolic`, where zero means identically zero.  Bounds are
 sampled estimates over the workspace (dense grid for n <= 3, random points
 plus corners otherwise); they are lower bounds of the true extrema over the
 continuum and the report says so.

@@ -1,7 +1,7 @@
 r"""Control-law stage: a Python reference of the discrete-time controllers.
 
 Built from the symbolic model (reduced Christoffel dynamics, the task-space
-regressor of :mod:`hapticgen.parameterization`), *not* from the generated C,
+regressor of :mod:`hapticgen.identification`), *not* from the generated C,
 so that tests can hold the compiled step against it.  Same discretization
 as the generated code (see the generated header):
 

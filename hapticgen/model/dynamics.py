@@ -271,30 +271,16 @@ class Dynamics:
         return TaskSpaceDynamics(self)
 
 
-def derive_dynamics(device: Device, progress=None) -> Dynamics:
-    """Derive the exact dynamics of a loaded device (no cache: see :func:`hapticgen.pipeline.derive`).
+def _tree_terms(device: Device, kin: Kinematics) -> tuple:
+    """Per inertial parameter of every body: its tree mass matrix and gravity vector (ring elements).
 
-    Parameters
-    ----------
-    device : Device
-    progress : callable, optional
-        ``progress(stage: str, seconds: float)`` called after each stage.
-
-    Returns
-    -------
-    Dynamics
+    Returns ``(theta, nominal, M_tree, G_tree)``; a parameter that enters neither is left out.
     """
-    timer = StageTimer(progress)
-    tick, timings = timer.tick, timer.timings
-
-    kin = derive_kinematics(device)
-    tick("kinematics")
     ring = kin.ring
     red = ring.reduce
     ntree = len(kin.tree)
     values = device.parameter_values()
     g = [ring.const(x) for x in device.gravity]
-
     theta, nominal = [], {}
     Mtree, Gtree = {}, {}
     for body in device.bodies:
@@ -315,6 +301,48 @@ def derive_dynamics(device: Device, progress=None) -> Dynamics:
             theta.append(sym)
             nominal[sym] = float(val)
             Mtree[sym], Gtree[sym] = Mk, Gk
+    return theta, nominal, Mtree, Gtree
+
+
+def _task_jacobian(kin: Kinematics, reducer: _Reducer) -> tuple:
+    """The task map ``x``, its Jacobian ``J = dx/dq`` (independent coordinates) and ``dJ/dq_k``, or Nones."""
+    n = len(kin.independent)
+    J = x = None
+    dJ = []
+    if kin.task is not None:
+        x = Quantity({None: list(kin.task)}, 0)
+        # J[i][k] = D_k x_i: the derivatives of the task row vector, one column per coordinate
+        cols = [reducer.D_matrix([list(kin.task)], 0, k) for k in range(n)]
+        pJ = cols[0][1] if cols else 0
+        Jrows = [[cols[k][0][0][i] for k in range(n)] for i in range(len(kin.task))]
+        J = Quantity({None: Jrows}, pJ)
+        for k in range(n):
+            rows, pdJ = reducer.D_matrix(Jrows, pJ, k)
+            dJ.append(Quantity({None: rows}, pdJ))
+    return x, J, dJ
+
+
+def derive_dynamics(device: Device, progress=None) -> Dynamics:
+    """Derive the exact dynamics of a loaded device (no cache: see :func:`hapticgen.pipeline.derive`).
+
+    Parameters
+    ----------
+    device : Device
+    progress : callable, optional
+        ``progress(stage: str, seconds: float)`` called after each stage.
+
+    Returns
+    -------
+    Dynamics
+    """
+    timer = StageTimer(progress)
+    tick, timings = timer.tick, timer.timings
+
+    kin = derive_kinematics(device)
+    tick("kinematics")
+    ring = kin.ring
+    ntree = len(kin.tree)
+    theta, nominal, Mtree, Gtree = _tree_terms(device, kin)
     tick("tree inertia and gravity")
 
     reducer = _Reducer(kin)
@@ -339,18 +367,7 @@ def derive_dynamics(device: Device, progress=None) -> Dynamics:
         dM.append(Quantity(terms, power))
     tick("reduced M and dM/dq")
 
-    J = x = None
-    dJ = []
-    if kin.task is not None:
-        x = Quantity({None: list(kin.task)}, 0)
-        # J[i][k] = D_k x_i: the derivatives of the task row vector, one column per coordinate
-        cols = [reducer.D_matrix([list(kin.task)], 0, k) for k in range(n)]
-        pJ = cols[0][1] if cols else 0
-        Jrows = [[cols[k][0][0][i] for k in range(n)] for i in range(len(kin.task))]
-        J = Quantity({None: Jrows}, pJ)
-        for k in range(n):
-            rows, pdJ = reducer.D_matrix(Jrows, pJ, k)
-            dJ.append(Quantity({None: rows}, pdJ))
+    x, J, dJ = _task_jacobian(kin, reducer)
     tick("task Jacobian")
 
     return Dynamics(

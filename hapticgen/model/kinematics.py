@@ -82,6 +82,77 @@ class Kinematics:
     task: tuple | None
 
 
+def _const_transform(ring, tr) -> tuple:
+    """A constant transform as ring constants: ``(R, p)``."""
+    R = [[ring.const(tr.R[3 * i + k]) for k in range(3)] for i in range(3)]
+    return R, [ring.const(x) for x in tr.p]
+
+
+def _joint_motion(ring, j, qs: dict) -> tuple:
+    """The joint's own motion ``(R_m, p_m)``: Rodrigues' rotation about its axis, a slide along it, or none."""
+    one, zero = ring.one, ring.zero
+    u = [ring.const(a) for a in j.axis]
+    eye = [[one if a == b else zero for b in range(3)] for a in range(3)]
+    if j.type == "revolute":
+        q = qs[j.name]
+        s, c = ring.s(q), ring.c(q)
+        K = [[zero, -u[2], u[1]], [u[2], zero, -u[0]], [-u[1], u[0], zero]]
+        Rm = [[(one if a == b else zero) * c + (one - c) * u[a] * u[b] + s * K[a][b] for b in range(3)]
+              for a in range(3)]
+        return Rm, [zero, zero, zero]
+    if j.type == "prismatic":
+        d = ring.gen(qs[j.name])
+        return eye, [u[a] * d for a in range(3)]
+    return eye, [zero, zero, zero]
+
+
+def _add_child(ring, j, qs: dict, col: dict, R: dict, p: dict, Jw: dict, Jv: dict) -> None:
+    """Pose ``R, p`` and body Jacobians ``Jw, Jv`` (in the child's frame) of joint ``j``'s child, in place.
+
+    The parent's Jacobian columns are carried into the child frame (``v + w x r``), and a movable
+    joint adds its own column: the axis (revolute: ``w = a``, ``v = a x r``; prismatic: ``v = a``).
+    """
+    red, zero = ring.reduce, ring.zero
+    n = len(col)
+    R0, p0 = _const_transform(ring, j.origin)
+    R1, p1 = _const_transform(ring, j.post)
+    u = [ring.const(a) for a in j.axis]
+    Rm, pm = _joint_motion(ring, j, qs)
+    R0Rm = _matmul3(R0, Rm)
+    Rrel = [[red(x) for x in row] for row in _matmul3(R0Rm, R1)]
+    r_axis = [red(x) for x in _matvec(R0, [pm[a] + y for a, y in enumerate(_matvec(Rm, p1))])]
+    prel = [p0[a] + r_axis[a] for a in range(3)]
+    Rp, pp = R[j.parent], p[j.parent]
+    R[j.child] = [[red(x) for x in row] for row in _matmul3(Rp, Rrel)]
+    p[j.child] = [red(pp[a] + x) for a, x in enumerate(_matvec(Rp, prel))]
+    wP, vP = Jw[j.parent], Jv[j.parent]
+    w_new = [[zero] * n for _ in range(3)]
+    v_new = [[zero] * n for _ in range(3)]
+    for k in range(n):
+        wk = [wP[a][k] for a in range(3)]
+        if all(x == 0 for x in wk) and all(vP[a][k] == 0 for a in range(3)):
+            continue
+        vk = [vP[a][k] for a in range(3)]
+        vk = [vk[a] + x for a, x in enumerate(_cross(wk, prel))]
+        wl, vl = _matTvec(Rrel, wk), _matTvec(Rrel, vk)
+        for a in range(3):
+            w_new[a][k] = red(wl[a])
+            v_new[a][k] = red(vl[a])
+    if j.movable:
+        k = col[qs[j.name]]
+        a_par = _matvec(R0, u)
+        if j.type == "revolute":
+            wl = _matTvec(Rrel, a_par)
+            vl = _matTvec(Rrel, _cross(a_par, r_axis))
+        else:
+            wl = [zero, zero, zero]
+            vl = _matTvec(Rrel, a_par)
+        for a in range(3):
+            w_new[a][k] = red(w_new[a][k] + wl[a])
+            v_new[a][k] = red(v_new[a][k] + vl[a])
+    Jw[j.child], Jv[j.child] = w_new, v_new
+
+
 def derive_kinematics(device: Device) -> Kinematics:
     """Build the exact kinematics of ``device``."""
     qs = coordinate_symbols(device)
@@ -96,65 +167,12 @@ def derive_kinematics(device: Device) -> Kinematics:
     col = {q: i for i, q in enumerate(tree)}
     one, zero = ring.one, ring.zero
 
-    def cmat(tr):
-        R = [[ring.const(tr.R[3 * i + k]) for k in range(3)] for i in range(3)]
-        return R, [ring.const(x) for x in tr.p]
-
     R = {device.root: [[one, zero, zero], [zero, one, zero], [zero, zero, one]]}
     p = {device.root: [zero, zero, zero]}
     Jw = {device.root: [[zero] * n for _ in range(3)]}
     Jv = {device.root: [[zero] * n for _ in range(3)]}
     for j in device.joints:
-        R0, p0 = cmat(j.origin)
-        R1, p1 = cmat(j.post)
-        u = [ring.const(a) for a in j.axis]
-        if j.type == "revolute":
-            q = qs[j.name]
-            s, c = ring.s(q), ring.c(q)
-            K = [[zero, -u[2], u[1]], [u[2], zero, -u[0]], [-u[1], u[0], zero]]
-            Rm = [[(one if a == b else zero) * c + (one - c) * u[a] * u[b] + s * K[a][b] for b in range(3)]
-                  for a in range(3)]
-            pm = [zero, zero, zero]
-        elif j.type == "prismatic":
-            Rm = [[one if a == b else zero for b in range(3)] for a in range(3)]
-            d = ring.gen(qs[j.name])
-            pm = [u[a] * d for a in range(3)]
-        else:
-            Rm = [[one if a == b else zero for b in range(3)] for a in range(3)]
-            pm = [zero, zero, zero]
-        R0Rm = _matmul3(R0, Rm)
-        Rrel = [[red(x) for x in row] for row in _matmul3(R0Rm, R1)]
-        r_axis = [red(x) for x in _matvec(R0, [pm[a] + y for a, y in enumerate(_matvec(Rm, p1))])]
-        prel = [p0[a] + r_axis[a] for a in range(3)]
-        Rp, pp = R[j.parent], p[j.parent]
-        R[j.child] = [[red(x) for x in row] for row in _matmul3(Rp, Rrel)]
-        p[j.child] = [red(pp[a] + x) for a, x in enumerate(_matvec(Rp, prel))]
-        wP, vP = Jw[j.parent], Jv[j.parent]
-        w_new = [[zero] * n for _ in range(3)]
-        v_new = [[zero] * n for _ in range(3)]
-        for k in range(n):
-            wk = [wP[a][k] for a in range(3)]
-            if all(x == 0 for x in wk) and all(vP[a][k] == 0 for a in range(3)):
-                continue
-            vk = [vP[a][k] for a in range(3)]
-            vk = [vk[a] + x for a, x in enumerate(_cross(wk, prel))]
-            wl, vl = _matTvec(Rrel, wk), _matTvec(Rrel, vk)
-            for a in range(3):
-                w_new[a][k] = red(wl[a])
-                v_new[a][k] = red(vl[a])
-        if j.movable:
-            k = col[qs[j.name]]
-            a_par = _matvec(R0, u)
-            if j.type == "revolute":
-                wl = _matTvec(Rrel, a_par)
-                vl = _matTvec(Rrel, _cross(a_par, r_axis))
-            else:
-                wl = [zero, zero, zero]
-                vl = _matTvec(Rrel, a_par)
-            for a in range(3):
-                w_new[a][k] = red(w_new[a][k] + wl[a])
-                v_new[a][k] = red(v_new[a][k] + vl[a])
-        Jw[j.child], Jv[j.child] = w_new, v_new
+        _add_child(ring, j, qs, col, R, p, Jw, Jv)
 
     def world_point(body, point):
         pt = [ring.const(x) for x in point]

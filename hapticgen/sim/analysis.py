@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import experiments as ex
+from .bisection import log_bisection
 from .linearize import DEFAULT_SENSORS, NO_EFFECTS, LinearLoop, linearize, operating_point, spectral_radius
 from .simulate import Hand, PlantEffects, Sensors
 
@@ -55,7 +56,7 @@ def largest_stable_stiffness(sim, b_wall: float, k_lo: float = 500.0, k_hi: floa
                              iterations: int = 12, scenario="wall", **kwargs) -> float:
     """The linear model's largest stable wall stiffness at damping ``b_wall``: bisection in log k
     on ``[k_lo, k_hi]`` (one stability boundary assumed, as
-    :func:`hapticgen.experiments.largest_stable_stiffness`); ``k_lo`` if even that is unstable,
+    :func:`hapticgen.sim.experiments.largest_stable_stiffness`); ``k_lo`` if even that is unstable,
     ``k_hi`` if that is stable."""
 
     def stable(k):
@@ -65,15 +66,7 @@ def largest_stable_stiffness(sim, b_wall: float, k_lo: float = 500.0, k_hi: floa
             return False
         return rho[0, 0] < 1.0 - 1e-9
 
-    if not stable(k_lo):
-        return float(k_lo)
-    if stable(k_hi):
-        return float(k_hi)
-    lo, hi = np.log(k_lo), np.log(k_hi)
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if stable(np.exp(mid)) else (lo, mid)
-    return float(np.exp(lo))
+    return log_bisection(stable, k_lo, k_hi, iterations)
 
 
 
@@ -131,15 +124,7 @@ def min_stable_tool_mass(sim, T: float | None = None, hand: Hand | None = None, 
         L = linearize(sim, sc, overrides=over, sensors=sensors, effects=effects, op=op, reduce=False)
         return L.spectral_radius < 1.0 - 1e-9
 
-    if not stable(m_hi):
-        return float(m_hi)
-    if stable(m_lo):
-        return float(m_lo)
-    lo, hi = np.log(m_lo), np.log(m_hi)
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if stable(np.exp(mid)) else (mid, hi)
-    return float(np.exp(hi))
+    return log_bisection(stable, m_lo, m_hi, iterations, stable_below=False)
 
 
 

@@ -37,6 +37,7 @@ import sympy as sp
 from scipy.signal import butter, sosfiltfilt
 
 from ..pipeline import generate
+from .bisection import log_bisection
 from .simulate import Hand, Sensors, SimResult, Simulator
 
 DEFAULT_SENSORS = Sensors()
@@ -227,15 +228,7 @@ def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0,
             return False
         return m["stable"]
 
-    if not stable(k_lo):
-        return k_lo
-    if stable(k_hi):
-        return k_hi
-    lo, hi = np.log(k_lo), np.log(k_hi)
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if stable(np.exp(mid)) else (lo, mid)
-    return float(np.exp(lo))
+    return log_bisection(stable, k_lo, k_hi, iterations)
 
 
 def true_parameters(par, hand: Hand, fstar, x0, plant_values: dict | None = None) -> np.ndarray:

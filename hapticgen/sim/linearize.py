@@ -194,7 +194,7 @@ def _assemble(parts: _Parts, T: float, sensors: Sensors):
 def linearize(sim, scenario="wall", overrides: dict | None = None, hand: Hand | None = None,
               sensors: Sensors = DEFAULT_SENSORS, effects: PlantEffects = NO_EFFECTS, op: dict | None = None,
               duration: float = 3.0, reduce: bool = True) -> LinearLoop:
-    """Linearize the sampled closed loop of ``sim`` (a :class:`hapticgen.simulate.Simulator`).
+    """Linearize the sampled closed loop of ``sim`` (a :class:`hapticgen.sim.simulate.Simulator`).
 
     Parameters
     ----------
