@@ -49,6 +49,7 @@ def write_files(files: dict, out_dir: str) -> list:
 
 
 def compiler() -> str:
+    """The C compiler: ``$CC``, else ``cc``, else ``gcc``."""
     return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or "cc"
 
 
@@ -124,6 +125,7 @@ class Controller:
         self._fn["default_params"](ctypes.byref(self.params))
 
     def init(self):
+        """Call ``PREFIX_init``: the state from ``params`` (theta_hat = theta0, VE at rest)."""
         self._fn["init"](ctypes.byref(self.state), ctypes.byref(self.params))
 
     def step(self, q, qd, fh):
@@ -147,6 +149,7 @@ class Controller:
         return rc, tau.astype(float)
 
     def kinematics(self, q):
+        """``(x, J)`` of ``PREFIX_kinematics`` at the independent coordinates ``q``."""
         _, pq = self._arr(q, self.nq)
         x, px = self._out(self.nx)
         J, pJ = self._out(self.nx * self.nq)
@@ -154,6 +157,7 @@ class Controller:
         return rc, x.astype(float), J.reshape(self.nx, self.nq).astype(float)
 
     def regressor(self, q, qd, xdr, xddr):
+        """``Y_r(q, qd, xd_r, xdd_r)`` of ``PREFIX_regressor``, shape (nx, p)."""
         _, pq = self._arr(q, self.nq)
         _, pqd = self._arr(qd, self.nq)
         _, p1 = self._arr(xdr, self.nx)
@@ -193,6 +197,7 @@ class Controller:
         return rc, qd.astype(float)
 
     def get(self, struct, name):
+        """Field ``name`` of a ctypes struct as a float or a numpy array."""
         v = getattr(struct, name)
         return np.array(v[:], dtype=float) if hasattr(v, "__len__") else v
 

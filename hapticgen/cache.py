@@ -22,10 +22,12 @@ from .model.kinematics import derive_kinematics
 
 
 def cache_dir() -> str:
+    """The cache directory: ``$HAPTICGEN_CACHE_DIR``, default ``~/.cache/hapticgen``."""
     return os.environ.get("HAPTICGEN_CACHE_DIR") or os.path.join(os.path.expanduser("~"), ".cache", "hapticgen")
 
 
 def enabled() -> bool:
+    """False when ``$HAPTICGEN_NO_CACHE`` is ``1``, ``true`` or ``yes``."""
     return os.environ.get("HAPTICGEN_NO_CACHE", "") not in ("1", "true", "yes")
 
 

@@ -23,6 +23,7 @@ def _progress_printer(stream=sys.stderr):
 
 
 def cmd_devices(args) -> int:
+    """``hapticgen devices``: the built-in library, one line each."""
     from .device import builtin_devices
 
     for name, desc in builtin_devices().items():
@@ -31,6 +32,7 @@ def cmd_devices(args) -> int:
 
 
 def cmd_verify(args) -> int:
+    """``hapticgen verify``: the property report; exit 1 if a property fails."""
     from .device import load_device
     from .pipeline import derive, property_iii_sections
     from .properties import verify
@@ -54,6 +56,7 @@ def cmd_verify(args) -> int:
 
 
 def cmd_generate(args) -> int:
+    """``hapticgen generate``: the C files (compiled first with ``--compile``, so a failure writes nothing)."""
     from .build import compile_shared, write_files
     from .pipeline import generate
 
@@ -86,6 +89,7 @@ def cmd_generate(args) -> int:
 
 
 def cmd_regenerate(args) -> int:
+    """``hapticgen regenerate``: the checked-in ``generated/`` tree."""
     import os
 
     from .build import write_files
@@ -103,6 +107,7 @@ def cmd_regenerate(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    """``hapticgen simulate``: one closed-loop experiment, its metrics, CSV and PNG."""
     import os
 
     import numpy as np
@@ -149,6 +154,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_zwidth(args) -> int:
+    """``hapticgen zwidth``: the Z-width map of the linearized sampled loop (CSV, PNG)."""
     import os
 
     import numpy as np
@@ -203,6 +209,7 @@ def example_program(ctx: dict) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
     p = argparse.ArgumentParser(prog="hapticgen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("devices", help="list the built-in device library")
@@ -265,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Entry point: run one subcommand; exit 2 with a message on bad input."""
     from .errors import HapticgenError
 
     args = build_parser().parse_args(argv)

@@ -44,6 +44,7 @@ class Transform:
         return sp.Matrix(3, 3, list(self.R))
 
     def is_identity(self) -> bool:
+        """True for the identity transform."""
         return tuple(self.R) == (1, 0, 0, 0, 1, 0, 0, 0, 1) and tuple(self.p) == (0, 0, 0)
 
 
@@ -110,6 +111,7 @@ class Joint:
 
     @property
     def movable(self) -> bool:
+        """True unless the joint is fixed."""
         return self.type != "fixed"
 
 
@@ -174,6 +176,7 @@ class Parameter:
 
     @property
     def symbol(self) -> sp.Symbol:
+        """The parameter as a real sympy symbol."""
         return sp.Symbol(self.name, real=True)
 
 
@@ -250,6 +253,7 @@ class Device:
 
     @property
     def is_closed_chain(self) -> bool:
+        """True when the device declares loop closures."""
         return bool(self.loops)
 
     @property
@@ -258,6 +262,7 @@ class Device:
         return len(self.independent)
 
     def body(self, name: str) -> Body:
+        """The body called ``name``."""
         for b in self.bodies:
             if b.name == name:
                 return b

@@ -63,6 +63,7 @@ class TreeFK:
         return out
 
     def point(self, poses: dict, body: str, point) -> np.ndarray:
+        """A point given in ``body``'s frame, in world coordinates, from the poses of :meth:`poses`."""
         p = point if isinstance(point, np.ndarray) else self._vec(point)
         T = poses[body]
         return T[:3, :3] @ p + T[:3, 3]

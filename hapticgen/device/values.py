@@ -110,6 +110,7 @@ def rpy_matrix(rpy, where: str, problems: list) -> sp.Matrix:
 
 
 def transform(xyz, R: sp.Matrix) -> Transform:
+    """A transform from a translation ``xyz`` and a rotation matrix ``R``."""
     return Transform(R=tuple(R), p=tuple(xyz))
 
 
@@ -168,8 +169,10 @@ def compose(a: Transform, b: Transform) -> Transform:
 
 
 def rot_transform(k: int, angle) -> Transform:
+    """A rotation by ``angle`` about base axis ``k`` (0 = x, 1 = y, 2 = z)."""
     return Transform(R=tuple(rot_axis(k, angle)), p=(0, 0, 0))
 
 
 def trans_transform(p) -> Transform:
+    """A pure translation by ``p``."""
     return Transform(p=tuple(p))

@@ -74,6 +74,7 @@ class Parameterization:
 
     @property
     def n(self) -> int:
+        """Degrees of freedom."""
         return self.dyn.n
 
     def numeric(self) -> RegressorNumeric:

@@ -252,10 +252,12 @@ class Dynamics:
 
     @property
     def ring(self) -> TrigRing:
+        """The exact ring of the kinematics."""
         return self.kinematics.ring
 
     @property
     def n(self) -> int:
+        """Degrees of freedom (independent coordinates)."""
         return len(self.q)
 
     @cached_property

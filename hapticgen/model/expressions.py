@@ -54,6 +54,7 @@ class Symbols:
 
 
 def symbols_for(dyn) -> Symbols:
+    """Fresh velocity symbols ``qd``, ``qd_r``, ``qdd_r`` of a device."""
     n = dyn.n
     return Symbols(
         qd=tuple(sp.Symbol(f"qd{i}", real=True) for i in range(n)),

@@ -290,9 +290,11 @@ class TaskNumeric:
         self.n = joint.n
 
     def Jdot(self, q, qd) -> np.ndarray:
+        """``dJ/dt`` at ``(q, qd)``."""
         return self.joint.Jdot(q, qd)
 
     def M(self, q):
+        """``M_x = J^-T M J^-1`` at ``q``."""
         Ji = np.linalg.inv(self.joint.J(q))
         return Ji.T @ self.joint.M(q) @ Ji
 
@@ -305,9 +307,11 @@ class TaskNumeric:
         return Ji.T @ (self.joint.C(q, qd) - M @ Ji @ self.Jdot(q, qd)) @ Ji
 
     def G(self, q):
+        """``G_x = J^-T G`` at ``q``."""
         return np.linalg.solve(self.joint.J(q).T, self.joint.G(q))
 
     def F(self, q):
+        """``F_x = J^-T F J^-1`` at ``q``."""
         Ji = np.linalg.inv(self.joint.J(q))
         return Ji.T @ self.joint.F(q) @ Ji
 

@@ -56,22 +56,27 @@ class JointSpace:
 
     @cached_property
     def M(self) -> sp.Matrix:
+        """The joint-space mass matrix."""
         return self._sym(self.dyn.M)
 
     @cached_property
     def G(self) -> sp.Matrix:
+        """The gravity vector."""
         return self._sym(self.dyn.G)
 
     @cached_property
     def F(self) -> sp.Matrix:
+        """The viscous friction matrix."""
         return self._sym(self.dyn.F)
 
     @cached_property
     def dM(self) -> list:
+        """``dM/dq_k``, one matrix per coordinate."""
         return [self._sym(q) for q in self.dyn.dM]
 
     @cached_property
     def C(self) -> sp.Matrix:
+        """The Christoffel ``C(q, qd)`` in the velocities ``dyn.qd``."""
         return sp.Matrix(christoffel_C([m.tolist() for m in self.dM], list(self.dyn.qd)))
 
     def numeric(self, theta: dict | None = None) -> JointNumeric:
@@ -88,10 +93,12 @@ class TaskSpaceDynamics:
 
     @cached_property
     def J(self) -> sp.Matrix:
+        """The task Jacobian ``dx/dq``."""
         return JointSpace(self.dyn)._sym(self.dyn.J)
 
     @cached_property
     def x(self) -> sp.Matrix:
+        """The task map ``x(q)``."""
         return JointSpace(self.dyn)._sym(self.dyn.x)
 
     @cached_property
@@ -101,15 +108,18 @@ class TaskSpaceDynamics:
 
     @cached_property
     def M(self) -> sp.Matrix:
+        """``M_x = J^-T M J^-1``."""
         Ji = self._Jinv
         return Ji.T * self.dyn.joint.M * Ji
 
     @cached_property
     def G(self) -> sp.Matrix:
+        """``G_x = J^-T G``."""
         return self._Jinv.T * self.dyn.joint.G
 
     @cached_property
     def F(self) -> sp.Matrix:
+        """``F_x = J^-T F J^-1``."""
         Ji = self._Jinv
         return Ji.T * self.dyn.joint.F * Ji
 
@@ -127,5 +137,6 @@ class TaskSpaceDynamics:
         return Ji.T * (self.dyn.joint.C - self.dyn.joint.M * Ji * self.Jdot) * Ji
 
     def numeric(self, theta: dict | None = None) -> TaskNumeric:
+        """Numeric task-space callables at the nominal (or given) parameter values."""
         return TaskNumeric(JointNumeric(self.dyn, theta))
 

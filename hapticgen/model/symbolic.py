@@ -60,9 +60,11 @@ class TrigRing:
         return self._gen[symbol]
 
     def s(self, q):
+        """The ring generator ``sin q``."""
         return self._gen[self.sin[q]]
 
     def c(self, q):
+        """The ring generator ``cos q``."""
         return self._gen[self.cos[q]]
 
     def const(self, expr):
@@ -134,10 +136,12 @@ class TrigRing:
 
 
 def mat_zeros(ring: TrigRing, n: int, m: int) -> list:
+    """An ``n x m`` matrix (nested lists) of ring zeros."""
     return [[ring.zero for _ in range(m)] for _ in range(n)]
 
 
 def mat_mul(A: list, B: list) -> list:
+    """The product of two matrices of ring elements (nested lists)."""
     n, k, m = len(A), len(B), len(B[0]) if B else 0
     out = []
     for i in range(n):
@@ -153,18 +157,22 @@ def mat_mul(A: list, B: list) -> list:
 
 
 def mat_T(A: list) -> list:
+    """The transpose of a nested-list matrix."""
     return [list(r) for r in zip(*A)] if A else []
 
 
 def mat_map(f, A: list) -> list:
+    """``f`` applied to every element of a nested-list matrix."""
     return [[f(x) for x in row] for row in A]
 
 
 def mat_add(A: list, B: list) -> list:
+    """The element-wise sum of two nested-list matrices."""
     return [[a + b for a, b in zip(ra, rb)] for ra, rb in zip(A, B)]
 
 
 def mat_is_zero(A: list) -> bool:
+    """True when every element is zero."""
     return all(x == 0 for row in A for x in row)
 
 
