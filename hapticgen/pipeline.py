@@ -10,7 +10,7 @@ from __future__ import annotations
 from . import cache as _cache
 from .codegen.context import context
 from .codegen.render import render
-from .control.options import MODELS
+from .control.options import MODELS, ControllerOptions
 from .device import load_device
 from .identification.parameterization import parameterize
 from .identification.verify import format_property_iii, property_iii_residual
@@ -63,15 +63,17 @@ def property_iii_sections(dyn: Dynamics) -> tuple:
 
 
 def generate(device, controller: str = "admittance", model: str = "full", scalar: str = "double",
-             prefix: str | None = None, closed_form: bool = True, **par_kwargs) -> tuple:
+             prefix: str | None = None, closed_form: bool = True, options: ControllerOptions | None = None,
+             **par_kwargs) -> tuple:
     """Device (or Dynamics) -> generated files.
 
     Parameters
     ----------
     device : Dynamics or Device or str
         Derived dynamics, or anything :func:`derive` accepts.
-    controller, scalar, prefix, closed_form
-        See :func:`hapticgen.codegen.context.context`.
+    controller, scalar, prefix, closed_form, options
+        See :func:`hapticgen.codegen.context.context` (``options``: the run-time parameters' defaults,
+        :class:`~hapticgen.control.options.ControllerOptions`).
     model : {"full", "lumped", "device"}
         The parameter model (:data:`hapticgen.control.options.MODELS`).
     **par_kwargs
@@ -89,5 +91,5 @@ def generate(device, controller: str = "admittance", model: str = "full", scalar
         raise ValueError(f"model must be one of {', '.join(MODELS)}, found {model!r}")
     dyn = device if isinstance(device, Dynamics) else derive(device)
     par = parameterize(dyn, model=model, **par_kwargs)
-    ctx = context(dyn, par, controller, scalar, prefix, closed_form)
+    ctx = context(dyn, par, controller, scalar, prefix, closed_form, options)
     return render(ctx), ctx, par

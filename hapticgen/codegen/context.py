@@ -9,7 +9,15 @@ from __future__ import annotations
 import hashlib
 
 from .._version import __version__
-from ..control.options import CONTROLLERS, NEWTON_ITER_COLD, NEWTON_TOL, SCALARS, params_fields, state_fields
+from ..control.options import (
+    CONTROLLERS,
+    NEWTON_ITER_COLD,
+    NEWTON_TOL,
+    SCALARS,
+    ControllerOptions,
+    params_fields,
+    state_fields,
+)
 from ..model.workspace import start_configuration, task_box
 from .device_functions import device_functions, dyad_context
 
@@ -122,7 +130,7 @@ def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
 
 
 def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None,
-            closed_form: bool = True) -> dict:
+            closed_form: bool = True, options: ControllerOptions | None = None) -> dict:
     """The plain template context for one device and controller.
 
     Parameters
@@ -136,6 +144,9 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
     closed_form : bool
         ``False`` solves every loop by Newton's method even where a closed form exists
         (:func:`~hapticgen.model.kinematics.planar_dyads`), for comparison and to keep that path tested.
+    options : ControllerOptions, optional
+        The run-time parameters' defaults (default: those of ``controller``,
+        :func:`~hapticgen.control.options.options_for`).
 
     Returns
     -------
@@ -179,7 +190,8 @@ def context(dyn, par, controller: str = "admittance", scalar: str = "double", pr
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
         "projection_runs": projection_runs(base_kinds),
-        "params": struct_context(params_fields(dyn, par, controller, scalar, task_box(dyn, f, start_q)), lit),
+        "params": struct_context(params_fields(dyn, par, options or controller, scalar, task_box(dyn, f, start_q)),
+                                 lit),
         "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads), lit),
         "newton_tol": c_exponent_literal(NEWTON_TOL[scalar]),
         "newton_iter_cold": NEWTON_ITER_COLD,

@@ -8,7 +8,8 @@ iteration counts, the robust-adaptation defaults, and the fields of the generate
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -16,7 +17,8 @@ from ..identification.columns import MODELS
 from ..model import workspace
 
 __all__ = ["CONTROLLERS", "MODELS", "SCALARS", "SIMULATED_MODELS", "NEWTON_TOL", "NEWTON_ITER", "NEWTON_ITER_COLD",
-           "ROBUST_DEFAULTS", "Field", "params_fields", "state_fields"]
+           "ControllerOptions", "AdmittanceOptions", "ImpedanceOptions", "CouplerOptions", "OPTIONS", "options_for",
+           "Field", "params_fields", "state_fields"]
 
 #: The controllers: the adaptive law with an admittance-type VE (eqs. 8-12), with an impedance-type
 #: VE (eqs. 13-16), and the conventional spring-damper coupler (the baseline).
@@ -47,80 +49,166 @@ class Field:
     default: object
 
 
-#: Defaults of the robust adaptation options, chosen by measurement
-#: (``python benchmarks/robust_adaptation.py``: 60 s push-and-slide on the pantograph's constraint
-#: wall, 20 000 counts/rev, 100 Hz velocity filter, one-sample delay).  Velocity quantization noise
-#: ``n`` enters both ``s`` (+n) and ``xdd_r`` (-Lambda n), so the plain gradient of a mass parameter
-#: has the bias ``Gamma Lambda E[n^2] > 0`` and pushes it onto its upper bound within a second; the
-#: dead zone (about twice the RMS noise of s) removes most of that bias and the leak brings back
-#: what remains.
-ROBUST_DEFAULTS = {"adapt_deadzone": 0.03, "adapt_sigma": 1.0}
+def _option(default, unit: str, doc: str, per: str | None = None):
+    """A documented option: its default, unit and documentation; ``per`` ``"axis"`` or ``"joint"`` for vectors."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "per": per})
 
 
-def params_fields(dyn, par, controller: str, scalar: str = "double", task_box=None) -> list:
-    """The params struct, with units, documentation and defaults (Table 1 of the paper where it applies).
+@dataclass(frozen=True)
+class ControllerOptions:
+    """The generated controller's run-time parameters that are choices, with their documented defaults.
 
-    ``task_box``: (x_min, x_max, centre) from :func:`~hapticgen.model.workspace.task_box` (computed here if not given).
+    Every field becomes a field of the generated ``PREFIX_params`` struct and its default in
+    ``PREFIX_default_params`` (Table 1 of the paper where it applies).  Vectors (``per`` axis or
+    joint) take the same default on every axis.  The device-derived fields (adaptation gains,
+    projection bounds, theta0, wall normal and offset, workspace box) are computed by
+    :func:`params_fields`.  One subclass per controller holds its wall defaults, the walls of the
+    paper's experiments: :class:`AdmittanceOptions`, :class:`ImpedanceOptions`, :class:`CouplerOptions`.
     """
+
+    T: float = _option(1.0 / 2048.0, "s", "sample period")
+    Kd: float = _option(10.0, "N s/m", "feedback gain K_d per task axis (eq. 8)", "axis")
+    Lambda: float = _option(100.0, "1/s", "reference gain Lambda per task axis (eq. 11)", "axis")
+    # Robust adaptation, chosen by measurement (``python benchmarks/robust_adaptation.py``: 60 s
+    # push-and-slide on the pantograph's constraint wall, 20 000 counts/rev, 100 Hz velocity filter,
+    # one-sample delay; docs/controllers.md).  Velocity quantization noise ``n`` enters both ``s`` (+n)
+    # and ``xdd_r`` (-Lambda n), so the plain gradient of a mass parameter has the bias
+    # ``Gamma Lambda E[n^2] > 0`` and pushes it onto its upper bound within a second; the dead zone
+    # (about twice the RMS noise of s) removes most of that bias and the leak brings back what remains.
+    adapt_deadzone: float = _option(0.03, "m/s", "dead zone on |s| for the physical parameters: their gradient is "
+                                    "scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, "
+                                    "see README)")
+    adapt_sigma: float = _option(1.0, "1/s", "sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the "
+                                 "physical parameters, not on f_h* (0: off; default measured, see README)")
+    adapt_e: float = _option(0.0, "1/m", "e-modification: theta_dot += -e |s| (theta_hat - theta0), same "
+                             "parameters (0: off)")
+    m_tool: float = _option(0.35, "kg", "virtual tool mass (admittance VE)")
+    b_tool: float = _option(0.0, "N s/m", "virtual tool damping (admittance VE)")
+    A: float = _option(0.01, "m/(N s)", "impedance-VE reference gain A (eq. 13)")
+    C: float = _option(400.0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)")
+    beta: float = _option(0.05, "-", "impedance-VE velocity weight beta (eq. 13; not legible in the paper, "
+                          "chosen: damping A^-1 beta = 5 N s/m)")
+    imp_velocity: int = _option(1, "-", "velocity fed back in eq. 13: 0 the filtered device velocity (the paper), "
+                                "1 the filtered reference velocity xd_r (an internal model: the rendered mass no "
+                                "longer depends on s or on the velocity estimate's lag; default, see README)")
+    k_wall: float = _option(10000.0, "N/m", "wall stiffness")
+    b_wall: float = _option(300.0, "N s/m", "wall damping")
+    tau_max: float = _option(5.0, "N m or N", "actuator saturation per joint", "joint")
+    acc_max: float = _option(100.0, "m/s^2", "saturation of the VE acceleration xdd_e")
+    ve_mode: int = _option(1, "-", "admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, "
+                           "3 double mass-spring-damper")
+    stop_samples: int = _option(10, "-", "samples to stop the tool at a constraint wall / plastic impact")
+    M1: float = _option(0.5, "kg", "double mass-spring-damper: first mass")
+    M2: float = _option(0.5, "kg", "double mass-spring-damper: second mass")
+    k1: float = _option(1000.0, "N/m", "double mass: spring M1-M2")
+    k2: float = _option(1000.0, "N/m", "double mass: spring M2-ground")
+    b1: float = _option(3.0, "N s/m", "double mass: damper M1-M2")
+    b2: float = _option(3.0, "N s/m", "double mass: damper M2-ground")
+    det_min: float = _option(1e-6, "-", "|det J| (and |det Phi_p|) below which the step faults")
+    newton_tol: float | None = _option(None, "m", "loop-closure residual accepted by Newton's method (float: 5e-8, "
+                                       "above the ~3e-8 rounding floor of the pantograph's closure and below the "
+                                       "1e-5 torque accuracy)")
+    newton_iter: int = _option(NEWTON_ITER, "-", "maximum Newton iterations per sample")
+
+
+@dataclass(frozen=True)
+class AdmittanceOptions(ControllerOptions):
+    """The adaptive controller with the admittance-type VE; wall of case 1 (10 000 N/m, 300 N s/m)."""
+
+
+@dataclass(frozen=True)
+class ImpedanceOptions(ControllerOptions):
+    """The adaptive controller with the impedance-type VE; the wall of Fig. 11 (1000 N/m, 20 N s/m)."""
+
+    k_wall: float = _option(1000.0, "N/m", "wall stiffness")
+    b_wall: float = _option(20.0, "N s/m", "wall damping")
+
+
+@dataclass(frozen=True)
+class CouplerOptions(ControllerOptions):
+    """The conventional spring-damper coupler; the wall of Fig. 5, right (4000 N/m, 40 N s/m)."""
+
+    k_wall: float = _option(4000.0, "N/m", "wall stiffness")
+    b_wall: float = _option(40.0, "N s/m", "wall damping")
+
+
+#: The options class of each controller.
+OPTIONS = {"admittance": AdmittanceOptions, "impedance": ImpedanceOptions, "coupler": CouplerOptions}
+
+
+def options_for(controller: str, **changes) -> ControllerOptions:
+    """The default options of ``controller``, with ``changes`` applied (unknown names raise TypeError)."""
+    if controller not in OPTIONS:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, found {controller!r}")
+    return OPTIONS[controller](**changes)
+
+
+class _FieldMaker:
+    """Struct fields from :class:`ControllerOptions` (defaults, unit, doc) for one device."""
+
+    def __init__(self, options: ControllerOptions, nx: int, nq: int, scalar: str):
+        self.options, self.length, self.scalar = options, {None: 0, "axis": nx, "joint": nq}, scalar
+        self.fields = {f.name: f for f in dataclasses.fields(options)}
+
+    def __call__(self, name: str) -> Field:
+        f = self.fields[name]
+        value = getattr(self.options, name)
+        if name == "newton_tol" and value is None:
+            value = NEWTON_TOL[self.scalar]
+        length = self.length[f.metadata["per"]]
+        ctype = "int" if f.type in ("int", int) else "real"
+        return Field(name, ctype, length, f.metadata["unit"], f.metadata["doc"],
+                     [value] * length if length else value)
+
+
+def params_fields(dyn, par, options: ControllerOptions | str, scalar: str = "double", task_box=None) -> list:
+    """The params struct, with units, documentation and defaults.
+
+    Parameters
+    ----------
+    dyn : Dynamics
+    par : Parameterization
+    options : ControllerOptions or str
+        The options (or a controller name, for its defaults).
+    scalar : {"double", "float"}
+    task_box : tuple, optional
+        ``(x_min, x_max, centre)`` from :func:`~hapticgen.model.workspace.task_box` (computed if not given).
+
+    Returns
+    -------
+    list of Field
+        In struct order.
+    """
+    if isinstance(options, str):
+        options = options_for(options)
     nx = dyn.n
     if task_box is None:
         f = dyn.joint.numeric()
         task_box = workspace.task_box(dyn, f, workspace.start_configuration(dyn, f)[0])
     xmin, xmax, center = task_box
-    wall = {"admittance": (10000.0, 300.0), "impedance": (1000.0, 20.0), "coupler": (4000.0, 40.0)}[controller]
     normal = [1.0] + [0.0] * (nx - 1)
     margin = [0.25 * (b - a) for a, b in zip(xmin, xmax)]
+    o = _FieldMaker(options, nx, dyn.n, scalar)
     F = Field
     return [
-        F("T", "real", 0, "s", "sample period", 1.0 / 2048.0),
-        F("Kd", "real", nx, "N s/m", "feedback gain K_d per task axis (eq. 8)", [10.0] * nx),
-        F("Lambda", "real", nx, "1/s", "reference gain Lambda per task axis (eq. 11)", [100.0] * nx),
+        o("T"), o("Kd"), o("Lambda"),
         F("Gamma", "real", par.p, "-", "adaptation gains (diagonal of Gamma, eq. 19)", list(par.gamma)),
         F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
-        F("adapt_deadzone", "real", 0, "m/s", "dead zone on |s| for the physical parameters: their gradient is "
-          "scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README)",
-          ROBUST_DEFAULTS["adapt_deadzone"]),
-        F("adapt_sigma", "real", 0, "1/s", "sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the "
-          "physical parameters, not on f_h* (0: off; default measured, see README)", ROBUST_DEFAULTS["adapt_sigma"]),
-        F("adapt_e", "real", 0, "1/m", "e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters "
-          "(0: off)", 0.0),
-        F("m_tool", "real", 0, "kg", "virtual tool mass (admittance VE)", 0.35),
-        F("b_tool", "real", 0, "N s/m", "virtual tool damping (admittance VE)", 0.0),
-        F("A", "real", 0, "m/(N s)", "impedance-VE reference gain A (eq. 13)", 0.01),
-        F("C", "real", 0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)", 400.0),
-        F("beta", "real", 0, "-", "impedance-VE velocity weight beta (eq. 13; not legible in the paper, "
-                                  "chosen: damping A^-1 beta = 5 N s/m)", 0.05),
-        F("imp_velocity", "int", 0, "-", "velocity fed back in eq. 13: 0 the filtered device velocity (the paper), "
-          "1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on "
-          "s or on the velocity estimate's lag; default, see README)", 1),
-        F("k_wall", "real", 0, "N/m", "wall stiffness", wall[0]),
-        F("b_wall", "real", 0, "N s/m", "wall damping", wall[1]),
+        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("m_tool"), o("b_tool"), o("A"), o("C"), o("beta"),
+        o("imp_velocity"), o("k_wall"), o("b_wall"),
         F("wall_normal", "real", nx, "-", "unit wall normal; contact where dot(wall_normal, x) > wall_offset",
           normal),
         F("wall_offset", "real", 0, "m", "wall position along the normal (0.02 m from the workspace centre)",
           float(np.dot(normal, center) + 0.02)),
-        F("tau_max", "real", dyn.n, "N m or N", "actuator saturation per joint", [5.0] * dyn.n),
-        F("acc_max", "real", 0, "m/s^2", "saturation of the VE acceleration xdd_e", 100.0),
+        o("tau_max"), o("acc_max"),
         F("x_min", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
           [a - m for a, m in zip(xmin, margin)]),
         F("x_max", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
           [b + m for b, m in zip(xmax, margin)]),
-        F("ve_mode", "int", 0, "-", "admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, "
-                                    "3 double mass-spring-damper", 1),
-        F("stop_samples", "int", 0, "-", "samples to stop the tool at a constraint wall / plastic impact", 10),
-        F("M1", "real", 0, "kg", "double mass-spring-damper: first mass", 0.5),
-        F("M2", "real", 0, "kg", "double mass-spring-damper: second mass", 0.5),
-        F("k1", "real", 0, "N/m", "double mass: spring M1-M2", 1000.0),
-        F("k2", "real", 0, "N/m", "double mass: spring M2-ground", 1000.0),
-        F("b1", "real", 0, "N s/m", "double mass: damper M1-M2", 3.0),
-        F("b2", "real", 0, "N s/m", "double mass: damper M2-ground", 3.0),
-        F("det_min", "real", 0, "-", "|det J| (and |det Phi_p|) below which the step faults", 1e-6),
-        F("newton_tol", "real", 0, "m", "loop-closure residual accepted by Newton's method (float: 5e-8, "
-          "above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy)",
-          NEWTON_TOL[scalar]),
-        F("newton_iter", "int", 0, "-", "maximum Newton iterations per sample", NEWTON_ITER),
+        o("ve_mode"), o("stop_samples"), o("M1"), o("M2"), o("k1"), o("k2"), o("b1"), o("b2"), o("det_min"),
+        o("newton_tol"), o("newton_iter"),
     ]
 
 

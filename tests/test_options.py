@@ -1,0 +1,44 @@
+"""Controller options: one dataclass per controller, its defaults reach the compiled C's default_params."""
+
+import dataclasses
+
+import pytest
+
+import hapticgen
+from hapticgen.build import build
+from hapticgen.control.options import CONTROLLERS, OPTIONS, ControllerOptions, options_for
+
+
+def test_every_controller_has_an_options_class_with_the_walls_of_the_papers_experiments():
+    assert set(OPTIONS) == set(CONTROLLERS)
+    # Table 1 of the paper (SPEC section 3): coupler 4000 N/m with 40 N s/m (Fig. 5 right), adaptive with
+    # the admittance VE 10 000 N/m with 300 N s/m (case 1), adaptive with the impedance VE 1000 / 20 (Fig. 11)
+    walls = {c: (options_for(c).k_wall, options_for(c).b_wall) for c in CONTROLLERS}
+    assert walls == {"coupler": (4000.0, 40.0), "admittance": (10000.0, 300.0), "impedance": (1000.0, 20.0)}
+    # the shared gains of Table 1
+    o = options_for("admittance")
+    assert (o.T, o.Kd, o.Lambda, o.m_tool, o.A, o.C) == (1 / 2048, 10.0, 100.0, 0.35, 0.01, 400.0)
+
+
+def test_every_option_is_documented_with_a_unit():
+    for f in dataclasses.fields(ControllerOptions):
+        assert f.metadata.get("doc") and f.metadata.get("unit"), f.name
+
+
+def test_unknown_options_and_controllers_are_refused():
+    with pytest.raises(TypeError):
+        options_for("admittance", m_toll=0.5)
+    with pytest.raises(ValueError, match="controller must be one of"):
+        options_for("admitance")
+
+
+def test_options_reach_the_compiled_default_params(derived):
+    dyn = derived("planar2r")
+    opts = options_for("coupler", m_tool=0.5, Kd=20.0, tau_max=2.5, k_wall=1234.0, ve_mode=0)
+    files, ctx, _ = hapticgen.generate(dyn, controller="coupler", options=opts)
+    c = build(files, ctx)
+    c.default_params()
+    p = c.params
+    assert p.m_tool == 0.5 and p.k_wall == 1234.0 and p.ve_mode == 0
+    assert list(p.Kd) == [20.0, 20.0] and list(p.tau_max) == [2.5, 2.5]
+    assert p.b_wall == 40.0   # the coupler's default, untouched
