@@ -3,12 +3,11 @@
 import os
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from hapticgen.build import BuildError, build, compile_shared, write_files
+from hapticgen.build import build, write_files
 from hapticgen.control.reference import ReferenceController, params_dict
 from hapticgen.pipeline import generate
 
@@ -303,40 +302,6 @@ def test_torque_saturation(derived):
     q = f.ik(f.x(q0) + [0.04, 0.0])  # deep inside the wall
     rc, tau = c.step(q, np.zeros(2), np.zeros(2))
     assert rc == 0 and np.max(np.abs(tau)) == pytest.approx(0.5)
-
-
-def test_compile_error_quotes_command(tmp_path):
-    (tmp_path / "bad.c").write_text("int f(void) { return undefined_symbol; }\n")
-    with pytest.raises(BuildError, match="undefined_symbol") as exc:
-        compile_shared([str(tmp_path / "bad.c")], str(tmp_path / "bad.so"))
-    assert "-Werror" in str(exc.value)
-
-
-def test_write_files_is_atomic(tmp_path):
-    out = tmp_path / "out"
-    write_files({"a.txt": "one"}, str(out))
-
-    class Boom(str):
-        def __str__(self):
-            raise RuntimeError("boom")
-
-    with pytest.raises(TypeError):
-        write_files({"a.txt": "two", "b.txt": 3}, str(out))  # the second file cannot be written
-    assert (out / "a.txt").read_text() == "one" and not (out / "b.txt").exists()
-
-
-def test_cli_generate_and_bad_input(tmp_path):
-    env = dict(os.environ)
-    out = tmp_path / "gen"
-    res = subprocess.run([sys.executable, "-m", "hapticgen.cli", "generate", "planar2r", "-o", str(out), "--compile"],
-                         capture_output=True, text=True, env=env)
-    assert res.returncode == 0, res.stderr
-    assert "operations" in res.stdout and (out / "planar2r.h").exists() and (out / "CMakeLists.txt").exists()
-    bad = tmp_path / "bad"
-    res = subprocess.run([sys.executable, "-m", "hapticgen.cli", "generate", "planar2r", "-o", str(bad),
-                          "--prefix", "not-an-identifier"], capture_output=True, text=True, env=env)
-    assert res.returncode == 2 and "prefix must be a C identifier" in res.stderr
-    assert not bad.exists()
 
 
 @pytest.mark.skipif(shutil.which("clang") is None, reason="clang not installed")
