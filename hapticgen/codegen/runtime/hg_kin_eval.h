@@ -1,0 +1,208 @@
+/* hg_kin_eval.h -- the kinematics at a configuration and the solves with its Jacobians (hapticgen runtime).
+ *
+ * Provides (static functions):
+ *   passive_factor(phi_q, det_min, k)  Phi_p (the passive columns of phi_q) inverted (ND <= 3) or LU-factored
+ *                                      into k; 3 if its |det| <= det_min; compiled if CLOSED;
+ *   kin_eval(q, qp, tol, iter, det_min, k)  tree coordinates, s, c, S, x, J_t, J and the inverse or factors of
+ *                                      J at the independent coordinates q: the loop closure in closed form
+ *                                      (NDYAD) or by Newton's method from the warm start qp, iterated until
+ *                                      max |Phi| <= tol, at most iter updates; qp (may be NULL: start from the
+ *                                      assembly configuration) receives the solved passive angles; returns
+ *                                      0, or 3 (no closure, a non-finite residual, |det Phi_p| <= det_min or
+ *                                      |det J| <= det_min);
+ *   j_solve(k, b), j_solve_T(k, b)     b <- J^-1 b and b <- J^-T b with what kin_eval computed (identities if
+ *                                      !HAS_TASK);
+ *   tree_vel(k, v, t)                  t = S v (a copy for serial chains, S = I);
+ *   sdot(k, qd_t, v_t, out)            out = Sdot v: zero rows for the independent joints, -Phi_p^-1
+ *                                      (d Phi_q / dt) v_t for the dependent ones; returns 0.
+ *
+ * The including file defines: <math.h> (isfinite); hg_real; HG_R(x), HG_FABS, HG_ATAN2; the integer macros NT,
+ * NQ, NX, ND, ND1, CLOSED, NDYAD, HAS_TASK; static const hg_real assembly[NT] (the assembly configuration) and
+ * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), is_revolute[NT]; the runtime files before this
+ * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h); and the generated device functions
+ * dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or dev_closure_q (if NDYAD).
+ *
+ * Never allocates (fixed-size arrays on the stack, sized by the macros).  Singular input: kin_eval returns 3
+ * when |det J| or |det Phi_p| is <= det_min (a NaN determinant counts as 0, see hg_linalg.h); the solves must
+ * only follow a kin_eval that returned 0.  NaN/Inf: kin_eval does not check q (the step and
+ * <prefix>_kinematics check it with all_finite first).  An infinite closure residual returns 3; a NaN one is
+ * not caught by the residual test (the running max skips it: NaN > res is false), but comes with a NaN Phi_p
+ * (from NaN sines and cosines) whose determinant counts as 0, and with a NaN J when J depends on q.
+ */
+/* HG_RUNTIME_BODY: the lines below are copied verbatim into the generated <prefix>.c */
+#if CLOSED
+/* Phi_p (the passive columns of phi_q) inverted or factored into k; 3 if |det| <= det_min */
+static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
+{
+    for (int i = 0; i < ND; ++i)
+        for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
+#if ND <= 3
+    return inverse_n(ND, k->phip, k->Pinv) <= det_min ? 3 : 0;
+#else
+    return lu_factor(ND, k->phip, k->phip_piv) <= det_min ? 3 : 0;
+#endif
+}
+#endif
+
+/* Tree coordinates, S, x, J at q.  qp: passive warm start (in/out, may be NULL if ND == 0). */
+static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int newton_iter,
+                    hg_real det_min, kin_t *k)
+{
+    hg_real phi_q[ND1 * NT];   /* closure Jacobian at the solution (closed chains) */
+    for (int i = 0; i < NT; ++i) k->qt[i] = assembly[i];
+    for (int i = 0; i < NQ; ++i) k->qt[ind_index[i]] = q[i];
+#if CLOSED
+    {
+#if NDYAD
+        /* closed form, exact (the dyads' geometry was verified in exact arithmetic when this code was
+         * generated): no residual to check, no Newton update */
+        (void)newton_tol; (void)newton_iter;
+        if (dyad_solve(k)) return 3;
+        for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = HG_R(0.0);   /* the angles only for qp (atan2 below) */
+        dev_closure_q(k->qt, k->s, k->c, phi_q);
+        if (passive_factor(phi_q, det_min, k)) return 3;
+#else
+        hg_real phi[ND], r[ND];
+        int ok = 0;
+        if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
+        trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
+        for (int it = 0; it <= newton_iter; ++it) {
+            dev_closure(k->qt, k->s, k->c, phi, phi_q);
+            hg_real res = HG_R(0.0);
+            for (int i = 0; i < ND; ++i) res = HG_FABS(phi[i]) > res ? HG_FABS(phi[i]) : res;
+            if (!isfinite(res)) return 3;
+            if (passive_factor(phi_q, det_min, k)) return 3;
+            if (res <= newton_tol) { ok = 1; break; }
+            if (it == newton_iter) break;
+#if ND <= 3
+            for (int i = 0; i < ND; ++i) {
+                hg_real acc = HG_R(0.0);
+                for (int l = 0; l < ND; ++l) acc += k->Pinv[i * ND + l] * phi[l];
+                r[i] = acc;
+            }
+#else
+            for (int i = 0; i < ND; ++i) r[i] = phi[i];
+            lu_solve(ND, k->phip, k->phip_piv, r);
+#endif
+            for (int i = 0; i < ND; ++i) {
+                const int t = dep_index[i];
+                k->qt[t] -= r[i];
+                if (is_revolute[t]) rotate(&k->s[t], &k->c[t], -r[i]);
+            }
+        }
+        if (!ok) return 3;
+#endif
+#if ND > 3
+        for (int j = 0; j < ND; ++j) {   /* Pinv from the factors at the solution */
+            hg_real e[ND];
+            for (int i = 0; i < ND; ++i) e[i] = i == j ? HG_R(1.0) : HG_R(0.0);
+            lu_solve(ND, k->phip, k->phip_piv, e);
+            for (int i = 0; i < ND; ++i) k->Pinv[i * ND + j] = e[i];
+        }
+#endif
+#if NDYAD
+        if (qp) for (int i = 0; i < ND; ++i) qp[i] = HG_ATAN2(k->s[dep_index[i]], k->c[dep_index[i]]);
+#else
+        if (qp) for (int i = 0; i < ND; ++i) qp[i] = k->qt[dep_index[i]];
+#endif
+    }
+#else
+    (void)qp; (void)newton_tol; (void)newton_iter;
+    trig(k);
+    for (int i = 0; i < ND1 * NT; ++i) phi_q[i] = HG_R(0.0);
+    for (int i = 0; i < ND1 * ND1; ++i) k->Pinv[i] = HG_R(0.0);
+#endif
+    /* x, J_t, S = [I; -Phi_p^-1 Phi_a] and J = J_t S in one generated block */
+    dev_kinmat(k->qt, k->s, k->c, phi_q, k->Pinv, k->x, k->Jt, k->S, k->J);
+#if HAS_TASK && NX <= 3
+    k->detJ = inverse_n(NX, k->J, k->Jinv);
+#elif HAS_TASK
+    for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
+    k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
+    if (k->detJ > det_min)
+        for (int j = 0; j < NX; ++j) {
+            hg_real e[NX];
+            for (int i = 0; i < NX; ++i) e[i] = i == j ? HG_R(1.0) : HG_R(0.0);
+            lu_solve(NX, k->Jlu, k->Jpiv, e);
+            for (int i = 0; i < NX; ++i) k->Jinv[i * NX + j] = e[i];
+        }
+#else
+    k->detJ = HG_R(1.0);   /* J = I: no factorization, the solves below are identities */
+#endif
+    if (k->detJ <= det_min) return 3;
+    return 0;
+}
+
+/* b <- J^-1 b and b <- J^-T b with the factors of kin_eval */
+static void j_solve(const kin_t *k, hg_real *b)
+{
+#if HAS_TASK && NX <= 3
+    hg_real r[NX];
+    for (int i = 0; i < NX; ++i) {
+        hg_real acc = HG_R(0.0);
+        for (int j = 0; j < NX; ++j) acc += k->Jinv[i * NX + j] * b[j];
+        r[i] = acc;
+    }
+    for (int i = 0; i < NX; ++i) b[i] = r[i];
+#elif HAS_TASK
+    lu_solve(NX, k->Jlu, k->Jpiv, b);
+#else
+    (void)k; (void)b;
+#endif
+}
+
+static void j_solve_T(const kin_t *k, hg_real *b)
+{
+#if HAS_TASK && NX <= 3
+    hg_real r[NX];
+    for (int i = 0; i < NX; ++i) {
+        hg_real acc = HG_R(0.0);
+        for (int j = 0; j < NX; ++j) acc += k->Jinv[j * NX + i] * b[j];
+        r[i] = acc;
+    }
+    for (int i = 0; i < NX; ++i) b[i] = r[i];
+#elif HAS_TASK
+    lu_solve_T(NX, k->Jlu, k->Jpiv, b);
+#else
+    (void)k; (void)b;
+#endif
+}
+
+/* tree velocity t = S v */
+static void tree_vel(const kin_t *k, const hg_real *v, hg_real *t)
+{
+#if CLOSED
+    for (int i = 0; i < NT; ++i) {
+        hg_real acc = HG_R(0.0);
+        for (int j = 0; j < NQ; ++j) acc += k->S[i * NQ + j] * v[j];
+        t[i] = acc;
+    }
+#else
+    (void)k;
+    for (int i = 0; i < NT; ++i) t[i] = v[i];   /* S = I */
+#endif
+}
+
+/* Sdot v (tree), given tree velocities qd_t and v_t = S v: dependent rows -Phi_p^-1 (dPhi_q/dt) v_t */
+static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real *out)
+{
+    for (int i = 0; i < NT; ++i) out[i] = HG_R(0.0);
+#if CLOSED
+    hg_real r[ND];
+    dev_closure_dot(k->qt, k->s, k->c, qd_t, v_t, r);
+#if ND <= 3
+    for (int i = 0; i < ND; ++i) {
+        hg_real acc = HG_R(0.0);
+        for (int l = 0; l < ND; ++l) acc -= k->Pinv[i * ND + l] * r[l];
+        out[dep_index[i]] = acc;
+    }
+#else
+    for (int i = 0; i < ND; ++i) r[i] = -r[i];
+    lu_solve(ND, k->phip, k->phip_piv, r);
+    for (int i = 0; i < ND; ++i) out[dep_index[i]] = r[i];
+#endif
+#else
+    (void)k; (void)qd_t; (void)v_t;
+#endif
+    return 0;
+}
