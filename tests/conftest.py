@@ -19,7 +19,8 @@ def rng():
     return np.random.default_rng(12345)
 
 
-_DYN = {}
+# Session-wide memos: each fixture returns a getter that derives, compiles or builds an object on its
+# first request and hands the same object back afterwards (derivation and compilation are the slow parts).
 
 
 @pytest.fixture(scope="session")
@@ -27,9 +28,77 @@ def derived():
     """Derive a built-in device once per session: derived(name) -> Dynamics."""
     import hapticgen
 
+    memo = {}
+
     def get(name):
-        if name not in _DYN:
-            _DYN[name] = hapticgen.derive(name)
-        return _DYN[name]
+        if name not in memo:
+            memo[name] = hapticgen.derive(name)
+        return memo[name]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def joint_numeric():
+    """joint_numeric(dyn) -> dyn.joint.numeric(), built once per device (building the evaluators is slow)."""
+    memo = {}
+
+    def get(dyn):
+        key = dyn.device.fingerprint()
+        if key not in memo:
+            memo[key] = dyn.joint.numeric()
+        return memo[key]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def built(derived):
+    """built(device, controller, model, scalar, closed_form) -> (Controller, Parameterization).
+
+    Generated and compiled once per session; every call returns the controller with its default
+    parameters and a freshly initialized state.
+    """
+    from hapticgen.build import build
+    from hapticgen.pipeline import generate
+
+    memo = {}
+
+    def get(device, controller="admittance", model="full", scalar="double", closed_form=True):
+        key = (device, controller, model, scalar, closed_form)
+        if key not in memo:
+            files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar,
+                                       closed_form=closed_form)
+            memo[key] = (build(files, ctx), par)
+        c, par = memo[key]
+        c.default_params()
+        c.init()
+        return c, par
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def simulator(derived):
+    """simulator(device, controller, model) -> (Simulator, Parameterization).
+
+    Generated and compiled once per session; every call returns the simulator with the controller's
+    default parameters and a freshly initialized state.
+    """
+    from hapticgen.pipeline import generate
+    from hapticgen.sim.simulate import Simulator
+
+    memo = {}
+
+    def get(device, controller="admittance", model="full"):
+        key = (device, controller, model)
+        if key not in memo:
+            files, ctx, par = generate(derived(device), controller=controller, model=model)
+            memo[key] = (Simulator(files, ctx), par)
+        sim, par = memo[key]
+        c = sim.controller
+        c.default_params()
+        c.init()
+        return sim, par
 
     return get

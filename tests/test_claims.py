@@ -14,13 +14,12 @@ from hapticgen.sim import experiments as ex
 from hapticgen.sim.simulate import Hand, PlantEffects, Sensors
 
 IDEAL = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
-_SIM = {}
 
 
-def sim(controller="admittance", model="full"):
-    if (controller, model) not in _SIM:
-        _SIM[controller, model] = ex.simulator("pantograph", controller, model)
-    return _SIM[controller, model]
+@pytest.fixture
+def sim(simulator):
+    """sim(controller, model) -> the pantograph's Simulator (compiled once per session)."""
+    return lambda controller="admittance", model="full": simulator("pantograph", controller, model)[0]
 
 
 def hand(mass):
@@ -31,7 +30,7 @@ def hand(mass):
 # the conventional coupler (Fig. 5 right): which plant effect limits it
 
 
-def test_coupler_stiffness_limits_and_the_effect_that_decides_them():
+def test_coupler_stiffness_limits_and_the_effect_that_decides_them(sim):
     """Rigid plant: the coupler is stable far beyond the paper's 4000 N/m at 40 N s/m, limited by the
     computation delay and the velocity estimate together (each alone allows more); virtual damping
     raises the limit.  The paper's instability at 4000 N/m, 40 N s/m appears with 6-7 ms of
@@ -57,7 +56,7 @@ def test_coupler_stiffness_limits_and_the_effect_that_decides_them():
 @pytest.mark.parametrize("model, stable_hands, unstable_hand", [("lumped", (0.0, 0.1, 0.25), 0.35),
                                                                  ("full", (0.0, 0.1), 0.2)])
 @pytest.mark.parametrize("k_wall", [10000.0, 16000.0])
-def test_adaptive_admittance_renders_stiff_walls_for_hands_in_the_documented_range(model, stable_hands,
+def test_adaptive_admittance_renders_stiff_walls_for_hands_in_the_documented_range(sim, model, stable_hands,
                                                                                    unstable_hand, k_wall):
     """Stable, steady penetration under 1 mm (5 N / k plus tracking), for hand masses up to 0.25 kg
     (lumped, M_H / m_tool = 0.71) or 0.1 kg (full model, 0.29), with up to 4 samples of delay; the
@@ -78,7 +77,7 @@ def test_adaptive_admittance_renders_stiff_walls_for_hands_in_the_documented_ran
         assert not m["stable"]
 
 
-def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each():
+def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each(sim):
     """Where one implementation effect limits the coupler (3 samples of delay, 2 ms amplifier lag,
     5000 counts/rev), the adaptive admittance controller still renders 16 000 N/m; but the
     amplifier lag that makes the coupler unstable at 4000 N/m (7 ms) destabilizes the adaptive
@@ -98,7 +97,7 @@ def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each():
 # case 2: the constraint-based wall
 
 
-def _walls(push, gap):
+def _walls(sim, push, gap):
     s = sim("admittance", "lumped")
     s.controller.default_params()
     start = s.controller.params.wall_offset - 0.02      # the scenarios start 0.02 m from the wall
@@ -112,11 +111,11 @@ def _walls(push, gap):
     return out
 
 
-def test_constraint_wall_penetrates_least_when_reached_slowly():
+def test_constraint_wall_penetrates_least_when_reached_slowly(sim):
     """From 2 mm away (contact at about 0.07-0.09 m/s) the constraint wall penetrates least of all
     walls at the same push, and its penetration hardly grows with the push (rigid), where the
     spring-damper wall's is push / k."""
-    w5, w10 = _walls(5.0, 2e-3), _walls(10.0, 2e-3)
+    w5, w10 = _walls(sim, 5.0, 2e-3), _walls(sim, 10.0, 2e-3)
     for w, push in ((w5, 5.0), (w10, 10.0)):
         pen = {k: v[0]["penetration_steady"] for k, v in w.items()}
         assert pen["constraint"] < pen["wall"] < pen["double_mass"], pen
@@ -125,11 +124,11 @@ def test_constraint_wall_penetrates_least_when_reached_slowly():
     assert w10["constraint"][0]["penetration_steady"] < 1.6 * w5["constraint"][0]["penetration_steady"]
 
 
-def test_constraint_wall_penetration_at_speed_is_the_stopping_distance():
+def test_constraint_wall_penetration_at_speed_is_the_stopping_distance(sim):
     """The tool stops over N = stop_samples samples: it penetrates about v N T / 2 (0.7 mm at the
     0.3 m/s of the default 20 mm run-up, more than the spring-damper wall's 0.5 mm), so the claim of
     least penetration holds for approach speeds below about 2 f / (k N T) = 0.2 m/s at 5 N."""
-    w = _walls(5.0, 0.02)
+    w = _walls(sim, 5.0, 0.02)
     m, v = w["constraint"]
     c = sim("admittance", "lumped").controller
     c.default_params()
@@ -143,7 +142,7 @@ def test_constraint_wall_penetration_at_speed_is_the_stopping_distance():
 
 
 @pytest.mark.parametrize("model", ["full", "lumped"])
-def test_free_motion_perceived_mass_admittance_and_impedance(model):
+def test_free_motion_perceived_mass_admittance_and_impedance(sim, model):
     """Default sensing and hand: admittance renders m_tool = 0.35 kg, the impedance-type VE
     (AC)^-1 = 0.25 kg and damping A^-1 beta = 5 N s/m, each within 15 %."""
     _, m = ex.run("free", sim("admittance", model))
@@ -153,7 +152,7 @@ def test_free_motion_perceived_mass_admittance_and_impedance(model):
     assert abs(m["perceived_damping"] - 5.0) < 0.15 * 5.0
 
 
-def test_literal_eq13_loses_mass_to_the_f_h_adaptation_lag_and_the_velocity_estimate():
+def test_literal_eq13_loses_mass_to_the_f_h_adaptation_lag_and_the_velocity_estimate(sim):
     """Eq. (13) with the device's velocity fed back (imp_velocity = 0): the tracking error s enters
     the VE through (1 - beta) xd_bar, amplified by (1 - beta) / beta at low frequency.  Ideal sensing:
     s comes from f_h* lagging the sine push, about b_VE / (A Gamma_f) kg of mass lost, so the mass
@@ -190,7 +189,7 @@ def _bounds_and_drift(res, c):
     return at[late].mean(axis=0), drift
 
 
-def test_sixty_seconds_of_push_and_slide_plain_projection_drifts_the_default_does_not():
+def test_sixty_seconds_of_push_and_slide_plain_projection_drifts_the_default_does_not(sim):
     """Lumped model (the paper's), 60 s on the constraint wall with quantized encoders: with plain
     projection the masses sit on their upper bounds most of the time (velocity noise biases their
     gradient by Gamma Lambda E[n^2]) and the dampings drift upward; with the default dead zone and
@@ -209,7 +208,7 @@ def test_sixty_seconds_of_push_and_slide_plain_projection_drifts_the_default_doe
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.2])
-def test_full_model_tracks_the_tool_with_plant_masses_twenty_percent_off(factor):
+def test_full_model_tracks_the_tool_with_plant_masses_twenty_percent_off(sim, factor):
     """Every inertial parameter of the plant scaled by 0.8 or 1.2 (the controller keeps the nominal
     theta0): at the wall and sliding along the constraint wall the device follows the tool (largest
     |x - x_e| after the run-up under 2 mm, at impact; under 0.2 mm over the last second) and theta_hat

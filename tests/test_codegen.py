@@ -13,46 +13,32 @@ from hapticgen.pipeline import generate
 
 DEVICES = ["pantograph", "planar2r", "phantom3", "hapkit"]
 CONTROLLERS = ["admittance", "impedance", "coupler"]
-_BUILT = {}
 
 
-def built(derived, device, controller="admittance", model="full", scalar="double", closed_form=True):
-    key = (device, controller, model, scalar, closed_form)
-    if key not in _BUILT:
-        files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar,
-                                   closed_form=closed_form)
-        _BUILT[key] = (build(files, ctx), par)
-    c, par = _BUILT[key]
-    c.default_params()
-    c.init()
-    return c, par
+@pytest.fixture
+def numeric(joint_numeric):
+    """numeric(par) -> the device's JointNumeric (one per session, see conftest)."""
+    return lambda par: joint_numeric(par.dyn)
 
 
-_NUMERIC = {}
-
-
-def numeric(par):
-    """One JointNumeric per device (building the evaluators is the slow part)."""
-    key = id(par.dyn)
-    if key not in _NUMERIC:
-        _NUMERIC[key] = par.dyn.joint.numeric()
-    return _NUMERIC[key]
-
-
-def centre(par):
+def _centre(f, par):
     dyn = par.dyn
-    f = numeric(par)
     ws = dyn.device.workspace
     if ws.space == "task":
         return f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
     return np.array([(r[1] + r[2]) / 2 for r in ws.ranges])
 
 
-def path_through_wall(c, par, k, steps):
+@pytest.fixture
+def centre(numeric):
+    """centre(par) -> the joint configuration at the centre of the device's workspace."""
+    return lambda par: _centre(numeric(par), par)
+
+
+def path_through_wall(f, c, par, k, steps):
     """A joint trajectory whose task point sweeps from the centre across the wall and back."""
     dyn = par.dyn
-    f = numeric(par)
-    q0 = centre(par)
+    q0 = _centre(f, par)
     J = f.J(q0) if dyn.J is not None else np.eye(dyn.n)
     span = 0.05 if dyn.J is not None else 0.3
     direction = np.linalg.solve(J, np.eye(dyn.n)[0]) * span
@@ -66,7 +52,7 @@ def rel(a, b):
     return np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(np.max(np.abs(b)), 1e-9)
 
 
-def run_pair(c, par, controller, steps=400, ve_mode=1, force=None, seed=0, sync=True):
+def _run_pair(f, c, par, controller, steps=400, ve_mode=1, force=None, seed=0, sync=True):
     """Run the compiled step and the reference side by side.
 
     With ``sync`` the reference's theta_hat is reset to the compiled one after every
@@ -80,7 +66,7 @@ def run_pair(c, par, controller, steps=400, ve_mode=1, force=None, seed=0, sync=
     contacts = set()
     span = np.maximum(par.theta_max - par.theta_min, 1e-12)
     for k in range(steps):
-        q, qd = path_through_wall(c, par, k, steps)
+        q, qd = path_through_wall(f, c, par, k, steps)
         fh = force(k) if force else 2.0 * rng.normal(size=c.nx)
         rc1, t1 = c.step(q, qd, fh)
         rc2, t2 = ref.step(q, qd, fh)
@@ -96,10 +82,16 @@ def run_pair(c, par, controller, steps=400, ve_mode=1, force=None, seed=0, sync=
     return max(errs) / max(max(taus), 1e-12), worst_theta, contacts, ref
 
 
+@pytest.fixture
+def run_pair(numeric):
+    """run_pair(c, par, controller, ...) -> see _run_pair."""
+    return lambda c, par, *args, **kwargs: _run_pair(numeric(par), c, par, *args, **kwargs)
+
+
 @pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_step_matches_python_reference(derived, device, controller):
-    c, par = built(derived, device, controller)
+def test_step_matches_python_reference(built, run_pair, device, controller):
+    c, par = built(device, controller)
     wt, wth, _, ref = run_pair(c, par, controller, steps=150)
     assert wt < 1e-10 and wth < 1e-10
     # the sweep reaches the wall: the environment force was non-zero at some point
@@ -107,24 +99,24 @@ def test_step_matches_python_reference(derived, device, controller):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_newton_loop_path_matches_python_reference(derived, controller):
+def test_newton_loop_path_matches_python_reference(built, run_pair, controller):
     """The pantograph with its loop solved by Newton's method (warm start, predictor), as for loops
     without a closed form: same law, same agreement, and the state carries the warm start."""
-    c, par = built(derived, "pantograph", controller, closed_form=False)
+    c, par = built("pantograph", controller, closed_form=False)
     assert "qp" in [f[0] for f in c.state._fields_]
     wt, wth, _, _ = run_pair(c, par, controller, steps=150)
     assert wt < 1e-10 and wth < 1e-10
 
 
-def test_long_run_without_resync_stays_close(derived):
-    c, par = built(derived, "pantograph", "admittance")
+def test_long_run_without_resync_stays_close(built, run_pair):
+    c, par = built("pantograph", "admittance")
     wt, wth, _, _ = run_pair(c, par, "admittance", steps=300, sync=False)
     assert wt < 1e-8 and wth < 1e-9
 
 
 @pytest.mark.parametrize("ve_mode", [0, 1, 2, 3])
-def test_admittance_environments_match_reference(derived, ve_mode):
-    c, par = built(derived, "pantograph", "admittance")
+def test_admittance_environments_match_reference(built, run_pair, ve_mode):
+    c, par = built("pantograph", "admittance")
     # push along the wall normal, then pull back
     wt, wth, contacts, _ = run_pair(c, par, "admittance", steps=240, ve_mode=ve_mode,
                                     force=lambda k: np.array([20.0 if k < 160 else -20.0, 0.5]))
@@ -133,8 +125,8 @@ def test_admittance_environments_match_reference(derived, ve_mode):
         assert contacts == {0, 1, 2}  # free -> stopping -> held/coupled -> released
 
 
-def test_constraint_wall_stops_the_tool_in_the_given_samples(derived):
-    c, par = built(derived, "pantograph", "admittance")
+def test_constraint_wall_stops_the_tool_in_the_given_samples(built, centre):
+    c, par = built("pantograph", "admittance")
     c.params.ve_mode = 2
     c.params.stop_samples = 10
     q = centre(par)
@@ -155,8 +147,8 @@ def test_constraint_wall_stops_the_tool_in_the_given_samples(derived):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_controller_only_entry_matches_reference(derived, controller):
-    c, par = built(derived, "pantograph", controller)
+def test_controller_only_entry_matches_reference(built, numeric, centre, controller):
+    c, par = built("pantograph", controller)
     ref = ReferenceController(par, controller, params_dict(c))
     rng = np.random.default_rng(3)
     q0 = centre(par)
@@ -173,22 +165,22 @@ def test_controller_only_entry_matches_reference(derived, controller):
         assert r1 == r2 == 0 and rel(t1, t2) < 1e-10
 
 
-def test_joint_space_device_puma560(derived):
-    c, par = built(derived, "puma560", "admittance")
+def test_joint_space_device_puma560(built, run_pair):
+    c, par = built("puma560", "admittance")
     wt, wth, _, _ = run_pair(c, par, "admittance", steps=40)
     assert wt < 1e-10 and wth < 1e-10
 
 
-def test_lumped_model(derived):
-    c, par = built(derived, "pantograph", "admittance", model="lumped")
+def test_lumped_model(built, run_pair):
+    c, par = built("pantograph", "admittance", model="lumped")
     assert c.np == 6
     wt, wth, _, _ = run_pair(c, par, "admittance", steps=100)
     assert wt < 1e-10 and wth < 1e-10
 
 
-def test_float_variant_matches_double_reference(derived):
+def test_float_variant_matches_double_reference(built, numeric, centre):
     """Single precision, per step from the same state (controller-only entry, theta_hat synchronized)."""
-    c, par = built(derived, "pantograph", "admittance", scalar="float")
+    c, par = built("pantograph", "admittance", scalar="float")
     ref = ReferenceController(par, "admittance", params_dict(c))
     rng = np.random.default_rng(5)
     q0 = centre(par)
@@ -207,8 +199,8 @@ def test_float_variant_matches_double_reference(derived):
     assert max(errs) / max(scale) < 1e-5
 
 
-def test_projection_keeps_theta_inside_bounds(derived):
-    c, par = built(derived, "pantograph", "admittance")
+def test_projection_keeps_theta_inside_bounds(built, centre):
+    c, par = built("pantograph", "admittance")
     c.params.ve_mode = 1
     for i in range(c.np):
         c.params.Gamma[i] = 1e5  # aggressive adaptation drives parameters onto their bounds
@@ -225,9 +217,9 @@ def test_projection_keeps_theta_inside_bounds(derived):
     assert at_bound.any()
 
 
-def test_projection_moves_inward_and_stops_outward(derived):
+def test_projection_moves_inward_and_stops_outward(built, numeric, centre):
     """Eq. 19: at a bound, an element stops only when the update pushes it outward."""
-    c, par = built(derived, "pantograph", "admittance")
+    c, par = built("pantograph", "admittance")
     ref = ReferenceController(par, "admittance", params_dict(c))
     q = centre(par)
     ve = np.concatenate([numeric(par).x(q) + [0.001, 0.0], [0.0, 0.0], [1.0, 0.0]])
@@ -247,8 +239,8 @@ def test_projection_moves_inward_and_stops_outward(derived):
             assert after != bound and par.theta_min[j] <= after <= par.theta_max[j]
 
 
-def test_fault_contract(derived):
-    c, par = built(derived, "pantograph", "admittance")
+def test_fault_contract(built, centre):
+    c, par = built("pantograph", "admittance")
     q, qd, fh = centre(par), np.zeros(2), np.zeros(2)
     assert c.step(q, qd, fh)[0] == 0
     snapshot = bytes(c.state)
@@ -274,10 +266,10 @@ def test_fault_contract(derived):
 
 
 @pytest.mark.parametrize("controller", ["admittance", "impedance"])
-def test_late_fault_leaves_state_unchanged(derived, controller):
+def test_late_fault_leaves_state_unchanged(built, centre, controller):
     """A fault found after the VE has moved (here a NaN adaptation gain: theta_hat would be NaN, code 4)
     restores the VE fields and commits nothing else: the state is byte-identical but for the counter."""
-    c, par = built(derived, "pantograph", controller)
+    c, par = built("pantograph", controller)
     q, qd, fh = centre(par), np.array([0.2, -0.1]), np.array([0.5, 0.3])
     for _ in range(3):
         assert c.step(q, qd, fh)[0] == 0
@@ -292,8 +284,8 @@ def test_late_fault_leaves_state_unchanged(derived, controller):
     assert c.step(q, qd, fh)[0] == 0
 
 
-def test_torque_saturation(derived):
-    c, par = built(derived, "pantograph", "coupler")
+def test_torque_saturation(built, numeric, centre):
+    c, par = built("pantograph", "coupler")
     c.params.k_wall = 1e7
     for i in range(2):
         c.params.tau_max[i] = 0.5
@@ -387,9 +379,9 @@ def test_embedding_example_builds_with_cmake_and_runs(tmp_path):
 
 
 @pytest.mark.parametrize("device", DEVICES + ["puma560"])
-def test_exported_device_functions_match_the_symbolic_model(derived, device):
+def test_exported_device_functions_match_the_symbolic_model(built, numeric, centre, device):
     """kinematics, regressor and forward dynamics of the compiled code vs the numeric symbolic model."""
-    c, par = built(derived, device, "admittance")
+    c, par = built(device, "admittance")
     dyn = par.dyn
     f = numeric(par)
     y = par.numeric()
@@ -412,8 +404,8 @@ def test_exported_device_functions_match_the_symbolic_model(derived, device):
         assert rc == 0 and np.max(np.abs(qdd - qdd_ref)) <= 1e-9 * max(np.max(np.abs(qdd_ref)), 1.0)
 
 
-def test_velocity_estimator_backward_difference_and_exact_low_pass(derived):
-    c, par = built(derived, "planar2r", "admittance")
+def test_velocity_estimator_backward_difference_and_exact_low_pass(built):
+    c, par = built("planar2r", "admittance")
     v = c.velocity_estimator()
     T, wc = 1.0 / 2048.0, 2 * np.pi * 50.0
     g = 1.0 - np.exp(-wc * T)
@@ -433,8 +425,8 @@ def test_velocity_estimator_backward_difference_and_exact_low_pass(derived):
     assert rc == 1 and np.array_equal(qd2, qd)
 
 
-def test_init_clamps_theta0_into_the_bounds(derived):
-    c, par = built(derived, "planar2r", "admittance")
+def test_init_clamps_theta0_into_the_bounds(built):
+    c, par = built("planar2r", "admittance")
     c.params.theta0[0] = c.params.theta_max[0] + 1.0
     c.params.theta0[1] = c.params.theta_min[1] - 1.0
     c.init()
@@ -464,12 +456,12 @@ def test_urdf_with_generic_rotations_generates_correct_c(tmp_path, rng):
 
 
 @pytest.mark.parametrize("device", ["pantograph", "phantom3", "puma560"])
-def test_perturbed_plant_matches_the_symbolic_model_with_the_same_parameters(derived, device):
+def test_perturbed_plant_matches_the_symbolic_model_with_the_same_parameters(built, centre, device):
     """forward_dynamics_theta (a plant that differs from the controller's nominal model) against the
     numeric symbolic model evaluated with the same perturbed physical parameters."""
     from hapticgen.model.spaces import JointNumeric
 
-    c, par = built(derived, device, "admittance")
+    c, par = built(device, "admittance")
     dyn = par.dyn
     rng = np.random.default_rng(21)
     names = list(dyn.theta)
@@ -490,11 +482,11 @@ def test_perturbed_plant_matches_the_symbolic_model_with_the_same_parameters(der
 
 
 @pytest.mark.parametrize("device", ["pantograph", "planar2r"])
-def test_robust_adaptation_options_match_reference(derived, device):
+def test_robust_adaptation_options_match_reference(built, centre, run_pair, device):
     """Dead zone, sigma- and e-modification: compiled step against the reference; the leak (rate sigma,
     1/s) pulls a displaced physical estimate back toward theta0 when the dead zone switches its gradient
     off, and leaves the exogenous force f_h* alone (it keeps the plain gradient, zero at rest)."""
-    c, par = built(derived, device, "admittance")
+    c, par = built(device, "admittance")
     c.params.adapt_deadzone, c.params.adapt_sigma, c.params.adapt_e = 0.02, 0.5, 5.0
     wt, wth, _, _ = run_pair(c, par, "admittance", steps=150)
     assert wt < 1e-10 and wth < 1e-10

@@ -9,16 +9,15 @@ from hapticgen.sim.simulate import Hand, Sensors
 
 IDEAL = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
 NO_HAND = Hand((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
-_SIM = {}
 
 
-def sim(controller="admittance"):
-    if controller not in _SIM:
-        _SIM[controller] = ex.simulator("pantograph", controller)
-    return _SIM[controller]
+@pytest.fixture
+def sim(simulator):
+    """sim(controller) -> the pantograph's Simulator (compiled once per session)."""
+    return lambda controller="admittance": simulator("pantograph", controller)[0]
 
 
-def test_free_motion_renders_the_virtual_tool_mass():
+def test_free_motion_renders_the_virtual_tool_mass(sim):
     """Ideal sensing: the hand feels m_tool (0.35 kg) and no damping; the device follows the tool."""
     res, m = ex.run("free", sim(), sensors=IDEAL)
     assert m["faults"] == 0 and m["stable"]
@@ -26,7 +25,7 @@ def test_free_motion_renders_the_virtual_tool_mass():
     assert m["tracking_error"] < 1e-4
 
 
-def test_spring_damper_wall_without_hand_is_stable_with_quantized_sensing():
+def test_spring_damper_wall_without_hand_is_stable_with_quantized_sensing(sim):
     """20 000 counts/rev, velocity estimate, one-sample delay; no hand mass behind the sensor: the
     10 000 N/m wall holds the 5 N push at 5 N / 10 000 N/m = 0.5 mm steady penetration."""
     res, m = ex.run("wall", sim(), hand=NO_HAND)
@@ -35,7 +34,7 @@ def test_spring_damper_wall_without_hand_is_stable_with_quantized_sensing():
     assert m["oscillation"] < 2e-4
 
 
-def test_force_profiles_and_bad_names():
+def test_force_profiles_and_bad_names(sim):
     t = np.arange(0, 2, 1 / 2048)
     f = ex.force_profile("push", 5.0, t, 2)
     assert f[0, 0] == 0.0 and f[-1, 0] == 5.0 and not f[:, 1].any()
@@ -47,7 +46,7 @@ def test_force_profiles_and_bad_names():
         ex.run("coupler", sim(), duration=0.01)
 
 
-def test_impedance_ve_wall_pushes_back():
+def test_impedance_ve_wall_pushes_back(sim):
     """Regression: the impedance-type VE once used the environment force with the wrong sign (eq. 13
     takes the force on the environment) and drove the device through the wall; the reference had the
     same sign, so only a closed-loop run shows it.  5 N into 1000 N/m holds at 5 mm."""

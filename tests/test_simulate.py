@@ -4,22 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hapticgen import pipeline
 from hapticgen.model.spaces import JointNumeric
-from hapticgen.sim.simulate import Hand, Sensors, Simulator
-
-_SIMS = {}
-
-
-def simulator(derived, device):
-    if device not in _SIMS:
-        files, ctx, par = pipeline.generate(derived(device), "admittance")
-        _SIMS[device] = (Simulator(files, ctx), par)
-    sim, par = _SIMS[device]
-    c = sim.controller
-    c.default_params()
-    c.init()
-    return sim, par
+from hapticgen.sim.simulate import Hand, Sensors
 
 
 def _zero_torque(sim):
@@ -34,10 +20,10 @@ def _zero_torque(sim):
 
 
 @pytest.mark.parametrize("device", ["pantograph", "planar2r"])
-def test_plant_with_hand_matches_an_independent_integration(derived, device):
+def test_plant_with_hand_matches_an_independent_integration(simulator, device):
     """Open loop (tau = 0), perturbed plant parameters, hand mass/damping/stiffness and a varying f*:
     the C driver's RK4 against scipy's RK45 (rtol 1e-10) on the numeric symbolic model."""
-    sim, par = simulator(derived, device)
+    sim, par = simulator(device)
     dyn = par.dyn
     _zero_torque(sim)
     names = list(dyn.theta)
@@ -72,8 +58,8 @@ def test_plant_with_hand_matches_an_independent_integration(derived, device):
     assert err < 1e-7 * max(travel, 1.0)
 
 
-def test_simulation_is_deterministic_and_logs_every_signal(derived):
-    sim, par = simulator(derived, "pantograph")
+def test_simulation_is_deterministic_and_logs_every_signal(simulator):
+    sim, par = simulator("pantograph")
     n = 2048
     fstar = np.zeros((n, 2))
     fstar[:, 0] = np.minimum(np.arange(n) / 1024.0, 1.0) * 2.0
@@ -88,18 +74,18 @@ def test_simulation_is_deterministic_and_logs_every_signal(derived):
     assert np.allclose(np.round(r1.fh / 0.01) * 0.01, r1.fh)
 
 
-def test_bad_plant_parameters_are_a_clear_error(derived):
-    sim, _ = simulator(derived, "pantograph")
+def test_bad_plant_parameters_are_a_clear_error(simulator):
+    sim, _ = simulator("pantograph")
     with pytest.raises(ValueError, match="plant_theta: expected 14"):
         sim.run(np.zeros((10, 2)), sim.ctx["start"], plant_theta=np.ones(3))
 
 
-def test_plant_effects_reduce_to_the_rigid_plant_in_their_limits(derived):
+def test_plant_effects_reduce_to_the_rigid_plant_in_their_limits(simulator):
     """Open loop, a very stiff, well-damped handle behaves as a rigid one carrying the handle's mass in
     the hand's; closed loop, a 10 us amplifier behaves as an ideal one (same inputs)."""
     from hapticgen.sim.simulate import PlantEffects
 
-    sim, par = simulator(derived, "pantograph")
+    sim, par = simulator("pantograph")
     n = 1024
     fstar = np.zeros((n, 2))
     fstar[:, 0] = np.minimum(np.arange(n) / 512.0, 1.0)
@@ -111,7 +97,7 @@ def test_plant_effects_reduce_to_the_rigid_plant_in_their_limits(derived):
                     effects=PlantEffects(handle_mass=0.05, handle_stiffness=1e6, handle_damping=400.0))
     travel = np.ptp(rigid.x[:, 0])
     assert travel > 1e-3 and np.max(np.abs(stiff.x - rigid.x)) < 0.01 * travel
-    sim, par = simulator(derived, "pantograph")   # default parameters again: closed loop
+    sim, par = simulator("pantograph")   # default parameters again: closed loop
     no_hand = Hand((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))   # (a hand mass behind the sensor makes the loop marginal)
     base = sim.run(fstar, q0, hand=no_hand, sensors=ideal, substeps=64)
     sim.controller.init()
