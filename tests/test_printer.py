@@ -72,9 +72,6 @@ def test_negative_powers_print_as_one_over_the_product(pr):
     assert pr.doprint(x / (x + y)) == "s[0]/(s[0] + s[1])"
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: sympy's Mul printer does not parenthesize a denominator Pow "
-                                       "(precedence of Pow), but HgPrinter prints it as a product: "
-                                       "x/y**2 -> 's[0]/s[1]*s[1]', which C evaluates as x")
 @pytest.mark.parametrize("expr", [x / y**2, x / (x + y) ** 2, 3 / y**3], ids=["x/y**2", "x/(x+y)**2", "3/y**3"])
 def test_a_power_in_a_denominator_keeps_its_product_together(pr, expr):
     s = [1.7, 0.3]
@@ -82,7 +79,6 @@ def test_a_power_in_a_denominator_keeps_its_product_together(pr, expr):
     assert c_value(pr.doprint(expr), s) == pytest.approx(want, rel=1e-14)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: the same through print_block: 'y[0] = s[0]/s[1]*s[1];'")
 def test_print_block_keeps_a_squared_denominator_together():
     (line,) = print_block([(Slot("y", 0), a / b**2)], {a: Slot("s", 0), b: Slot("s", 1)}).lines
     lhs, rhs = line.rstrip(";").split(" = ")
@@ -93,6 +89,12 @@ def test_print_block_keeps_a_squared_denominator_together():
                          ids=["x**(1/2)", "sqrt(x+y)", "x**(-3/2)", "x**y"])
 def test_a_non_polynomial_power_is_a_value_error(pr, expr):
     with pytest.raises(ValueError, match="non-polynomial power"):
+        pr.doprint(expr)
+
+
+@pytest.mark.parametrize("expr", [x**9, x**-9], ids=["x**9", "x**-9"])
+def test_an_integer_power_beyond_eight_says_so(pr, expr):
+    with pytest.raises(ValueError, match="beyond the printed range"):
         pr.doprint(expr)
 
 

@@ -28,7 +28,7 @@ class HgPrinter(C99CodePrinter):
 
     def __init__(self, symbol_map: dict):
         super().__init__()
-        self.symbol_map = symbol_map
+        self.symbol_map = dict(symbol_map)
 
     def _print_Symbol(self, expr):
         return str(self.symbol_map.get(expr, expr.name))
@@ -42,11 +42,31 @@ class HgPrinter(C99CodePrinter):
             return "*".join([base] * int(e))
         if e.is_Integer and -8 <= int(e) <= -1:
             return f"(HG_R(1.0)/({self._print(b ** (-e))}))"
+        if e.is_Integer:
+            raise ValueError(f"integer power beyond the printed range |e| <= 8 in generated code: {expr}")
         raise ValueError(f"non-polynomial power in generated code: {expr}")
+
+    def _print_Mul(self, expr):
+        # sympy's Mul printer leaves a denominator power unparenthesized (Pow binds tighter than /), but
+        # _print_Pow writes it as a product: x/y**2 must print as x/(y*y), not x/y*y
+        dens = [f for f in expr.args if f.is_Pow and f.exp.is_Integer and int(f.exp) <= -2]
+        if not dens:
+            return super()._print_Mul(expr)
+        repl, added = {}, []
+        for k, f in enumerate(dens):
+            d = sp.Symbol(f"_hg_denominator{k}")
+            self.symbol_map[d] = f"({self._print(f.base ** (-f.exp))})"
+            added.append(d)
+            repl[f] = 1 / d
+        try:
+            return super()._print_Mul(expr.xreplace(repl))
+        finally:
+            for d in added:
+                del self.symbol_map[d]
 
     def _print_Rational(self, expr):
         # exact integer division is correctly rounded even for huge numerators and denominators
-        # (float(Rational) overflows to inf when both exceed the double range)
+        # (float(p) / float(q) raises OverflowError when both exceed the double range)
         return f"HG_R({int(expr.p) / int(expr.q)!r})"
 
     def _print_Integer(self, expr):
