@@ -18,8 +18,19 @@ called.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ._version import __version__
 from .errors import DerivationError, DeviceError, HapticgenError, PropertyError
+
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable
+
+    from .device.model import Device
+    from .identification.regressor import Parameterization
+    from .model.dynamics import Dynamics
+    from .properties import PropertyReport
 
 __all__ = [
     "load_device", "derive", "verify", "parameterize", "generate", "builtin_devices",
@@ -27,7 +38,7 @@ __all__ = [
 ]
 
 
-def load_device(spec):
+def load_device(spec: str | os.PathLike | Device) -> Device:
     """Load a device from a URDF or YAML file or a built-in name (see :func:`hapticgen.device.load_device`)."""
     from .device import load_device as _load
 
@@ -41,21 +52,22 @@ def builtin_devices() -> dict:
     return _b()
 
 
-def derive(device, progress=None, cache: bool = True):
+def derive(device: Device | str | os.PathLike, progress: Callable[[str, float], None] | None = None,
+           cache: bool = True) -> Dynamics:
     """Derive exact dynamics (see :func:`hapticgen.pipeline.derive`)."""
     from .pipeline import derive as _derive
 
     return _derive(device, progress=progress, cache=cache)
 
 
-def verify(dyn, **kwargs):
+def verify(dyn: Dynamics, **kwargs) -> PropertyReport:
     """Prove and bound the controller's properties (see :func:`hapticgen.properties.verify`)."""
     from .properties import verify as _verify
 
     return _verify(dyn, **kwargs)
 
 
-def parameterize(dyn, **kwargs):
+def parameterize(dyn: Dynamics, **kwargs) -> Parameterization:
     """Linear parameterization ``Y_r theta`` and base parameters.
 
     See :func:`hapticgen.identification.parameterization.parameterize`.
@@ -65,7 +77,7 @@ def parameterize(dyn, **kwargs):
     return _p(dyn, **kwargs)
 
 
-def generate(device, **kwargs):
+def generate(device: Dynamics | Device | str | os.PathLike, **kwargs) -> tuple:
     """Generated C files of a device: ``(files, ctx, par)`` (see :func:`hapticgen.pipeline.generate`)."""
     from .pipeline import generate as _g
 

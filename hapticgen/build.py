@@ -11,10 +11,14 @@ import os
 import shutil
 import subprocess
 import tempfile
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import HapticgenError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Werror"]
 
@@ -86,7 +90,7 @@ class Controller:
         Live structs passed to every call (edit ``params`` fields directly).
     """
 
-    def __init__(self, lib_path: str, ctx: dict, workdir: str | None = None):
+    def __init__(self, lib_path: str, ctx: dict, workdir: str | None = None) -> None:
         self.ctx = ctx
         self.workdir = workdir
         self.lib = ctypes.CDLL(lib_path)
@@ -120,15 +124,15 @@ class Controller:
         a = np.zeros(n, dtype=self.np_real)
         return a, a.ctypes.data_as(ctypes.POINTER(self.real))
 
-    def default_params(self):
+    def default_params(self) -> None:
         """Reset ``params`` to the generated defaults (``NAME_default_params``)."""
         self._fn["default_params"](ctypes.byref(self.params))
 
-    def init(self):
+    def init(self) -> None:
         """Call ``PREFIX_init``: the state from ``params`` (theta_hat = theta0, VE at rest)."""
         self._fn["init"](ctypes.byref(self.state), ctypes.byref(self.params))
 
-    def step(self, q, qd, fh):
+    def step(self, q: ArrayLike, qd: ArrayLike, fh: ArrayLike) -> tuple[int, np.ndarray]:
         """One step with the built-in VE: returns (rc, tau)."""
         _, pq = self._arr(q, self.nq)
         _, pqd = self._arr(qd, self.nq)
@@ -137,7 +141,7 @@ class Controller:
         rc = self._fn["step"](ctypes.byref(self.state), ctypes.byref(self.params), pq, pqd, pf, pt)
         return rc, tau.astype(float)
 
-    def control(self, q, qd, fh, ve):
+    def control(self, q: ArrayLike, qd: ArrayLike, fh: ArrayLike, ve: ArrayLike) -> tuple[int, np.ndarray]:
         """Controller only (ve: admittance [x_e, xd_e, xdd_e], impedance/coupler f_e)."""
         _, pq = self._arr(q, self.nq)
         _, pqd = self._arr(qd, self.nq)
@@ -148,7 +152,7 @@ class Controller:
         rc = self._fn["control"](ctypes.byref(self.state), ctypes.byref(self.params), pq, pqd, pf, pv, pt)
         return rc, tau.astype(float)
 
-    def kinematics(self, q):
+    def kinematics(self, q: ArrayLike) -> tuple[int, np.ndarray, np.ndarray]:
         """``(x, J)`` of ``PREFIX_kinematics`` at the independent coordinates ``q``."""
         _, pq = self._arr(q, self.nq)
         x, px = self._out(self.nx)
@@ -156,7 +160,7 @@ class Controller:
         rc = self._fn["kinematics"](pq, self._qp, px, pJ)
         return rc, x.astype(float), J.reshape(self.nx, self.nq).astype(float)
 
-    def regressor(self, q, qd, xdr, xddr):
+    def regressor(self, q: ArrayLike, qd: ArrayLike, xdr: ArrayLike, xddr: ArrayLike) -> tuple[int, np.ndarray]:
         """``Y_r(q, qd, xd_r, xdd_r)`` of ``PREFIX_regressor``, shape (nx, p)."""
         _, pq = self._arr(q, self.nq)
         _, pqd = self._arr(qd, self.nq)
@@ -166,7 +170,8 @@ class Controller:
         rc = self._fn["regressor"](pq, pqd, p1, p2, self._qp, pY)
         return rc, Y.reshape(self.nx, self.np).astype(float)
 
-    def forward_dynamics(self, q, qd, tau, fext, theta=None):
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, fext: ArrayLike,
+                         theta: ArrayLike | None = None) -> tuple[int, np.ndarray]:
         """Plant model: (rc, qdd); ``theta`` (length NTHETA, physical parameters) defaults to nominal."""
         _, pq = self._arr(q, self.nq)
         _, pqd = self._arr(qd, self.nq)
@@ -180,7 +185,7 @@ class Controller:
             rc = self._fn["forward_dynamics_theta"](pq, pqd, pt, pf, pth, self._qp, pa)
         return rc, qdd.astype(float)
 
-    def velocity_estimator(self):
+    def velocity_estimator(self) -> ctypes.Structure:
         """A fresh ``NAME_velocity`` struct (ctypes) for :meth:`velocity_update`."""
         V = type("Velocity", (ctypes.Structure,), {"_fields_": [("q_prev", self.real * self.nq),
                                                                 ("qd", self.real * self.nq),
@@ -189,14 +194,14 @@ class Controller:
         self._fn["velocity_init"](ctypes.byref(v))
         return v
 
-    def velocity_update(self, v, T, wc, q):
+    def velocity_update(self, v: ctypes.Structure, T: float, wc: float, q: ArrayLike) -> tuple[int, np.ndarray]:
         """Backward difference + exact first-order low-pass: returns (rc, qd)."""
         _, pq = self._arr(q, self.nq)
         qd, pqd = self._out(self.nq)
         rc = self._fn["velocity_update"](ctypes.byref(v), self.real(T), self.real(wc), pq, pqd)
         return rc, qd.astype(float)
 
-    def get(self, struct, name):
+    def get(self, struct: ctypes.Structure, name: str) -> float | np.ndarray:
         """Field ``name`` of a ctypes struct as a float or a numpy array."""
         v = getattr(struct, name)
         return np.array(v[:], dtype=float) if hasattr(v, "__len__") else v

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 
 import sympy
 
@@ -24,7 +25,7 @@ VARIANTS = (
 )
 
 
-def render_all(variants=VARIANTS) -> dict:
+def render_all(variants: Iterable[tuple] = VARIANTS) -> dict:
     """Relative path -> text for every variant, plus ``MANIFEST.json``."""
     files, manifest = {}, []
     dyns = {}

@@ -13,12 +13,16 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from typing import TYPE_CHECKING
 
 import sympy as sp
 from sympy import QQ
 
 from .model.dynamics import DERIVATION_VERSION, Dynamics, Quantity
 from .model.kinematics import derive_kinematics
+
+if TYPE_CHECKING:
+    from .device.model import Device
 
 
 def cache_dir() -> str:
@@ -59,7 +63,7 @@ def _dec_quantity(R, d):
     return Quantity(terms, d["power"])
 
 
-def store_dynamics(dyn) -> None:
+def store_dynamics(dyn: Dynamics) -> None:
     """Write the derived polynomials of ``dyn`` to the cache (atomically)."""
     if not enabled():
         return
@@ -89,7 +93,7 @@ def store_dynamics(dyn) -> None:
         pass  # a read-only or full cache directory must never break a derivation
 
 
-def load_dynamics(device):
+def load_dynamics(device: Device) -> Dynamics | None:
     """The cached Dynamics of ``device``, or None."""
     if not enabled():
         return None

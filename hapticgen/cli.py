@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 
 from .control.options import CONTROLLERS, MODELS, SCALARS, SIMULATED_MODELS
 
@@ -22,7 +23,7 @@ def _progress_printer(stream=sys.stderr):
     return progress
 
 
-def cmd_devices(args) -> int:
+def cmd_devices(args: argparse.Namespace) -> int:
     """``hapticgen devices``: the built-in library, one line each."""
     from .device import builtin_devices
 
@@ -31,7 +32,7 @@ def cmd_devices(args) -> int:
     return 0
 
 
-def cmd_verify(args) -> int:
+def cmd_verify(args: argparse.Namespace) -> int:
     """``hapticgen verify``: the property report; exit 1 if a property fails."""
     from .device import load_device
     from .pipeline import derive, property_iii_sections
@@ -55,7 +56,7 @@ def cmd_verify(args) -> int:
     return 0 if report.ok and sections_ok else 1
 
 
-def cmd_generate(args) -> int:
+def cmd_generate(args: argparse.Namespace) -> int:
     """``hapticgen generate``: the C files (compiled first with ``--compile``, so a failure writes nothing)."""
     from .build import compile_shared, write_files
     from .pipeline import generate
@@ -88,7 +89,7 @@ def cmd_generate(args) -> int:
     return 0
 
 
-def cmd_regenerate(args) -> int:
+def cmd_regenerate(args: argparse.Namespace) -> int:
     """``hapticgen regenerate``: the checked-in ``generated/`` tree."""
     import os
 
@@ -106,7 +107,7 @@ def cmd_regenerate(args) -> int:
     return 0
 
 
-def cmd_simulate(args) -> int:
+def cmd_simulate(args: argparse.Namespace) -> int:
     """``hapticgen simulate``: one closed-loop experiment, its metrics, CSV and PNG."""
     import os
 
@@ -153,7 +154,7 @@ def cmd_simulate(args) -> int:
     return 0
 
 
-def cmd_zwidth(args) -> int:
+def cmd_zwidth(args: argparse.Namespace) -> int:
     """``hapticgen zwidth``: the Z-width map of the linearized sampled loop (CSV, PNG)."""
     import os
 
@@ -271,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: run one subcommand; exit 2 with a message on bad input."""
     from .errors import HapticgenError
 

@@ -24,7 +24,7 @@ class DeviceError(HapticgenError, ValueError):
         (link, joint, key) with what was expected and what was found.
     """
 
-    def __init__(self, source: str, problems: list[str]):
+    def __init__(self, source: str, problems: list[str]) -> None:
         self.source = str(source)
         self.problems = list(problems)
         lines = [f"{self.source}: invalid device description ({len(self.problems)} problem(s))"]

@@ -7,6 +7,8 @@ no other disk I/O.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from . import cache as _cache
 from .codegen.context import context
 from .codegen.render import render
@@ -16,8 +18,15 @@ from .identification.parameterization import parameterize
 from .identification.verify import format_property_iii, property_iii_residual
 from .model.dynamics import Dynamics, derive_dynamics
 
+if TYPE_CHECKING:
+    import os
+    from collections.abc import Callable
 
-def derive(device, progress=None, cache: bool = True) -> Dynamics:
+    from .device.model import Device
+
+
+def derive(device: Device | str | os.PathLike, progress: Callable[[str, float], None] | None = None,
+           cache: bool = True) -> Dynamics:
     """Derive the exact dynamics of a device, through the on-disk cache.
 
     Parameters
@@ -62,9 +71,9 @@ def property_iii_sections(dyn: Dynamics) -> tuple:
     return tuple(lines), ok
 
 
-def generate(device, controller: str = "admittance", model: str = "full", scalar: str = "double",
-             prefix: str | None = None, closed_form: bool = True, options: ControllerOptions | None = None,
-             **par_kwargs) -> tuple:
+def generate(device: Dynamics | Device | str | os.PathLike, controller: str = "admittance", model: str = "full",
+             scalar: str = "double", prefix: str | None = None, closed_form: bool = True,
+             options: ControllerOptions | None = None, **par_kwargs) -> tuple:
     """Device (or Dynamics) -> generated files.
 
     Parameters

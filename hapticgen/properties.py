@@ -14,7 +14,9 @@ continuum and the report says so.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -22,6 +24,9 @@ import sympy as sp
 from .model.symbolic import TrigRing, christoffel_C
 from .model.workspace import workspace_samples
 from .timing import StageTimer
+
+if TYPE_CHECKING:
+    from .model.dynamics import Dynamics
 
 #: Condition number of the task Jacobian above which a sample counts as near-singular.
 COND_LIMIT = 1e4
@@ -46,7 +51,7 @@ class SkewProof:
     failing: tuple = ()
 
 
-def prove_skew_structural(dyn) -> SkewProof:
+def prove_skew_structural(dyn: Dynamics) -> SkewProof:
     """Exact check of the Christoffel C of ``dyn`` (joint space, any chain).
 
     For each velocity component ``qd_k`` and parameter ``theta``, the
@@ -85,7 +90,7 @@ def prove_skew_structural(dyn) -> SkewProof:
     return SkewProof(holds=not failing, method=how, failing=tuple(sorted(failing)))
 
 
-def prove_symmetric(dyn) -> bool:
+def prove_symmetric(dyn: Dynamics) -> bool:
     """Exact check that ``M - M^T`` reduces to zero."""
     ring = dyn.ring
     n = dyn.n
@@ -94,7 +99,7 @@ def prove_symmetric(dyn) -> bool:
     )
 
 
-def prove_skew(M: sp.Matrix, C: sp.Matrix, q, qd) -> SkewProof:
+def prove_skew(M: sp.Matrix, C: sp.Matrix, q: Sequence[sp.Symbol], qd: Sequence[sp.Symbol]) -> SkewProof:
     """Exact skew-symmetry check of ``dM/dt - 2C`` for sympy matrices of a serial chain.
 
     Parameters
@@ -129,7 +134,8 @@ def prove_skew(M: sp.Matrix, C: sp.Matrix, q, qd) -> SkewProof:
     return SkewProof(not failing, "exact: N + N^T reduced to 0 in Q[s, c, qd]/(s^2 + c^2 - 1)", tuple(failing))
 
 
-def skew_numeric(M, C, q0, v, rng, h: float = 1e-5, trials: int = 4) -> float:
+def skew_numeric(M: Callable[[np.ndarray], np.ndarray], C: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                 q0: np.ndarray, v: np.ndarray, rng: np.random.Generator, h: float = 1e-5, trials: int = 4) -> float:
     """Largest relative ``|z^T (dM/dt - 2C) z|`` along the path ``q = q0 + t v``.
 
     ``dM/dt`` by central finite differences; relative to ``||dM/dt|| ||z||^2``.
@@ -257,7 +263,8 @@ def _eta_at(Cfun, q, n, rng, dirs: int = 8) -> float:
     return best
 
 
-def verify(dyn, samples: int = 400, seed: int = 0, progress=None) -> PropertyReport:
+def verify(dyn: Dynamics, samples: int = 400, seed: int = 0,
+           progress: Callable[[str, float], None] | None = None) -> PropertyReport:
     """Prove and bound Properties I, II and IV of a derived device.
 
     Parameters

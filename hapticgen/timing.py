@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 
 class StageTimer:
@@ -14,7 +15,7 @@ class StageTimer:
         Stage name -> seconds, in the order the stages ended.
     """
 
-    def __init__(self, progress=None):
+    def __init__(self, progress: Callable[[str, float], None] | None = None) -> None:
         self.progress = progress
         self.timings: dict = {}
         self._t0 = time.perf_counter()

@@ -7,6 +7,8 @@ flags (``closed``, ``has_task``, ``robust`` per projection run, ...) are passed,
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from .._version import __version__
 from ..control.options import (
@@ -21,6 +23,10 @@ from ..control.options import (
 from ..model.workspace import start_configuration, task_box
 from .device_functions import device_functions, dyad_context
 
+if TYPE_CHECKING:
+    from ..identification.regressor import Parameterization
+    from ..model.dynamics import Dynamics
+
 #: Base-parameter kinds of the hand and lumped columns -> the code of the signal they multiply in the
 #: exported regressor (0: acceleration, 1: velocity, 2: position, 3: constant -1).
 _HAND_KIND_CODE = {"hand_mass": 0, "hand_damping": 1, "hand_stiffness": 2, "exogenous": 3, "lumped_mass": 0,
@@ -29,7 +35,7 @@ _HAND_KIND_CODE = {"hand_mass": 0, "hand_damping": 1, "hand_stiffness": 2, "exog
 _STEP_FUNCTIONS = ("kinmat", "closure", "closure_q", "dyad", "law")
 
 
-def literal(scalar: str):
+def literal(scalar: str) -> Callable[[float], str]:
     """The function printing a default value as a C literal of ``scalar`` type.
 
     Defaults come from floating-point computations (sampled bounds, Newton solutions): they are printed
@@ -47,7 +53,7 @@ def c_exponent_literal(v: float) -> str:
     return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
 
 
-def struct_context(fields: list, lit) -> list:
+def struct_context(fields: list, lit: Callable[[float], str]) -> list:
     """Template rows of struct fields (:class:`~hapticgen.control.options.Field`) with printed defaults."""
     out = []
     for f in fields:
@@ -129,8 +135,8 @@ def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
     }
 
 
-def context(dyn, par, controller: str = "admittance", scalar: str = "double", prefix: str | None = None,
-            closed_form: bool = True, options: ControllerOptions | None = None) -> dict:
+def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance", scalar: str = "double",
+            prefix: str | None = None, closed_form: bool = True, options: ControllerOptions | None = None) -> dict:
     """The plain template context for one device and controller.
 
     Parameters

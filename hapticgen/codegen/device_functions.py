@@ -43,7 +43,9 @@ The printed blocks go into the template context (:mod:`hapticgen.codegen.context
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -54,6 +56,10 @@ from ..model.expressions import Slot, by_array, geometry_values, ring_expr, seco
 from ..model.kinematics import planar_dyads
 from ..model.newton_euler import tree_torques
 from .printer import PrintedBlock, print_block
+
+if TYPE_CHECKING:
+    from ..identification.regressor import Parameterization
+    from ..model.dynamics import Dynamics
 
 #: Largest tree for which the expanded-polynomial regressor is also printed and compared with the
 #: recursive form (beyond it the expanded form is always several times larger and slow to CSE).
@@ -118,7 +124,7 @@ class _Printer:
         return form
 
 
-def tree_symbol_map(dyn) -> dict:
+def tree_symbol_map(dyn: Dynamics) -> dict:
     """Ring generator symbols -> C array elements (``s[i]``, ``c[i]``, ``qt[i]``) of the tree coordinates."""
     ring = dyn.ring
     idx = {q: i for i, q in enumerate(dyn.kinematics.tree)}
@@ -141,7 +147,7 @@ def _velocity_inputs(smap: dict, nt: int) -> tuple:
     return tuple(out)
 
 
-def device_functions(dyn, par, closed_form: bool = True) -> DeviceFunctions:
+def device_functions(dyn: Dynamics, par: Parameterization, closed_form: bool = True) -> DeviceFunctions:
     """Print the device functions of the module docstring for one device and parameterization.
 
     Parameters
@@ -261,7 +267,7 @@ def _dyad_outputs(ring, dyads, geo) -> list:
     return outs
 
 
-def dyad_context(dyn, dyads: tuple, printed: list, q_tree, lit) -> list:
+def dyad_context(dyn: Dynamics, dyads: tuple, printed: list, q_tree: np.ndarray, lit: Callable[[float], str]) -> list:
     """Template constants of the closed-form loop solutions: ``r^2`` per side and the assembly branch.
 
     ``dyads`` and ``printed`` are what :func:`device_functions` found and printed (its ``dyads`` and
@@ -301,7 +307,7 @@ def dyad_context(dyn, dyads: tuple, printed: list, q_tree, lit) -> list:
     return out
 
 
-def kinmat_outputs(dyn, task_outs: list, closure_outs: list) -> tuple:
+def kinmat_outputs(dyn: Dynamics, task_outs: list, closure_outs: list) -> tuple:
     r"""Outputs of ``dev_kinmat``: ``x``, ``J_t``, ``S`` and ``J = J_t S`` in one block.
 
     Inputs are the tree trig values (and ``qt``), and for closed chains the numeric ``Phi_q`` of the

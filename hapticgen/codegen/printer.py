@@ -26,7 +26,7 @@ class HgPrinter(C99CodePrinter):
         sympy symbol -> :class:`Slot` or C name; symbols not in it print as their name.
     """
 
-    def __init__(self, symbol_map: dict):
+    def __init__(self, symbol_map: dict) -> None:
         super().__init__()
         self.symbol_map = dict(symbol_map)
 
@@ -107,7 +107,8 @@ class PrintedBlock:
     outputs: tuple
 
 
-def print_block(outputs: list, symbol_map: dict, prefix: str = "t", optimizations="basic") -> PrintedBlock:
+def print_block(outputs: list, symbol_map: dict, prefix: str = "t",
+                optimizations: str | None = "basic") -> PrintedBlock:
     """CSE over all outputs of one function, printed as C statements.
 
     Parameters

@@ -7,10 +7,16 @@ The law exists once, as sympy expressions: code generation prints it
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import sympy as sp
 
 from ..model.expressions import Slot, second_derivative_terms, slots
 from .regressor import regressor_expanded, regressor_recursive
+
+if TYPE_CHECKING:
+    from ..identification.regressor import Parameterization
+    from ..model.dynamics import Dynamics
 
 
 def _eye(k: int) -> list:
@@ -97,7 +103,7 @@ def _hand_terms(par, xddr, xdr, x, th, sv, grad: list) -> list:
     return fx
 
 
-def law_outputs(dyn, par, dev_cols, form, geo):
+def law_outputs(dyn: Dynamics, par: Parameterization, dev_cols: list, form: str, geo: dict) -> tuple:
     r"""Outputs of ``dev_law``: the adaptive law (eqs. 8, 9, 11 and the gradient of eq. 19) in one block.
 
     Inputs (C arrays) are the tree trig values, ``qd``, the task reference ``xdr, xddr``, ``th``

@@ -10,11 +10,16 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..identification.columns import MODELS
 from ..model import workspace
+
+if TYPE_CHECKING:
+    from ..identification.regressor import Parameterization
+    from ..model.dynamics import Dynamics
 
 __all__ = ["CONTROLLERS", "MODELS", "SCALARS", "SIMULATED_MODELS", "NEWTON_TOL", "NEWTON_ITER", "NEWTON_ITER_COLD",
            "ControllerOptions", "AdmittanceOptions", "ImpedanceOptions", "CouplerOptions", "OPTIONS", "options_for",
@@ -161,7 +166,8 @@ class _FieldMaker:
                      [value] * length if length else value)
 
 
-def params_fields(dyn, par, options: ControllerOptions | str, scalar: str = "double", task_box=None) -> list:
+def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptions | str, scalar: str = "double",
+                  task_box: tuple | None = None) -> list:
     """The params struct, with units, documentation and defaults.
 
     Parameters
@@ -212,7 +218,7 @@ def params_fields(dyn, par, options: ControllerOptions | str, scalar: str = "dou
     ]
 
 
-def state_fields(dyn, par, warm_start: bool = True) -> list:
+def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) -> list:
     """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm start (``qp``, ``qpd``)."""
     nx, nd = dyn.n, len(dyn.kinematics.dependent)
     F = Field

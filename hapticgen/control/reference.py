@@ -22,8 +22,15 @@ from __future__ import annotations
 
 import copy
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..build import Controller
+    from ..identification.regressor import Parameterization
 
 
 class ReferenceController:
@@ -38,7 +45,7 @@ class ReferenceController:
         controller's params struct.
     """
 
-    def __init__(self, par, controller: str, params: dict):
+    def __init__(self, par: Parameterization, controller: str, params: dict) -> None:
         self.par = par
         self.dyn = par.dyn
         self.controller = controller
@@ -50,7 +57,8 @@ class ReferenceController:
         self.robust = np.array([par.columns[i].kind != "exogenous" for i in par.base])
         self.init()
 
-    def init(self):
+    def init(self) -> None:
+        """Reset the state: ``theta_hat = theta0`` clipped to its bounds, every other field zero."""
         n = self.n
         z = np.zeros(n)
         theta0 = np.clip(np.array(self.p["theta0"], dtype=float), self.p["theta_min"], self.p["theta_max"])
@@ -206,16 +214,16 @@ class ReferenceController:
         self.s["faults"] += 1
         return rc, np.zeros(self.n)
 
-    def step(self, q, qd, fh):
+    def step(self, q: ArrayLike, qd: ArrayLike, fh: ArrayLike) -> tuple[int, np.ndarray]:
         """One step with the built-in VE: (rc, tau)."""
         return self._run(q, qd, fh, None)
 
-    def control(self, q, qd, fh, ve):
+    def control(self, q: ArrayLike, qd: ArrayLike, fh: ArrayLike, ve: ArrayLike) -> tuple[int, np.ndarray]:
         """Controller only, external VE."""
         return self._run(q, qd, fh, ve)
 
 
-def params_dict(controller_obj) -> dict:
+def params_dict(controller_obj: Controller) -> dict:
     """Field -> value of a compiled controller's params struct."""
     out = {}
     for f in controller_obj.ctx["params"]:

@@ -5,14 +5,22 @@ Both give the same polynomials; code generation prints whichever has fewer opera
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import sympy as sp
 
 from ..model.expressions import Slot, ring_expr
 from ..model.newton_euler import tree_regressor
 from ..model.symbolic import christoffel
 
+if TYPE_CHECKING:
+    from ..identification.regressor import Parameterization
+    from ..model.dynamics import Dynamics
 
-def regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
+
+def regressor_expanded(dyn: Dynamics, par: Parameterization, dev_cols: list, qd: Sequence[sp.Expr],
+                       qdr: Sequence[sp.Expr], qddr: Sequence[sp.Expr], geo: dict) -> list:
     """Outputs ``Y[i * npd + b]`` of the tree regressor from the expanded polynomials.
 
     Column ``b`` is base device column ``dev_cols[b]``: ``M_k qdd_r + C_k qd_r + G_k`` with the
@@ -52,7 +60,8 @@ def regressor_expanded(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
     return outs
 
 
-def regressor_recursive(dyn, par, dev_cols, qd, qdr, qddr, geo) -> list:
+def regressor_recursive(dyn: Dynamics, par: Parameterization, dev_cols: list, qd: Sequence[sp.Expr],
+                        qdr: Sequence[sp.Expr], qddr: Sequence[sp.Expr], geo: dict) -> list:
     """The same outputs from the recursive Newton–Euler form (:mod:`hapticgen.model.newton_euler`)."""
     nt = len(dyn.kinematics.tree)
     rigid = [i for i in dev_cols if par.columns[i].kind == "rigid"]

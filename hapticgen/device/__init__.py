@@ -28,7 +28,7 @@ def builtin_devices() -> dict:
     return out
 
 
-def load_device(spec) -> Device:
+def load_device(spec: str | os.PathLike | Device) -> Device:
     """Load a device.
 
     Parameters

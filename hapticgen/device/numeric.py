@@ -7,9 +7,14 @@ an oracle in tests.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..errors import DeviceError
+
+if TYPE_CHECKING:
+    from .model import Device
 
 
 def _T(tr, values: dict) -> np.ndarray:
@@ -39,7 +44,7 @@ class TreeFK:
         Values of symbolic parameters (defaults to nominal).
     """
 
-    def __init__(self, device, values: dict | None = None):
+    def __init__(self, device: Device, values: dict | None = None) -> None:
         self.device = device
         vals = device.parameter_values() if values is None else values
         self._joints = [
@@ -62,7 +67,7 @@ class TreeFK:
             out[j.child] = out[j.parent] @ pre @ _motion(j.type, axis, qd.get(j.name, 0.0)) @ post
         return out
 
-    def point(self, poses: dict, body: str, point) -> np.ndarray:
+    def point(self, poses: dict, body: str, point: np.ndarray | tuple) -> np.ndarray:
         """A point given in ``body``'s frame, in world coordinates, from the poses of :meth:`poses`."""
         p = point if isinstance(point, np.ndarray) else self._vec(point)
         T = poses[body]
@@ -77,7 +82,8 @@ class TreeFK:
             res.extend(d[axes])
         return np.array(res)
 
-    def solve_passive(self, q_ind: np.ndarray, guess: np.ndarray | None = None, tol: float = 1e-12):
+    def solve_passive(self, q_ind: np.ndarray, guess: np.ndarray | None = None,
+                      tol: float = 1e-12) -> tuple[np.ndarray, float]:
         """Full tree coordinates with the passive joints solved by Newton's method.
 
         Returns
@@ -106,7 +112,7 @@ class TreeFK:
         return q, float(np.max(np.abs(self.closure(q)), initial=0.0))
 
 
-def check_loops_close(device) -> None:
+def check_loops_close(device: Device) -> None:
     """Raise DeviceError if the loops cannot be closed at the assembly guess."""
     if not device.loops:
         return

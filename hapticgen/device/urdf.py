@@ -8,11 +8,15 @@ read.  Gravity defaults to -9.81 m/s^2 along base z.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
 from ..errors import DeviceError
 from .assemble import assemble, check_joint_type
-from .model import Body, Inertial, Joint
+from .model import Body, Device, Inertial, Joint
 from .values import exact, exact_vector, rpy_matrix, transform, unit_axis
+
+if TYPE_CHECKING:
+    import os
 
 
 def _origin(elem, where: str, symbols: dict, problems: list):
@@ -109,7 +113,7 @@ def parse_urdf(text: str, source: str, symbols: dict | None = None, problems: li
     return {"name": robot.get("name", "robot"), "bodies": bodies, "joints": joints}
 
 
-def load_urdf(path, text: str | None = None):
+def load_urdf(path: str | os.PathLike, text: str | None = None) -> Device:
     """Load a URDF file as a :class:`~hapticgen.device.model.Device`."""
     source = str(path)
     if text is None:

@@ -12,13 +12,14 @@ from .model import Inertial, Transform
 _SNAP = 1e-15
 
 
-def exact(value, symbols: dict, where: str, problems: list) -> sp.Expr:
+def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
     """Convert a number or expression to an exact sympy expression.
 
     Parameters
     ----------
-    value : int, float or str
-        A float becomes the exact decimal of its shortest repr (``0.1`` is
+    value : object
+        An int, float or str (anything else is reported as a problem).  A
+        float becomes the exact decimal of its shortest repr (``0.1`` is
         ``1/10``); a string is parsed by sympy and may use ``pi`` and the
         declared parameter names.
     symbols : dict
@@ -63,7 +64,7 @@ def exact(value, symbols: dict, where: str, problems: list) -> sp.Expr:
     return sp.Integer(0)
 
 
-def exact_vector(values, n: int, symbols: dict, where: str, problems: list) -> tuple:
+def exact_vector(values: object, n: int, symbols: dict, where: str, problems: list) -> tuple:
     """A list of ``n`` exact expressions (see :func:`exact`)."""
     if isinstance(values, str):
         values = values.split()
@@ -100,7 +101,7 @@ def rot_axis(k: int, angle: sp.Expr) -> sp.Matrix:
     return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
-def rpy_matrix(rpy, where: str, problems: list) -> sp.Matrix:
+def rpy_matrix(rpy: tuple, where: str, problems: list) -> sp.Matrix:
     """URDF roll-pitch-yaw: ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
     for i, a in enumerate(rpy):
         if a.free_symbols:
@@ -109,7 +110,7 @@ def rpy_matrix(rpy, where: str, problems: list) -> sp.Matrix:
     return rot_axis(2, rpy[2]) * rot_axis(1, rpy[1]) * rot_axis(0, rpy[0])
 
 
-def transform(xyz, R: sp.Matrix) -> Transform:
+def transform(xyz: tuple, R: sp.Matrix) -> Transform:
     """A transform from a translation ``xyz`` and a rotation matrix ``R``."""
     return Transform(R=tuple(R), p=tuple(xyz))
 
@@ -168,11 +169,11 @@ def compose(a: Transform, b: Transform) -> Transform:
     return Transform(R=tuple(sp.expand(x) for x in Ra * Rb), p=tuple(sp.expand(x) for x in p))
 
 
-def rot_transform(k: int, angle) -> Transform:
+def rot_transform(k: int, angle: sp.Expr) -> Transform:
     """A rotation by ``angle`` about base axis ``k`` (0 = x, 1 = y, 2 = z)."""
     return Transform(R=tuple(rot_axis(k, angle)), p=(0, 0, 0))
 
 
-def trans_transform(p) -> Transform:
+def trans_transform(p: tuple) -> Transform:
     """A pure translation by ``p``."""
     return Transform(p=tuple(p))

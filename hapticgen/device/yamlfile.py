@@ -14,7 +14,7 @@ import yaml
 
 from ..errors import DeviceError
 from .assemble import AXIS_NAMES, assemble, check_joint_type
-from .model import Body, HandModel, Inertial, Joint, LoopClosure, Parameter, TaskSpace, Workspace
+from .model import Body, Device, HandModel, Inertial, Joint, LoopClosure, Parameter, TaskSpace, Workspace
 from .urdf import parse_urdf
 from .values import (
     compose,
@@ -153,7 +153,7 @@ def _tree(spec: dict, symbols: dict, problems: list):
     return bodies, joints
 
 
-def parse_yaml(text: str, source: str, base_dir: str = "."):
+def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
     """Parse YAML text into a validated :class:`Device`.
 
     Raises
@@ -273,7 +273,7 @@ def parse_yaml(text: str, source: str, base_dir: str = "."):
     )
 
 
-def load_yaml(path):
+def load_yaml(path: str | os.PathLike) -> Device:
     """Load a hapticgen YAML device file."""
     with open(path, encoding="utf-8") as fh:
         text = fh.read()

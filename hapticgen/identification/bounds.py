@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -17,13 +18,16 @@ from ..model.workspace import workspace_samples
 from .columns import LUMPED_GAMMA
 from .regressor import Parameterization
 
+if TYPE_CHECKING:
+    from ..model.dynamics import Dynamics
+
 #: Default adaptation gain per column kind (the paper's Table 1 gains for mass-, damping- and
 #: force-like parameters); rigid-body and friction parameters are rescaled by :func:`with_scaled_gamma`.
 KIND_GAMMA = {"lumped_mass": LUMPED_GAMMA[0], "lumped_damping": LUMPED_GAMMA[1], "exogenous": LUMPED_GAMMA[2],
               "hand_mass": LUMPED_GAMMA[0], "hand_damping": LUMPED_GAMMA[1], "hand_stiffness": LUMPED_GAMMA[1]}
 
 
-def geometry_corners(dyn) -> list:
+def geometry_corners(dyn: Dynamics) -> list:
     """The nominal geometry values, then every corner of the declared geometric parameter ranges."""
     nominal_values = dyn.device.parameter_values()
     geo = list(dyn.ring.parameters)
@@ -35,7 +39,7 @@ def geometry_corners(dyn) -> list:
     return corners
 
 
-def base_parameters(dyn, cols: list, keep: list, dependent: list, beta: dict) -> dict:
+def base_parameters(dyn: Dynamics, cols: list, keep: list, dependent: list, beta: dict) -> dict:
     """Symbols, expressions, nominal values, bounds and default gains of the base parameters.
 
     Returns

@@ -8,11 +8,15 @@ exogenous force ``f_h*`` per task axis, or the lumped model's per-axis ``M``, ``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
 
 from ..model.workspace import workspace_samples
+
+if TYPE_CHECKING:
+    from ..model.dynamics import Dynamics
 
 #: Order in which a body's parameters are offered as base columns.
 COLUMN_ORDER = ("ZZ", "YZ", "XZ", "YY", "XY", "XX", "MZ", "MY", "MX", "m")
@@ -62,7 +66,7 @@ class Column:
 
 
 
-def physical_columns(dyn, space: str, model: str, hand: bool, friction: bool, coulomb: bool,
+def physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, friction: bool, coulomb: bool,
                      uncertainty: float, hand_mass_max: float) -> list:
     """The physical columns of a model, in column order (see :func:`~hapticgen.identification.parameterize`).
 
@@ -84,7 +88,7 @@ def physical_columns(dyn, space: str, model: str, hand: bool, friction: bool, co
     return cols
 
 
-def lumped_columns(dyn, space: str, axis_names: list, hand_mass_max: float) -> list:
+def lumped_columns(dyn: Dynamics, space: str, axis_names: list, hand_mass_max: float) -> list:
     """Per axis ``a``: ``M_a``, ``B_a``, ``fh_a`` with bounds from the model's own workspace range of ``M_aa``.
 
     ``M_a`` is bounded by ``[0.8 m1_a, m2_a + hand_mass_max]`` (SPEC section 6); ``B_a`` by ``[0, 2 B + 10]``.
@@ -109,7 +113,7 @@ def lumped_columns(dyn, space: str, axis_names: list, hand_mass_max: float) -> l
     return cols
 
 
-def rigid_columns(dyn, uncertainty: float) -> list:
+def rigid_columns(dyn: Dynamics, uncertainty: float) -> list:
     """Rigid-body parameters per body in :data:`COLUMN_ORDER`, bounds ``nominal +- uncertainty * scale``.
 
     The scale of a parameter is the larger of its own magnitude and the largest of its group in the
@@ -143,7 +147,7 @@ def rigid_columns(dyn, uncertainty: float) -> list:
     return cols
 
 
-def viscous_columns(dyn) -> list:
+def viscous_columns(dyn: Dynamics) -> list:
     """Joint viscous friction ``fv_<joint>``, bounded by ``[0.5, 2] x nominal`` (``[0, 0.01]`` if nominally 0)."""
     cols = []
     for t, j in enumerate(dyn.device.movable_joints):
@@ -154,7 +158,7 @@ def viscous_columns(dyn) -> list:
     return cols
 
 
-def coulomb_columns(dyn) -> list:
+def coulomb_columns(dyn: Dynamics) -> list:
     """Joint Coulomb friction ``fc_<joint>`` (regressor entry ``sign(qd_j)``; serial chains only)."""
     if dyn.kinematics.dependent:
         raise ValueError("Coulomb friction columns are supported for serial chains only")
@@ -162,7 +166,7 @@ def coulomb_columns(dyn) -> list:
                    max(2 * float(j.friction), 0.01), k) for k, j in enumerate(dyn.device.movable_joints)]
 
 
-def hand_columns(dyn, axis_names: list, hand_mass_max: float) -> list:
+def hand_columns(dyn: Dynamics, axis_names: list, hand_mass_max: float) -> list:
     """The hand's ``MH``, ``BH``, ``KH`` per axis, then ``fh`` per axis (bounds :data:`HAND_BOUNDS`)."""
     h = dyn.device.hand
     cols = []

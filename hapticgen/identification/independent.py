@@ -7,17 +7,22 @@ numerical rank; the others are zero or dependent (regrouped in :mod:`~hapticgen.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..model.dynamics import Dynamics
 from ..model.numeric import JointNumeric
 from ..model.workspace import workspace_samples
 
+if TYPE_CHECKING:
+    from .regressor import RegressorNumeric
+
 #: workspace configurations per (device, geometry values, count): the grid's inverse kinematics is the slow part
 _WS_CACHE: dict = {}
 
 
-def sample_states(dyn: Dynamics, jn: JointNumeric, rng, count: int, space: str) -> list:
+def sample_states(dyn: Dynamics, jn: JointNumeric, rng: np.random.Generator, count: int, space: str) -> list:
     """``count`` random states ``(q, v, v_r, a_r)``: workspace configurations and normal velocities.
 
     The configurations are drawn from a grid over the declared workspace (:func:`workspace_samples`),
@@ -38,12 +43,12 @@ def sample_states(dyn: Dynamics, jn: JointNumeric, rng, count: int, space: str) 
     return out
 
 
-def stack(rn, states) -> np.ndarray:
+def stack(rn: RegressorNumeric, states: list) -> np.ndarray:
     """The full regressor (:class:`RegressorNumeric` ``rn``) at each state, stacked: shape (n * len(states), P)."""
     return np.vstack([rn.Y_full(*s) for s in states])
 
 
-def greedy_independent(W: np.ndarray, tol: float = 1e-9):
+def greedy_independent(W: np.ndarray, tol: float = 1e-9) -> tuple[list, list]:
     """Indices of columns that raise the rank, in order; and those that are identically zero."""
     norms = np.linalg.norm(W, axis=0)
     scale = norms.max() if norms.size else 1.0

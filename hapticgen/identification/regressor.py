@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -21,6 +22,9 @@ import sympy as sp
 from ..model.dynamics import Dynamics
 from ..model.numeric import JointNumeric, PolyEvaluator, flatten
 from ..model.symbolic import christoffel_C
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -139,7 +143,7 @@ class RegressorNumeric:
     ``Y_full`` returns all physical columns.
     """
 
-    def __init__(self, par: Parameterization, values: dict | None = None):
+    def __init__(self, par: Parameterization, values: dict | None = None) -> None:
         self.par = par
         dyn = par.dyn
         self.jn = JointNumeric(dyn, values=values)
@@ -158,7 +162,7 @@ class RegressorNumeric:
                 out[c.axis, i] = np.sign(qd[c.axis])
         return out
 
-    def Y_full(self, q, v, v_r, a_r) -> np.ndarray:
+    def Y_full(self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike) -> np.ndarray:
         """All physical columns, shape (n, len(columns))."""
         q = np.asarray(q, dtype=float)
         v, v_r, a_r = (np.asarray(a, dtype=float) for a in (v, v_r, a_r))
@@ -192,11 +196,12 @@ class RegressorNumeric:
             Y[:, i] = lift @ col if lift is not None else col
         return Y
 
-    def Y(self, q, v, v_r, a_r) -> np.ndarray:
+    def Y(self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike) -> np.ndarray:
         """Base regressor, shape (n, p)."""
         return self.Y_full(q, v, v_r, a_r)[:, list(self.par.base)]
 
-    def dynamics(self, q, v, v_r, a_r, theta=None) -> np.ndarray:
+    def dynamics(self, q: ArrayLike, v: ArrayLike, v_r: ArrayLike, a_r: ArrayLike,
+                 theta: ArrayLike | None = None) -> np.ndarray:
         """``Y theta`` (default: nominal base parameters)."""
         th = self.par.theta_nominal if theta is None else np.asarray(theta, dtype=float)
         return self.Y(q, v, v_r, a_r) @ th

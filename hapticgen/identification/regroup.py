@@ -8,13 +8,22 @@ is canonical (serial chains; for closed chains an identity of the numerators ove
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
+
 import numpy as np
 import sympy as sp
 
-from .columns import HAND_KINDS
+from .columns import HAND_KINDS, Column
+
+if TYPE_CHECKING:
+    from sympy.polys.rings import PolyElement
+
+    from ..model.dynamics import Dynamics
+    from ..model.symbolic import TrigRing
 
 
-def column_tables(dyn, col):
+def column_tables(dyn: Dynamics, col: Column) -> list | None:
     r"""Joint-form ``(M, G, F)`` of one column: ``(numerator, power of det(Phi_p))`` or ``None`` each.
 
     Device columns come from the dynamics stage.  A hand column of axis ``a`` enters the joint
@@ -43,7 +52,7 @@ def column_tables(dyn, col):
 
 
 
-def common_tables(dyn, tables: list, keys: list | None = None, cache: dict | None = None) -> list:
+def common_tables(dyn: Dynamics, tables: list, keys: list | None = None, cache: dict | None = None) -> list:
     """Numerators of several columns' tables over a common power of ``det(Phi_p)`` per quantity
     (multiplying by ``det(Phi_p)^k``), so that they compare entry by entry; ``None`` kept.
 
@@ -76,7 +85,7 @@ def common_tables(dyn, tables: list, keys: list | None = None, cache: dict | Non
 
 
 
-def motion_coefficients(ring, tables, n_motion):
+def motion_coefficients(ring: TrigRing, tables: list, n_motion: int) -> dict:
     """Coefficient table of one column: {(quantity, entry, motion monomial): geometric coefficient (sympy)}."""
     out = {}
     geo_syms = ring.symbols[n_motion:]
@@ -93,7 +102,8 @@ def motion_coefficients(ring, tables, n_motion):
 
 
 
-def exact_beta(dyn, cols, j, support, nominal_values, cache: dict | None = None):
+def exact_beta(dyn: Dynamics, cols: list, j: int, support: list, nominal_values: dict,
+               cache: dict | None = None) -> dict | None:
     """Solve column j = sum_{i in support} beta_i column i exactly by coefficient matching.
 
     Works in the normal form of the ring (serial chains), with coefficients in
@@ -131,7 +141,7 @@ def exact_beta(dyn, cols, j, support, nominal_values, cache: dict | None = None)
 
 
 
-def regroup(dyn, cols: list, keep: list, dependent: list, W_nom: np.ndarray, nominal_values: dict,
+def regroup(dyn: Dynamics, cols: list, keep: list, dependent: list, W_nom: np.ndarray | None, nominal_values: dict,
             cache: dict | None = None) -> tuple:
     """``beta`` of every dependent column over the kept ones.
 
@@ -184,12 +194,12 @@ def regroup(dyn, cols: list, keep: list, dependent: list, W_nom: np.ndarray, nom
     return beta, exact_cols, numeric_cols, how
 
 
-def scale_nested(X, c):
+def scale_nested(X: list | PolyElement, c: PolyElement) -> list | PolyElement:
     """Every element of a nested list (or a single element) times ``c``."""
     return [scale_nested(x, c) for x in X] if isinstance(X, list) else X * c
 
 
-def iter_nested(x):
+def iter_nested(x: list | PolyElement) -> Iterator[PolyElement]:
     """The elements of a nested list, depth first."""
     if isinstance(x, list):
         for y in x:
@@ -198,6 +208,6 @@ def iter_nested(x):
         yield x
 
 
-def add_nested(a, b):
+def add_nested(a: list | PolyElement, b: list | PolyElement) -> list | PolyElement:
     """Element-wise sum of two nested lists of the same shape."""
     return [add_nested(x, y) for x, y in zip(a, b)] if isinstance(a, list) else a + b

@@ -17,7 +17,7 @@ from .regressor import Parameterization, RegressorNumeric
 from .regroup import add_nested, column_tables, common_tables, iter_nested, scale_nested
 
 
-def verify_grouping(par: Parameterization, rng, cache: dict | None = None) -> str:
+def verify_grouping(par: Parameterization, rng: np.random.Generator, cache: dict | None = None) -> str:
     """Check ``W_dep = W_base beta`` exactly (serial, device columns) or numerically."""
     dyn = par.dyn
     cols = par.columns

@@ -32,13 +32,14 @@ from the n matrices ``dM_k = dM/dq_k`` computed once.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 import sympy as sp
 
-from ..device.model import Device
+from ..device.model import Device, Inertial
 from ..errors import DerivationError
 from ..timing import StageTimer
 from .kinematics import Kinematics, derive_kinematics
@@ -51,7 +52,7 @@ INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
 DERIVATION_VERSION = "4"
 
 
-def barycentric_nominal(inertial, values: dict) -> np.ndarray:
+def barycentric_nominal(inertial: Inertial, values: dict) -> np.ndarray:
     """Nominal barycentric parameters ``(m, m c, I_o)`` of one body.
 
     ``I_o = R_c I_c R_c^T + m (c^T c 1 - c c^T)`` (parallel-axis theorem).
@@ -261,12 +262,12 @@ class Dynamics:
         return len(self.q)
 
     @cached_property
-    def joint(self):
+    def joint(self) -> JointSpace:
         """Joint-space sympy matrices and numeric callables (:class:`~hapticgen.model.spaces.JointSpace`)."""
         return JointSpace(self)
 
     @cached_property
-    def task(self):
+    def task(self) -> TaskSpaceDynamics | None:
         """Task-space dynamics (:class:`~hapticgen.model.spaces.TaskSpaceDynamics`), or None."""
         if self.J is None:
             return None
@@ -324,7 +325,7 @@ def _task_jacobian(kin: Kinematics, reducer: _Reducer) -> tuple:
     return x, J, dJ
 
 
-def derive_dynamics(device: Device, progress=None) -> Dynamics:
+def derive_dynamics(device: Device, progress: Callable[[str, float], None] | None = None) -> Dynamics:
     """Derive the exact dynamics of a loaded device (no cache: see :func:`hapticgen.pipeline.derive`).
 
     Parameters

@@ -13,12 +13,19 @@ the ring (so the Christoffel sum cancels exactly before printing).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import sympy as sp
 
-from .symbolic import christoffel
+from .symbolic import TrigRing, christoffel
+
+if TYPE_CHECKING:
+    from sympy.polys.rings import PolyElement
+
+    from ..identification.regressor import Parameterization
+    from .dynamics import Dynamics
 
 
 class Slot(NamedTuple):
@@ -31,12 +38,12 @@ class Slot(NamedTuple):
         return f"{self.array}[{self.index}]"
 
 
-def slots(array: str, values) -> list:
+def slots(array: str, values: Sequence[sp.Expr]) -> list:
     """``[(Slot(array, i), values[i]), ...]``: the outputs of a flat (row-major) array."""
     return [(Slot(array, i), v) for i, v in enumerate(values)]
 
 
-def by_array(outputs) -> dict:
+def by_array(outputs: list) -> dict:
     """``{array: {index: expression}}`` of a list of outputs ``(Slot, expression)``."""
     out: dict = {}
     for slot, e in outputs:
@@ -53,7 +60,7 @@ class Symbols:
     qdd_r: tuple
 
 
-def symbols_for(dyn) -> Symbols:
+def symbols_for(dyn: Dynamics) -> Symbols:
     """Fresh velocity symbols ``qd``, ``qd_r``, ``qdd_r`` of a device."""
     n = dyn.n
     return Symbols(
@@ -67,7 +74,7 @@ def symbols_for(dyn) -> Symbols:
 INV_DELTA = sp.Symbol("inv_delta", real=True)
 
 
-def regressor_columns(par, same_velocity: bool = False):
+def regressor_columns(par: Parameterization, same_velocity: bool = False) -> tuple[list, list]:
     """Sympy entries of the joint-space device columns of the base regressor.
 
     Parameters
@@ -132,13 +139,13 @@ def regressor_columns(par, same_velocity: bool = False):
     return out_idx, out
 
 
-def substitute_geometry(exprs, dyn):
+def substitute_geometry(exprs: list, dyn: Dynamics) -> list:
     """Replace geometric parameters by their nominal values (exact decimals)."""
     vals = geometry_values(dyn)
     return [[e.xreplace(vals) for e in col] for col in exprs] if vals else exprs
 
 
-def float_coefficients(expr):
+def float_coefficients(expr: sp.Expr) -> sp.Expr:
     """Exact coefficients -> correctly rounded doubles before CSE.
 
     Exact rationals with huge numerators and denominators (generic URDF rotations) would
@@ -152,7 +159,7 @@ def float_coefficients(expr):
     return expr.xreplace(rep) if rep else expr
 
 
-def cse_operation_count(exprs: list, optimizations="basic") -> tuple:
+def cse_operation_count(exprs: list, optimizations: str | None = "basic") -> tuple:
     """Operations after sympy's CSE (``count_ops`` of temporaries and outputs).
 
     ``exprs`` is a list of lists (columns) of expressions; ``optimizations`` is passed to
@@ -170,18 +177,19 @@ def cse_operation_count(exprs: list, optimizations="basic") -> tuple:
     return int(ops), len(repl)
 
 
-def geometry_values(dyn) -> dict:
+def geometry_values(dyn: Dynamics) -> dict:
     """Geometric parameter symbol -> its nominal value as an exact rational (the decimal the device file gives)."""
     return {p.symbol: sp.Rational(repr(p.nominal)) for p in dyn.device.parameters}
 
 
-def ring_expr(ring, p, geo: dict):
+def ring_expr(ring: TrigRing, p: PolyElement, geo: dict) -> sp.Expr:
     """Ring element ``p`` as a sympy expression in the generator symbols, geometry replaced by ``geo``."""
     e = ring.to_sympy(p, trig=False)
     return e.xreplace(geo) if geo else e
 
 
-def second_derivative_terms(dyn, f, qd_syms, v_syms):
+def second_derivative_terms(dyn: Dynamics, f: PolyElement, qd_syms: Sequence[sp.Expr],
+                            v_syms: Sequence[sp.Expr]) -> sp.Expr:
     r"""``sum_{k,l} d^2 f / dq_k dq_l qd_k v_l`` of a ring element ``f`` (tree coordinates), as a sympy expression.
 
     This is ``(d/dt (df/dq)) v`` along ``qd``: the velocity-product term of the task map's and the

@@ -43,9 +43,11 @@ others to 0 before the backward pass.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import sympy as sp
 
-from .dynamics import INERTIAL_NAMES
+from .dynamics import INERTIAL_NAMES, Dynamics
 
 
 def _cross(a, b):
@@ -168,7 +170,8 @@ def _body_force(phi, v, vr, ar):
                 _scale(half, _add(_force_cross(v, _inertia_times(phi, vr)), _force_cross(vr, _inertia_times(phi, v)))))
 
 
-def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
+def tree_regressor(dyn: Dynamics, columns: Sequence[sp.Symbol], qd: Sequence[sp.Expr], qdr: Sequence[sp.Expr],
+                   qddr: Sequence[sp.Expr], geometry: dict | None = None) -> list:
     r"""Columns of the tree regressor ``Y_t(q, qd, qd_r, qdd_r)`` as unexpanded sympy expressions.
 
     Parameters
@@ -177,7 +180,7 @@ def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
     columns : sequence of sympy.Symbol
         Barycentric parameter symbols (``m_<body>``, ``MX_<body>``, ...) whose
         columns are wanted (viscous friction columns are just ``qd_r``).
-    qd, qdr, qddr : sequence of sympy.Symbol, each of length n_tree
+    qd, qdr, qddr : sequence of sympy.Expr, each of length n_tree
         Tree velocities, reference velocities and reference accelerations.
     geometry : dict, optional
         Geometric parameter symbol -> value substituted into the constants.
@@ -208,7 +211,8 @@ def tree_regressor(dyn, columns, qd, qdr, qddr, geometry=None):
     return out
 
 
-def tree_torques(dyn, theta: dict, qd, qdr, qddr, geometry=None, gravity: bool = True):
+def tree_torques(dyn: Dynamics, theta: dict, qd: Sequence[sp.Expr], qdr: Sequence[sp.Expr], qddr: Sequence[sp.Expr],
+                 geometry: dict | None = None, gravity: bool = True) -> list:
     r"""``Y_t(q, qd, qd_r, qdd_r) theta`` for symbolic (or numeric) barycentric parameters, shape (n_tree,).
 
     ``theta`` maps parameter symbols (``m_<body>``, ...) to values or symbols; missing ones are 0.

@@ -8,11 +8,18 @@ dynamics ``M_x = J^{-T} M J^{-1}`` etc.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import sympy as sp
 from sympy import QQ
 
 from ..device.numeric import TreeFK
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from .dynamics import Dynamics, Quantity
 
 
 def _qq(v: float):
@@ -20,7 +27,7 @@ def _qq(v: float):
 
 
 
-def combine(dyn, quantity, weights: dict):
+def combine(dyn: Dynamics, quantity: Quantity, weights: dict) -> list | None:
     """``sum_k w_k X_k`` of a Quantity's terms as nested lists of ring elements."""
     ring = dyn.ring
     out = None
@@ -59,7 +66,7 @@ class PolyEvaluator:
     ``bincount``.
     """
 
-    def __init__(self, polys: list, ngens: int, shape: tuple):
+    def __init__(self, polys: list, ngens: int, shape: tuple) -> None:
         E, c, idx = [], [], []
         for e, p in enumerate(polys):
             for mono, coef in p.terms():
@@ -87,7 +94,7 @@ class PolyEvaluator:
 
 
 
-def flatten(X):
+def flatten(X: list) -> tuple[list, tuple]:
     """A matrix (list of rows) or vector of ring elements -> ``(flat list, shape)``."""
     if isinstance(X[0], list):
         return [x for row in X for x in row], (len(X), len(X[0]))
@@ -103,7 +110,7 @@ class JointNumeric:
     joints are solved from the loop closure by Newton's method.
     """
 
-    def __init__(self, dyn, theta: dict | None = None, values: dict | None = None):
+    def __init__(self, dyn: Dynamics, theta: dict | None = None, values: dict | None = None) -> None:
         self.dyn = dyn
         self.n = dyn.n
         kin = dyn.kinematics
@@ -155,7 +162,7 @@ class JointNumeric:
         return out / self._delta(g) ** power if power else out
 
     # -- coordinates ---------------------------------------------------------
-    def tree(self, q) -> np.ndarray:
+    def tree(self, q: ArrayLike) -> np.ndarray:
         """Tree coordinates (passive joints solved for closed chains)."""
         q = np.asarray(q, dtype=float).reshape(self.n)
         if self._fk is None:
@@ -184,7 +191,7 @@ class JointNumeric:
                 return full, np.inf
         return full, res
 
-    def gens(self, q) -> np.ndarray:
+    def gens(self, q: ArrayLike) -> np.ndarray:
         """Values of the ring generators (sin, cos, prismatic q, parameters)."""
         q = np.asarray(q, dtype=float)
         last_q, last_g = self._memo
@@ -209,11 +216,11 @@ class JointNumeric:
         return np.array(vals, dtype=float)
 
     # -- quantities ------------------------------------------------------------
-    def M(self, q) -> np.ndarray:
+    def M(self, q: ArrayLike) -> np.ndarray:
         """Inertia matrix, shape (n, n)."""
         return self._eval(self._M, self.gens(q))
 
-    def dM(self, q) -> np.ndarray:
+    def dM(self, q: ArrayLike) -> np.ndarray:
         """``dM/dq_k`` stacked, shape (n, n, n) with index k first."""
         g = self.gens(q)
         if self._dM_memo[0] is g:
@@ -222,7 +229,7 @@ class JointNumeric:
         self._dM_memo = (g, out)
         return out
 
-    def dJ(self, q) -> np.ndarray:
+    def dJ(self, q: ArrayLike) -> np.ndarray:
         """``dJ/dq_k`` stacked, shape (n, n, n) with index k first."""
         g = self.gens(q)
         if self._dJ_memo[0] is g:
@@ -231,42 +238,42 @@ class JointNumeric:
         self._dJ_memo = (g, out)
         return out
 
-    def Jdot(self, q, qd) -> np.ndarray:
+    def Jdot(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """``dJ/dt = sum_k dJ/dq_k qd_k`` (exact)."""
         return np.einsum("kij,k->ij", self.dJ(q), np.asarray(qd, dtype=float))
 
-    def C(self, q, qd) -> np.ndarray:
+    def C(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Christoffel Coriolis/centrifugal matrix, shape (n, n)."""
         D = self.dM(q)
         qd = np.asarray(qd, dtype=float).reshape(self.n)
         return 0.5 * (np.einsum("kij,k->ij", D, qd) + np.einsum("jik,k->ij", D, qd) - np.einsum("ijk,k->ij", D, qd))
 
-    def G(self, q) -> np.ndarray:
+    def G(self, q: ArrayLike) -> np.ndarray:
         """Gravity vector, shape (n,)."""
         return self._eval(self._G, self.gens(q))
 
-    def F(self, q) -> np.ndarray:
+    def F(self, q: ArrayLike) -> np.ndarray:
         """Viscous friction matrix, shape (n, n) (diagonal for serial chains)."""
         return self._eval(self._F, self.gens(q))
 
-    def J(self, q) -> np.ndarray:
+    def J(self, q: ArrayLike) -> np.ndarray:
         """Task Jacobian ``dx/dq``, shape (n, n)."""
         return self._eval(self._J, self.gens(q))
 
-    def x(self, q) -> np.ndarray:
+    def x(self, q: ArrayLike) -> np.ndarray:
         """Task coordinates, shape (n,)."""
         return self._eval(self._x, self.gens(q))
 
-    def delta(self, q) -> float:
+    def delta(self, q: ArrayLike) -> float:
         """Determinant of the loop-closure Jacobian w.r.t. the passive joints (1 for serial chains)."""
         return float(self._delta(self.gens(q)))
 
-    def tau(self, q, qd, qdd) -> np.ndarray:
+    def tau(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> np.ndarray:
         """Inverse dynamics ``M qdd + C qd + F qd + G``."""
         qd = np.asarray(qd, dtype=float)
         return self.M(q) @ qdd + self.C(q, qd) @ qd + self.F(q) @ qd + self.G(q)
 
-    def ik(self, x, q0=None, tol: float = 1e-12):
+    def ik(self, x: ArrayLike, q0: ArrayLike | None = None, tol: float = 1e-12) -> np.ndarray:
         """Independent coordinates that put the task point at ``x`` (Newton)."""
         x = np.asarray(x, dtype=float)
         q = np.array([dict(self.dyn.device.assembly).get(qs.name, 0.0) for qs in self.dyn.q]) if q0 is None \
@@ -285,20 +292,20 @@ class JointNumeric:
 class TaskNumeric:
     """Numeric task-space dynamics (``M_x``, ``C_x``, ``G_x``, ``F_x``) at ``q``."""
 
-    def __init__(self, joint: JointNumeric):
+    def __init__(self, joint: JointNumeric) -> None:
         self.joint = joint
         self.n = joint.n
 
-    def Jdot(self, q, qd) -> np.ndarray:
+    def Jdot(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """``dJ/dt`` at ``(q, qd)``."""
         return self.joint.Jdot(q, qd)
 
-    def M(self, q):
+    def M(self, q: ArrayLike) -> np.ndarray:
         """``M_x = J^-T M J^-1`` at ``q``."""
         Ji = np.linalg.inv(self.joint.J(q))
         return Ji.T @ self.joint.M(q) @ Ji
 
-    def C(self, q, xd):
+    def C(self, q: ArrayLike, xd: ArrayLike) -> np.ndarray:
         """``C_x(q, xd)``; linear in the task velocity ``xd``."""
         J = self.joint.J(q)
         Ji = np.linalg.inv(J)
@@ -306,11 +313,11 @@ class TaskNumeric:
         M = self.joint.M(q)
         return Ji.T @ (self.joint.C(q, qd) - M @ Ji @ self.Jdot(q, qd)) @ Ji
 
-    def G(self, q):
+    def G(self, q: ArrayLike) -> np.ndarray:
         """``G_x = J^-T G`` at ``q``."""
         return np.linalg.solve(self.joint.J(q).T, self.joint.G(q))
 
-    def F(self, q):
+    def F(self, q: ArrayLike) -> np.ndarray:
         """``F_x = J^-T F J^-1`` at ``q``."""
         Ji = np.linalg.inv(self.joint.J(q))
         return Ji.T @ self.joint.F(q) @ Ji

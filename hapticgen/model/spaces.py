@@ -14,11 +14,15 @@ The numeric callables are in :mod:`hapticgen.model.numeric`.
 from __future__ import annotations
 
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import sympy as sp
 
 from .numeric import JointNumeric, PolyEvaluator, TaskNumeric, flatten
 from .symbolic import christoffel_C
+
+if TYPE_CHECKING:
+    from .dynamics import Dynamics
 
 __all__ = ["JointSpace", "TaskSpaceDynamics", "JointNumeric", "TaskNumeric", "PolyEvaluator", "flatten",
            "christoffel_C"]
@@ -34,7 +38,7 @@ class JointSpace:
     closure Jacobian with respect to them.
     """
 
-    def __init__(self, dyn):
+    def __init__(self, dyn: Dynamics) -> None:
         self.dyn = dyn
 
     def _sym(self, quantity):
@@ -88,7 +92,7 @@ class JointSpace:
 class TaskSpaceDynamics:
     """Task-space dynamics; sympy matrices formed with the adjugate of J (small n)."""
 
-    def __init__(self, dyn):
+    def __init__(self, dyn: Dynamics) -> None:
         self.dyn = dyn
 
     @cached_property

@@ -17,9 +17,11 @@ basis and division by them yields the unique normal form.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import sympy as sp
 from sympy import QQ
-from sympy.polys.rings import PolyRing
+from sympy.polys.rings import PolyElement, PolyRing
 
 
 class TrigRing:
@@ -35,7 +37,8 @@ class TrigRing:
         Geometric parameters kept symbolic.
     """
 
-    def __init__(self, revolute=(), prismatic=(), parameters=()):
+    def __init__(self, revolute: Sequence[sp.Symbol] = (), prismatic: Sequence[sp.Symbol] = (),
+                 parameters: Sequence[sp.Symbol] = ()) -> None:
         self.revolute = tuple(revolute)
         self.prismatic = tuple(prismatic)
         self.parameters = tuple(parameters)
@@ -55,25 +58,25 @@ class TrigRing:
         self.one = self.R.one
 
     # -- construction --------------------------------------------------------
-    def gen(self, symbol: sp.Symbol):
+    def gen(self, symbol: sp.Symbol) -> PolyElement:
         """Ring generator of a symbol."""
         return self._gen[symbol]
 
-    def s(self, q):
+    def s(self, q: sp.Symbol) -> PolyElement:
         """The ring generator ``sin q``."""
         return self._gen[self.sin[q]]
 
-    def c(self, q):
+    def c(self, q: sp.Symbol) -> PolyElement:
         """The ring generator ``cos q``."""
         return self._gen[self.cos[q]]
 
-    def const(self, expr):
+    def const(self, expr: sp.Expr | float) -> PolyElement:
         """A constant or parameter expression as a ring element."""
         if isinstance(expr, (int, float)) and not isinstance(expr, bool):
             expr = sp.Rational(repr(expr)) if isinstance(expr, float) else sp.Integer(expr)
         return self.R.from_expr(sp.sympify(expr)) if sp.sympify(expr) != 0 else self.R.zero
 
-    def from_sympy(self, expr):
+    def from_sympy(self, expr: sp.Expr) -> PolyElement:
         """Convert an expression in sin(q), cos(q), prismatic q and parameters.
 
         Raises
@@ -94,13 +97,13 @@ class TrigRing:
             raise ValueError(f"not a polynomial in sin/cos of the coordinates: {expr}") from exc
 
     # -- normal form and calculus ------------------------------------------------
-    def reduce(self, p):
+    def reduce(self, p: PolyElement) -> PolyElement:
         """Normal form modulo ``s_i**2 + c_i**2 - 1``."""
         if not self.basis or p == 0:
             return p
         return p.rem(self.basis)
 
-    def diff(self, p, q):
+    def diff(self, p: PolyElement, q: sp.Symbol) -> PolyElement:
         """Partial derivative with respect to coordinate ``q``.
 
         ``d/dq f(s, c) = (df/ds) c - (df/dc) s`` for a revolute joint.
@@ -113,7 +116,7 @@ class TrigRing:
         return self.R.zero
 
     # -- output ----------------------------------------------------------------
-    def to_sympy(self, p, trig: bool = True) -> sp.Expr:
+    def to_sympy(self, p: PolyElement, trig: bool = True) -> sp.Expr:
         """Expression with ``s_i -> sin(q_i)``, ``c_i -> cos(q_i)`` (if ``trig``)."""
         e = p.as_expr()
         if trig and self.revolute:
@@ -124,7 +127,7 @@ class TrigRing:
             e = e.xreplace(rep)
         return e
 
-    def substitute(self, p, values: dict):
+    def substitute(self, p: PolyElement, values: dict) -> PolyElement:
         """Replace parameter generators by rational values (``{symbol: number}``)."""
         pairs = [(self._gen[s], QQ.convert(sp.Rational(repr(float(v))))) for s, v in values.items() if s in self._gen]
         if not pairs:
@@ -161,7 +164,7 @@ def mat_T(A: list) -> list:
     return [list(r) for r in zip(*A)] if A else []
 
 
-def mat_map(f, A: list) -> list:
+def mat_map(f: Callable, A: list) -> list:
     """``f`` applied to every element of a nested-list matrix."""
     return [[f(x) for x in row] for row in A]
 
@@ -176,7 +179,7 @@ def mat_is_zero(A: list) -> bool:
     return all(x == 0 for row in A for x in row)
 
 
-def det_adj(ring: TrigRing, A: list):
+def det_adj(ring: TrigRing, A: list) -> tuple[PolyElement, list]:
     """Determinant and adjugate of a small square matrix (Laplace / cofactors).
 
     Returns
@@ -205,7 +208,7 @@ def det_adj(ring: TrigRing, A: list):
     return d, adj
 
 
-def christoffel(ring: TrigRing, D: list, i: int, j: int, k: int):
+def christoffel(ring: TrigRing, D: list, i: int, j: int, k: int) -> PolyElement:
     """Reduced Christoffel symbol ``1/2 (D[k][i][j] + D[j][i][k] - D[i][j][k])``.
 
     ``D[k] = dM/dq_k`` (nested lists of ring elements); the Coriolis matrix is
@@ -214,7 +217,7 @@ def christoffel(ring: TrigRing, D: list, i: int, j: int, k: int):
     return ring.reduce((D[k][i][j] + D[j][i][k] - D[i][j][k]) * QQ(1, 2))
 
 
-def christoffel_C(dM: list, qd) -> list:
+def christoffel_C(dM: list, qd: Sequence) -> list:
     """``C_ij = sum_k 1/2 (dM_k[i][j] + dM_j[i][k] - dM_i[j][k]) qd_k``.
 
     Parameters

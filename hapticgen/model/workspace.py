@@ -7,11 +7,16 @@ the controller's defaults (workspace box, start pose).
 from __future__ import annotations
 
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from .dynamics import Dynamics
+    from .numeric import JointNumeric
 
-def workspace_samples(dyn, f, rng, max_samples: int = 400) -> list:
+
+def workspace_samples(dyn: Dynamics, f: JointNumeric, rng: np.random.Generator, max_samples: int = 400) -> list:
     """Independent-coordinate samples covering the declared workspace.
 
     A grid (serpentine order, so Newton's method for the inverse kinematics
@@ -63,7 +68,7 @@ def workspace_samples(dyn, f, rng, max_samples: int = 400) -> list:
     return out
 
 
-def task_box(dyn, f, q0):
+def task_box(dyn: Dynamics, f: JointNumeric, q0: np.ndarray) -> tuple[list, list, list]:
     """``(x_min, x_max, centre)`` of the declared workspace in task coordinates (FK of samples for joint boxes).
 
     ``f`` is the joint-space numeric model and ``q0`` the start configuration (:func:`start_configuration`).
@@ -81,7 +86,7 @@ def task_box(dyn, f, q0):
     return [float(v) for v in xs.min(axis=0)], [float(v) for v in xs.max(axis=0)], [float(v) for v in centre]
 
 
-def start_configuration(dyn, f):
+def start_configuration(dyn: Dynamics, f: JointNumeric) -> tuple[np.ndarray, list]:
     """A start configuration at the workspace centre.
 
     Returns

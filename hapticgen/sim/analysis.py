@@ -6,18 +6,25 @@ All of it on the linearized sampled loop of :mod:`hapticgen.sim.linearize` (:fun
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import experiments as ex
 from .bisection import log_bisection
 from .linearize import DEFAULT_SENSORS, NO_EFFECTS, LinearLoop, linearize, operating_point, spectral_radius
-from .simulate import Hand, PlantEffects, Sensors
+from .simulate import Hand, PlantEffects, Sensors, Simulator
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["LinearLoop", "linearize", "spectral_radius", "zwidth_map", "largest_stable_stiffness",
            "rendered_impedance", "min_stable_tool_mass", "passive", "passivity_limit"]
 
 
-def zwidth_map(sim, ks, bs, scenario="wall", b0: float | None = None, **kwargs):
+def zwidth_map(sim: Simulator, ks: Sequence[float] | np.ndarray, bs: Sequence[float] | np.ndarray,
+               scenario: ex.Scenario | str = "wall", b0: float | None = None, **kwargs) -> tuple[np.ndarray, list]:
     """Spectral radius of the linearized loop over a grid of wall stiffness ``ks`` and damping ``bs``.
 
     Per stiffness, one operating point (the push held against that wall) and two linearizations,
@@ -52,8 +59,8 @@ def zwidth_map(sim, ks, bs, scenario="wall", b0: float | None = None, **kwargs):
 
 
 
-def largest_stable_stiffness(sim, b_wall: float, k_lo: float = 500.0, k_hi: float = 200000.0,
-                             iterations: int = 12, scenario="wall", **kwargs) -> float:
+def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0, k_hi: float = 200000.0,
+                             iterations: int = 12, scenario: ex.Scenario | str = "wall", **kwargs) -> float:
     """The linear model's largest stable wall stiffness at damping ``b_wall``: bisection in log k
     on ``[k_lo, k_hi]`` (one stability boundary assumed, as
     :func:`hapticgen.sim.experiments.largest_stable_stiffness`); ``k_lo`` if even that is unstable,
@@ -70,7 +77,7 @@ def largest_stable_stiffness(sim, b_wall: float, k_lo: float = 500.0, k_hi: floa
 
 
 
-def rendered_impedance(loop: LinearLoop, freqs, axis: int = 0) -> np.ndarray:
+def rendered_impedance(loop: LinearLoop, freqs: ArrayLike, axis: int = 0) -> np.ndarray:
     """The impedance the hand feels along ``axis``, ``Z = f_h / xd`` at ``e^{j w T}``, for ``freqs`` in Hz.
 
     The device and its controller are a one-port between the hand's force and the handle's motion,
@@ -97,9 +104,9 @@ def _rest_scenario(controller: str):
 
 
 
-def min_stable_tool_mass(sim, T: float | None = None, hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS,
-                         effects: PlantEffects = NO_EFFECTS, m_lo: float = 1e-3, m_hi: float = 2.0,
-                         iterations: int = 16, overrides: dict | None = None) -> float:
+def min_stable_tool_mass(sim: Simulator, T: float | None = None, hand: Hand | None = None,
+                         sensors: Sensors = DEFAULT_SENSORS, effects: PlantEffects = NO_EFFECTS, m_lo: float = 1e-3,
+                         m_hi: float = 2.0, iterations: int = 16, overrides: dict | None = None) -> float:
     r"""The smallest virtual tool mass the linearized free-motion loop renders stably, at sample period ``T``.
 
     Admittance: ``m_tool``; impedance: ``(A C)^{-1}``, varied through ``A`` at the default ``C``
@@ -135,7 +142,7 @@ def passive(Z: np.ndarray, rel_tol: float = 1e-3) -> bool:
 
 
 
-def passivity_limit(loop: LinearLoop, freqs, axis: int = 0, rel_tol: float = 1e-3) -> float:
+def passivity_limit(loop: LinearLoop, freqs: ArrayLike, axis: int = 0, rel_tol: float = 1e-3) -> float:
     """The lowest of ``freqs`` [Hz] at which the rendered impedance is not passive
     (``Re Z < -rel_tol |Z|``); ``inf`` if it is passive at all of them."""
     freqs = np.asarray(freqs, dtype=float)

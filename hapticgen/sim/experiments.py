@@ -31,6 +31,7 @@ Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -38,7 +39,17 @@ from scipy.signal import butter, sosfiltfilt
 
 from ..pipeline import generate
 from .bisection import log_bisection
-from .simulate import Hand, Sensors, SimResult, Simulator
+from .simulate import Hand, PlantEffects, Sensors, SimResult, Simulator
+
+if TYPE_CHECKING:
+    import ctypes
+    import os
+
+    from numpy.typing import ArrayLike
+
+    from ..device.model import Device
+    from ..identification.regressor import Parameterization
+    from ..model.dynamics import Dynamics
 
 DEFAULT_SENSORS = Sensors()
 
@@ -119,7 +130,7 @@ def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.nda
     return f
 
 
-def metrics(res: SimResult, params) -> dict:
+def metrics(res: SimResult, params: ctypes.Structure) -> dict:
     """The metrics of the module docstring for one run (``params``: the controller's params struct)."""
     normal = np.array(params.wall_normal[:], dtype=float)
     xn = res.x @ normal
@@ -179,15 +190,18 @@ def for_controller(sc: Scenario, controller: str) -> Scenario:
                     {k: v for k, v in sc.params.items() if k not in ("k_wall", "b_wall")}, sc.hand)
 
 
-def simulator(device="pantograph", controller: str = "admittance", model: str = "full", **par_kwargs) -> Simulator:
+def simulator(device: Dynamics | Device | str | os.PathLike = "pantograph", controller: str = "admittance",
+              model: str = "full", **par_kwargs) -> Simulator:
     """Generate and compile ``controller`` for ``device`` with its simulator driver."""
     files, ctx, _ = generate(device, controller=controller, model=model, **par_kwargs)
     return Simulator(files, ctx)
 
 
-def run(scenario: Scenario | str, sim: Simulator | None = None, device="pantograph", model: str = "full",
+def run(scenario: Scenario | str, sim: Simulator | None = None,
+        device: Dynamics | Device | str | os.PathLike = "pantograph", model: str = "full",
         overrides: dict | None = None, hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS,
-        plant_theta=None, duration: float | None = None, substeps: int = 4, effects=None):
+        plant_theta: ArrayLike | None = None, duration: float | None = None, substeps: int = 4,
+        effects: PlantEffects | None = None) -> tuple[SimResult, dict]:
     """Run one scenario: returns (SimResult, metrics).  ``overrides``: params fields to set."""
     sc = SCENARIOS[scenario] if isinstance(scenario, str) else scenario
     if sim is None:
@@ -231,7 +245,8 @@ def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0,
     return log_bisection(stable, k_lo, k_hi, iterations)
 
 
-def true_parameters(par, hand: Hand, fstar, x0, plant_values: dict | None = None) -> np.ndarray:
+def true_parameters(par: Parameterization, hand: Hand, fstar: ArrayLike, x0: ArrayLike,
+                    plant_values: dict | None = None) -> np.ndarray:
     r"""The base parameters the controller should converge to for a simulated plant and hand, shape (p,).
 
     ``plant_values``: physical parameter symbol -> value (default: nominal).  The hand of eq. (2)
@@ -250,7 +265,7 @@ def true_parameters(par, hand: Hand, fstar, x0, plant_values: dict | None = None
     return np.array([float(sp.sympify(par.base_expressions[s]).xreplace(vals)) for s in par.theta])
 
 
-def lyapunov(res: SimResult, par, hand: Hand, theta_true, gamma) -> np.ndarray:
+def lyapunov(res: SimResult, par: Parameterization, hand: Hand, theta_true: ArrayLike, gamma: ArrayLike) -> np.ndarray:
     r"""The Lyapunov function of eq. (17) along a run, shape (n,):
     ``V = 1/2 s^T (M_x(q) + M_H) s + 1/2 (theta_hat - theta)^T Gamma^-1 (theta_hat - theta)``
     (task space, the hand attached rigidly)."""

@@ -7,20 +7,27 @@ plant with the hand attached (the generated forward dynamics); see :mod:`hapticg
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import experiments as ex
-from .simulate import Hand, PlantEffects, Sensors
+from .simulate import Hand, PlantEffects, Sensors, Simulator
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from ..build import Controller
 
 #: Controller state fields that are not dynamics of the loop: frozen estimates and Newton warm starts.
 _NOT_STATE = ("theta_hat", "qp", "qpd")
 
 
 
-def operating_point(sim, scenario, overrides: dict | None = None, hand: Hand | None = None,
-                    duration: float = 3.0, plant_theta=None, sensors: Sensors | None = None,
-                    effects: PlantEffects | None = None):
+def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict | None = None,
+                    hand: Hand | None = None, duration: float = 3.0, plant_theta: ArrayLike | None = None,
+                    sensors: Sensors | None = None, effects: PlantEffects | None = None) -> dict:
     """Simulate ``scenario`` with ideal sensing and return the state at its end.
 
     The estimates theta_hat are frozen there.  With ``sensors`` (and ``effects``) given, they are
@@ -94,7 +101,8 @@ def _real_fields(struct):
 
 
 
-def controller_jacobians(c, op, overrides: dict, reduce: bool = True, kinds=()):
+def controller_jacobians(c: Controller, op: dict, overrides: dict, reduce: bool = True,
+                         kinds: Sequence[str] = ()) -> tuple:
     """Linearize the compiled step at the operating point: (Az, Bz, Cz, Dz, names).
 
     The physical estimates are frozen (their Gamma set to 0); the exogenous force estimates
@@ -174,7 +182,7 @@ def controller_jacobians(c, op, overrides: dict, reduce: bool = True, kinds=()):
 
 
 
-def plant_jacobians(sim, op, effects: PlantEffects, plant_theta=None):
+def plant_jacobians(sim: Simulator, op: dict, effects: PlantEffects, plant_theta: ArrayLike | None = None) -> tuple:
     """Continuous plant with the hand attached, linearized at (q, qd = 0, tau_op)."""
     c = sim.controller
     nq, nx = c.nq, c.nx

@@ -36,12 +36,18 @@ At a fixed operating point the loop is affine in the wall's damping (the wall fo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.linalg import expm
 
 from .jacobians import controller_jacobians, operating_point, plant_jacobians
-from .simulate import Hand, PlantEffects, Sensors
+from .simulate import Hand, PlantEffects, Sensors, Simulator
+
+if TYPE_CHECKING:
+    from control import StateSpace
+
+    from .experiments import Scenario
 
 DEFAULT_SENSORS = Sensors()
 
@@ -99,9 +105,10 @@ class LinearLoop:
 
     @property
     def stable(self) -> bool:
+        """True when the loop is stable: :attr:`spectral_radius` below 1."""
         return self.spectral_radius < 1.0 - 1e-9
 
-    def ss(self):
+    def ss(self) -> StateSpace:
         """The loop as a discrete-time ``control.StateSpace`` (input f_h*, outputs [x; xd; f_h])."""
         import control  # python-control takes ~0.5 s to import: only where a StateSpace is asked for
 
@@ -191,9 +198,9 @@ def _assemble(parts: _Parts, T: float, sensors: Sensors):
 
 
 
-def linearize(sim, scenario="wall", overrides: dict | None = None, hand: Hand | None = None,
-              sensors: Sensors = DEFAULT_SENSORS, effects: PlantEffects = NO_EFFECTS, op: dict | None = None,
-              duration: float = 3.0, reduce: bool = True) -> LinearLoop:
+def linearize(sim: Simulator, scenario: Scenario | str = "wall", overrides: dict | None = None,
+              hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS, effects: PlantEffects = NO_EFFECTS,
+              op: dict | None = None, duration: float = 3.0, reduce: bool = True) -> LinearLoop:
     """Linearize the sampled closed loop of ``sim`` (a :class:`hapticgen.sim.simulate.Simulator`).
 
     Parameters

@@ -5,7 +5,16 @@ The CLI writes them (``hapticgen simulate``, ``hapticgen zwidth``).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from numpy.typing import ArrayLike
+
+    from .experiments import Scenario
+    from .simulate import SimResult, Simulator
 
 #: The signals of a run written to its CSV table, in column order (after ``t``; then ``rc``).
 RUN_SIGNALS = ("x", "xd", "xe", "fh", "f_ff", "f_fb", "tau", "theta_hat")
@@ -20,7 +29,7 @@ def _pyplot():
     return plt
 
 
-def run_table(res) -> tuple:
+def run_table(res: SimResult) -> tuple:
     """``(header, data)`` of a :class:`~hapticgen.sim.simulate.SimResult`: ``t``, :data:`RUN_SIGNALS`, ``rc``.
 
     Returns
@@ -39,14 +48,14 @@ def run_table(res) -> tuple:
     return ",".join(names), np.hstack(cols)
 
 
-def zwidth_table(ks, bs, rho) -> tuple:
+def zwidth_table(ks: ArrayLike, bs: ArrayLike, rho: np.ndarray) -> tuple:
     """``(header, data)`` of a Z-width map: one row per grid point ``k_wall, b_wall, spectral_radius, stable``."""
     K, B = np.meshgrid(ks, bs)
     data = np.column_stack([K.ravel(), B.ravel(), rho.ravel(), (rho < 1.0).ravel()])
     return "k_wall,b_wall,spectral_radius,stable", data
 
 
-def run_figure(res, sim, sc):
+def run_figure(res: SimResult, sim: Simulator, sc: Scenario) -> Figure:
     """Position against the wall, forces, feedforward/feedback parts and theta_hat (Figs. 5-11 style)."""
     plt = _pyplot()
     c = sim.controller
@@ -75,7 +84,7 @@ def run_figure(res, sim, sc):
     return fig
 
 
-def zwidth_figure(ks, bs, rho, title: str):
+def zwidth_figure(ks: ArrayLike, bs: ArrayLike, rho: np.ndarray, title: str) -> Figure:
     """The stable region (green) of a Z-width map and its boundary ``rho = 1``, log stiffness axis."""
     plt = _pyplot()
     K, B = np.meshgrid(ks, bs)

@@ -20,11 +20,15 @@ from __future__ import annotations
 
 import ctypes
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..build import build
 from ..codegen.render import render_sim
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -135,7 +139,7 @@ class Simulator:
         Output of :func:`hapticgen.pipeline.generate` (the controller).
     """
 
-    def __init__(self, files: dict, ctx: dict):
+    def __init__(self, files: dict, ctx: dict) -> None:
         self.ctx = ctx
         sim_files = render_sim(ctx)
         self.controller = build({**files, **sim_files}, ctx, extra_sources=list(sim_files))
@@ -146,8 +150,9 @@ class Simulator:
         #: nominal physical parameters of the plant (NTHETA), as printed in the generated code
         self.nominal_theta = np.array([float(v.rstrip("f")) for v in ctx["plant_theta_nominal"]])
 
-    def run(self, fstar: np.ndarray, q0, plant_theta=None, hand: Hand = Hand(), sensors: Sensors = Sensors(),
-            substeps: int = 4, qd0=None, effects: PlantEffects = PlantEffects()) -> SimResult:
+    def run(self, fstar: np.ndarray, q0: ArrayLike, plant_theta: ArrayLike | None = None, hand: Hand = Hand(),
+            sensors: Sensors = Sensors(), substeps: int = 4, qd0: ArrayLike | None = None,
+            effects: PlantEffects = PlantEffects()) -> SimResult:
         """Simulate ``len(fstar)`` samples from rest at ``q0`` (controller state as it is now).
 
         ``fstar``: (n, NX) exogenous hand force per sample; ``plant_theta``: physical parameters
