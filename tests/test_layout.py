@@ -121,3 +121,76 @@ def test_the_exempted_long_functions_still_exist():
             if isinstance(node, ast.FunctionDef):
                 present.add(f"{rel.as_posix()}:{node.name}")
     assert set(LONG_FUNCTIONS) <= present, sorted(set(LONG_FUNCTIONS) - present)
+
+
+def _statements(body):
+    """The statements of a module or class body, including those inside top-level ``if`` and ``try`` blocks."""
+    for node in body:
+        if isinstance(node, ast.If):
+            yield from _statements(node.body)
+            yield from _statements(node.orelse)
+        elif isinstance(node, ast.Try):
+            for block in (node.body, *(h.body for h in node.handlers), node.orelse, node.finalbody):
+                yield from _statements(block)
+        else:
+            yield node
+
+
+def _public_functions(tree):
+    """``(name, def, is_method)`` of the public module-level functions and of the public methods (and
+    ``__init__``) of public classes; functions nested in functions are not visited."""
+    defs = (ast.FunctionDef, ast.AsyncFunctionDef)
+    for node in _statements(tree.body):
+        if isinstance(node, defs) and not node.name.startswith("_"):
+            yield node.name, node, False
+        elif isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+            for item in _statements(node.body):
+                if isinstance(item, defs) and (item.name == "__init__" or not item.name.startswith("_")):
+                    yield f"{node.name}.{item.name}", item, True
+
+
+def _unannotated(fn, is_method: bool) -> list:
+    """Names of the parameters without an annotation (not self/cls, *args, **kwargs), and "return" if that
+    is missing."""
+    params = [*fn.args.posonlyargs, *fn.args.args, *fn.args.kwonlyargs]
+    static = any(isinstance(d, ast.Name) and d.id == "staticmethod" for d in fn.decorator_list)
+    if is_method and not static:
+        params = params[1:]   # self or cls
+    missing = [a.arg for a in params if a.annotation is None]
+    return missing + (["return"] if fn.returns is None else [])
+
+
+def test_public_signatures_are_annotated():
+    """Every public function and method annotates its parameters and its return type (``-> None`` too)."""
+    bad, checked = [], 0
+    for path, rel, _ in _modules():
+        for name, fn, is_method in _public_functions(ast.parse(path.read_text(encoding="utf-8"))):
+            checked += 1
+            missing = _unannotated(fn, is_method)
+            if missing:
+                bad.append(f"{rel.as_posix()}:{fn.lineno} {name} ({', '.join(missing)})")
+    assert checked > 100, f"only {checked} public functions found: the package layout changed?"
+    assert not bad, f"{len(bad)} public signatures not fully annotated: " + "; ".join(bad)
+
+
+def test_the_signature_check_sees_what_it_should():
+    """The check of public signatures: what it flags and what it exempts."""
+    src = '''
+def f(a, b: int, *args, c, **kwargs): pass
+def g(a: int) -> None:
+    def nested(x): pass
+def _private(a): pass
+class A:
+    def __init__(self, x): pass
+    def m(self, y: int): pass
+    @staticmethod
+    def s(z) -> int: pass
+    @classmethod
+    def k(cls) -> None: pass
+    def _p(self, w): pass
+class _Hidden:
+    def m(self, v): pass
+'''
+    found = {name: _unannotated(fn, is_method) for name, fn, is_method in _public_functions(ast.parse(src))}
+    assert found == {"f": ["a", "c", "return"], "g": [], "A.__init__": ["x", "return"], "A.m": ["return"],
+                     "A.s": ["z"], "A.k": []}
