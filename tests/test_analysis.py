@@ -127,20 +127,42 @@ def test_linear_model_against_the_simulation_for_the_coupler():
 
 
 def test_min_tool_mass_bound_predicts_the_simulation():
-    """The bound the paper leaves open, admittance, 2048 Hz, the default 0.1 kg hand: the linearized
-    free-motion loop's smallest stable m_tool (about the hand's mass: the sensor feeds the hand's
-    inertial force back to the VE) separates stable from buzzing nonlinear runs within 10 %."""
+    """The bound the paper leaves open, admittance, 2048 Hz, the default 0.1 kg hand, the plain VE of
+    eq. (12) (hand_comp = 0): the linearized free-motion loop's smallest stable m_tool (about the hand's
+    mass: the sensor feeds the hand's inertial force back to the VE) separates stable from buzzing
+    nonlinear runs within 10 %."""
     sim = ex.simulator("pantograph", "admittance", "lumped")
-    m0 = an.min_stable_tool_mass(sim)
+    c = sim.controller
+    c.default_params()
+    off = {"hand_comp": type(c.params.hand_comp)(0.0, 0.0)}
+    m0 = an.min_stable_tool_mass(sim, overrides=off)
     assert 0.08 < m0 < 0.13
     for factor, expect in ((0.9, False), (1.1, True)):
         for sens in (Sensors(counts_per_rev=0, exact_velocity=True, delay=0), Sensors()):
-            _, m = ex.run("free", sim, overrides={"m_tool": factor * m0}, sensors=sens)
+            _, m = ex.run("free", sim, overrides={**off, "m_tool": factor * m0}, sensors=sens)
             assert m["stable"] == expect, (factor, sens, m)
     # without a hand mass the bound is the sampled-data one and grows with T
     light = Hand((0.0, 0.0), (2.0, 2.0), (100.0, 100.0))
-    m_fast, m_slow = (an.min_stable_tool_mass(sim, T=T, hand=light) for T in (1 / 2048, 1 / 1024))
+    m_fast, m_slow = (an.min_stable_tool_mass(sim, T=T, hand=light, overrides=off) for T in (1 / 2048, 1 / 1024))
     assert m_fast < m_slow < 0.02
+
+
+def test_hand_inertia_compensation_lifts_the_hand_mass_bound():
+    """With the default compensation (m_c = 0.275 kg) the sampled loop through the hand has the gain
+    (M_H - m_c) / (m_tool + m_c): the linear model finds no hand-set bound on m_tool down to its search
+    limit, and the nonlinear simulation (default sensing) renders a 0.05 kg tool stably with hands of
+    0.1 to 0.5 kg, perceived within 15 %; the plain VE buzzes there."""
+    sim = ex.simulator("pantograph", "admittance", "lumped")
+    assert an.min_stable_tool_mass(sim, m_lo=0.005) == 0.005
+    c = sim.controller
+    c.default_params()
+    off = {"hand_comp": type(c.params.hand_comp)(0.0, 0.0)}
+    for mh in (0.1, 0.3, 0.5):
+        h = Hand((mh, mh), (2.0, 2.0), (100.0, 100.0))
+        _, m = ex.run("free", sim, overrides={"m_tool": 0.05}, hand=h)
+        assert m["stable"] and abs(m["perceived_mass"] - 0.05) < 0.15 * 0.05, (mh, m)
+        _, m = ex.run("free", sim, overrides={**off, "m_tool": 0.05}, hand=h)
+        assert not m["stable"], mh
 
 
 def test_rendered_impedance_of_the_admittance_tool_and_passivity():

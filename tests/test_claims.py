@@ -3,7 +3,7 @@
 computation delay, a 0.1 kg hand (2 N s/m) behind the force sensor, 2048 Hz, Table 1's gains.
 
 Each test states the condition under which a claim holds and, where it fails, asserts the failure
-too, so that the documented boundary (README "Results") cannot drift silently.  Stability is
+too, so that the documented boundary (docs/simulation.md) cannot drift silently.  Stability is
 ``hapticgen.sim.experiments.metrics``' criterion (no fault, < 1 % saturation, no sustained oscillation).
 """
 
@@ -53,28 +53,52 @@ def test_coupler_stiffness_limits_and_the_effect_that_decides_them(sim):
 # the adaptive admittance controller at stiff walls (case 1)
 
 
+def plain(s):
+    """Overrides that switch the hand-inertia compensation off: the plain admittance VE of eq. (12)."""
+    c = s.controller
+    return {"hand_comp": type(c.params.hand_comp)(*([0.0] * s.ctx["nx"]))}
+
+
 @pytest.mark.parametrize("model, stable_hands, unstable_hand", [("lumped", (0.0, 0.1, 0.25), 0.35),
                                                                  ("full", (0.0, 0.1), 0.2)])
 @pytest.mark.parametrize("k_wall", [10000.0, 16000.0])
-def test_adaptive_admittance_renders_stiff_walls_for_hands_in_the_documented_range(sim, model, stable_hands,
-                                                                                   unstable_hand, k_wall):
-    """Stable, steady penetration under 1 mm (5 N / k plus tracking), for hand masses up to 0.25 kg
-    (lumped, M_H / m_tool = 0.71) or 0.1 kg (full model, 0.29), with up to 4 samples of delay; the
-    documented limits are asserted too: a hand as heavy as the tool (lumped) or 0.2 kg (full), or 6
-    samples of delay, make the contact buzz."""
+def test_plain_admittance_renders_stiff_walls_only_for_light_hands(sim, model, stable_hands, unstable_hand, k_wall):
+    """The plain VE of eq. (12) (hand_comp = 0, the controller before the compensation): stable, steady
+    penetration under 1 mm (5 N / k plus tracking), for hand masses up to 0.25 kg (lumped,
+    M_H / m_tool = 0.71) or 0.1 kg (full model, 0.29), with up to 4 samples of delay; the limits are
+    asserted too, so that the old failure stays visible: a hand as heavy as the tool (lumped) or 0.2 kg
+    (full), or 6 samples of delay, make the contact buzz."""
     s = sim("admittance", model)
+    off = plain(s)
     for mh in stable_hands:
-        _, m = ex.run("wall", s, overrides={"k_wall": k_wall}, hand=hand(mh))
+        _, m = ex.run("wall", s, overrides={**off, "k_wall": k_wall}, hand=hand(mh))
         assert m["stable"] and m["faults"] == 0, (mh, m)
         assert 0.0 < m["penetration_steady"] < 1e-3
         assert abs(m["penetration_steady"] - 5.0 / k_wall) < 0.2 * 5.0 / k_wall
-    _, m = ex.run("wall", s, overrides={"k_wall": k_wall}, hand=hand(unstable_hand))
+    _, m = ex.run("wall", s, overrides={**off, "k_wall": k_wall}, hand=hand(unstable_hand))
     assert not m["stable"]
     if k_wall == 10000.0:   # and the delay beyond which it fails: 4 samples hold, 6 do not
-        _, m = ex.run("wall", s, hand=hand(0.1), sensors=Sensors(delay=4))
+        _, m = ex.run("wall", s, overrides=off, hand=hand(0.1), sensors=Sensors(delay=4))
         assert m["stable"]
-        _, m = ex.run("wall", s, hand=hand(0.1), sensors=Sensors(delay=6))
+        _, m = ex.run("wall", s, overrides=off, hand=hand(0.1), sensors=Sensors(delay=6))
         assert not m["stable"]
+
+
+@pytest.mark.parametrize("model", ["lumped", "full"])
+@pytest.mark.parametrize("k_wall", [10000.0, 16000.0])
+def test_hand_inertia_compensation_holds_stiff_walls_for_heavier_hands(sim, model, k_wall):
+    """With the default hand-inertia compensation (m_c = 0.275 kg, the middle of the default 0.05-0.5 kg
+    range), hands of 0.05 to 0.3 kg hold both walls: stable, no saturation, steady penetration within
+    10 % of 5 N / k, theta_hat inside its bounds (the projection guarantees it; checked).  The 0.2 and
+    0.3 kg hands that buzz with the plain VE (above) do not."""
+    s = sim("admittance", model)
+    c = s.controller
+    for mh in (0.05, 0.1, 0.2, 0.3):
+        res, m = ex.run("wall", s, overrides={"k_wall": k_wall}, hand=hand(mh))
+        assert m["stable"] and m["faults"] == 0 and m["saturated_fraction"] == 0.0, (mh, m)
+        assert abs(m["penetration_steady"] - 5.0 / k_wall) < 0.1 * 5.0 / k_wall, (mh, m)
+        lo, hi = c.get(c.params, "theta_min"), c.get(c.params, "theta_max")
+        assert np.all(res.theta_hat >= lo) and np.all(res.theta_hat <= hi)
 
 
 def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each(sim):

@@ -42,3 +42,42 @@ def test_options_reach_the_compiled_default_params(derived):
     assert p.m_tool == 0.5 and p.k_wall == 1234.0 and p.ve_mode == 0
     assert list(p.Kd) == [20.0, 20.0] and list(p.tau_max) == [2.5, 2.5]
     assert p.b_wall == 40.0   # the coupler's default, untouched
+
+
+def _planar2r_with_hand(tmp_path, hand_line):
+    spec = open(hapticgen.__path__[0] + "/devices/planar2r.yaml").read()
+    spec = spec.replace("hand: {mass: [0.1, 0.1], damping: [2.0, 2.0], stiffness: [0.0, 0.0]}", hand_line)
+    p = tmp_path / "arm.yaml"
+    p.write_text(spec)
+    return p
+
+
+def test_hand_comp_defaults_to_the_middle_of_the_declared_hand_range(tmp_path):
+    from hapticgen.control.options import params_fields
+
+    def hand_comp(path_or_name):
+        dyn = hapticgen.derive(path_or_name)
+        par = hapticgen.parameterize(dyn)
+        return next(f.default for f in params_fields(dyn, par, "admittance") if f.name == "hand_comp")
+
+    assert hand_comp("planar2r") == [0.275, 0.275]          # the default range 0.05 to 0.5 kg
+    p = _planar2r_with_hand(tmp_path, "hand: {mass: [0.1, 0.1], damping: [2, 2], stiffness: [0, 0], "
+                                      "mass_min: [0.1, 0.2], mass_max: [0.3, 0.6]}")
+    assert hand_comp(p) == pytest.approx([0.2, 0.4])
+    # the option overrides it, per axis or for every axis
+    dyn = hapticgen.derive(p)
+    par = hapticgen.parameterize(dyn)
+    fields = {f.name: f for f in params_fields(dyn, par, options_for("admittance", hand_comp=0.0))}
+    assert fields["hand_comp"].default == [0.0, 0.0]
+
+
+def test_a_hand_range_upside_down_is_refused(tmp_path):
+    p = _planar2r_with_hand(tmp_path, "hand: {mass: [0.1, 0.1], damping: [2, 2], stiffness: [0, 0], "
+                                      "mass_min: [0.5, 0.1], mass_max: [0.3, 0.6]}")
+    with pytest.raises(hapticgen.DeviceError, match="mass_min must not exceed hand.mass_max"):
+        hapticgen.load_device(p)
+    p = _planar2r_with_hand(tmp_path, "hand: {mass: [0.1, 0.1], damping: [2, 2], stiffness: [0, 0], "
+                                      "mass_max: [0.3]}")
+    with pytest.raises(hapticgen.DeviceError, match=r"hand.mass_max: expected a list of 2 numbers") as exc:
+        hapticgen.load_device(p)
+    assert "1 problem" in str(exc.value)

@@ -2527,14 +2527,20 @@ static hg_real ve_contact(puma560_state *s, const puma560_params *p, const hg_re
 
 /* Admittance-type VE: virtual tool (m_tool, b_tool) driven by the hand force, in contact with
  * free space (0), a spring-damper wall (1), a constraint-based rigid wall (2) or a double
- * mass-spring-damper with plastic impact (3), all along wall_normal. */
+ * mass-spring-damper with plastic impact (3), all along wall_normal.
+ * Hand-inertia compensation (hand_comp = m_c per axis): the tool is integrated as
+ * (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e, the same tool as
+ * m_tool xdd_e = f_h + f_e - b_tool xd_e in continuous time, but the hand's inertial force -M_H xdd in the
+ * measured f_h is met by m_c xdd_e of the same sample, not fed back one sample late: the sampled loop
+ * through the hand has the gain (M_H - m_c) / (m_tool + m_c) instead of M_H / m_tool. */
 static void ve_admittance(puma560_state *s, const puma560_params *p, const hg_real *fh, hg_real *f_e)
 {
-    const hg_real T = p->T, inv_m = HG_R(1.0) / p->m_tool;   /* the division overlaps the wall force */
+    const hg_real T = p->T;
     hg_real acc[NX], fe[NX];
     for (int a = 0; a < NX; ++a) fe[a] = HG_R(0.0);
     if (p->ve_mode == 1) wall_force(p, s->xe, s->xde, fe);
-    for (int a = 0; a < NX; ++a) acc[a] = (fh[a] + fe[a] - p->b_tool * s->xde[a]) * inv_m;
+    for (int a = 0; a < NX; ++a)
+        acc[a] = (fh[a] + p->hand_comp[a] * s->xdde[a] + fe[a] - p->b_tool * s->xde[a]) / (p->m_tool + p->hand_comp[a]);
     const hg_real dt = p->ve_mode == 2 || p->ve_mode == 3 ? ve_contact(s, p, fh, acc) : HG_R(0.0);
     for (int a = 0; a < NX; ++a) {
         acc[a] += dt * p->wall_normal[a];
@@ -2839,6 +2845,12 @@ void puma560_default_params(puma560_params *p)
     p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->m_tool = 0.35;
+    p->hand_comp[0] = 0.275;
+    p->hand_comp[1] = 0.275;
+    p->hand_comp[2] = 0.275;
+    p->hand_comp[3] = 0.275;
+    p->hand_comp[4] = 0.275;
+    p->hand_comp[5] = 0.275;
     p->b_tool = 0.0;
     p->A = 0.01;
     p->C = 400.0;

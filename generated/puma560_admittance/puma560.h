@@ -58,6 +58,7 @@ typedef struct {
     hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); default 1.0 */
     hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
+    hg_real hand_comp[6];  /* [kg] admittance VE: hand-inertia compensation m_c per task axis, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e (0: off, the plain VE of eq. 12); default 0.275, 0.275, 0.275, 0.275, 0.275, 0.275 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
     hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); default 400.0 */

@@ -88,6 +88,13 @@ class ControllerOptions:
     adapt_e: float = _option(0.0, "1/m", "e-modification: theta_dot += -e |s| (theta_hat - theta0), same "
                              "parameters (0: off)")
     m_tool: float = _option(0.35, "kg", "virtual tool mass (admittance VE)")
+    # Hand-inertia compensation of the admittance VE, chosen by measurement (docs/controllers.md): the
+    # sampled loop through the hand's mass M_H behind the force sensor has the gain (M_H - m_c) / (m_tool + m_c)
+    # instead of M_H / m_tool; None: the middle of the device's declared hand-mass range per axis, which
+    # minimizes the largest |M_H - m_c| over it.
+    hand_comp: float | None = _option(None, "kg", "admittance VE: hand-inertia compensation m_c per task axis, "
+                                      "the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous "
+                                      "sample) + f_e - b_tool xd_e (0: off, the plain VE of eq. 12)", "axis")
     b_tool: float = _option(0.0, "N s/m", "virtual tool damping (admittance VE)")
     A: float = _option(0.01, "m/(N s)", "impedance-VE reference gain A (eq. 13)")
     C: float = _option(400.0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)")
@@ -155,13 +162,20 @@ class _FieldMaker:
         self.options, self.length, self.scalar = options, {None: 0, "axis": nx, "joint": nq}, scalar
         self.fields = {f.name: f for f in dataclasses.fields(options)}
 
-    def __call__(self, name: str) -> Field:
+    def __call__(self, name: str, default: object = None) -> Field:
+        """The field of option ``name``; ``default`` replaces an option left at None (a device-derived default)."""
         f = self.fields[name]
         value = getattr(self.options, name)
         if name == "newton_tol" and value is None:
             value = NEWTON_TOL[self.scalar]
+        if value is None:
+            value = default
         length = self.length[f.metadata["per"]]
         ctype = "int" if f.type in ("int", int) else "real"
+        if length and isinstance(value, (list, tuple)):
+            if len(value) != length:
+                raise ValueError(f"option {name}: expected {length} values, found {len(value)}")
+            return Field(name, ctype, length, f.metadata["unit"], f.metadata["doc"], list(value))
         return Field(name, ctype, length, f.metadata["unit"], f.metadata["doc"],
                      [value] * length if length else value)
 
@@ -194,6 +208,8 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
     xmin, xmax, center = task_box
     normal = [1.0] + [0.0] * (nx - 1)
     margin = [0.25 * (b - a) for a, b in zip(xmin, xmax)]
+    lo, hi = dyn.device.hand_mass_range(nx)
+    hand_middle = [0.5 * (a + b) for a, b in zip(lo, hi)]
     o = _FieldMaker(options, nx, dyn.n, scalar)
     F = Field
     return [
@@ -202,7 +218,8 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
         F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
-        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("m_tool"), o("b_tool"), o("A"), o("C"), o("beta"),
+        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("m_tool"), o("hand_comp", hand_middle), o("b_tool"),
+        o("A"), o("C"), o("beta"),
         o("imp_velocity"), o("k_wall"), o("b_wall"),
         F("wall_normal", "real", nx, "-", "unit wall normal; contact where dot(wall_normal, x) > wall_offset",
           normal),

@@ -107,7 +107,8 @@ class ReferenceController:
         p = self.p
         T, nrm = p["T"], p["wall_normal"]
         fe = self._wall(w["xe"], w["xde"]) if p["ve_mode"] == 1 else np.zeros(self.n)
-        acc = (fh + fe - p["b_tool"] * w["xde"]) / p["m_tool"]
+        mc = p["hand_comp"]   # hand-inertia compensation: (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous) + ...
+        acc = (fh + mc * w["xdde"] + fe - p["b_tool"] * w["xde"]) / (p["m_tool"] + mc)
         xn, vn, an, fhn = nrm @ w["xe"] - p["wall_offset"], nrm @ w["xde"], nrm @ acc, nrm @ fh
         nstop = max(int(p["stop_samples"]), 1)
         target = an

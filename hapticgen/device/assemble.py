@@ -141,12 +141,17 @@ def assemble(
             )
     if hand is not None:
         ntask = len(task.axes) if task is not None else len(independent)
-        for key in ("mass", "damping", "stiffness"):
+        for key in ("mass", "damping", "stiffness", "mass_min", "mass_max"):
             vals = getattr(hand, key)
             if len(vals) != ntask:
                 problems.append(f"hand.{key}: expected {ntask} values (one per task axis), found {len(vals)}")
-            elif any(v < 0 for v in vals):
+            elif any(not v >= 0 for v in vals):
                 problems.append(f"hand.{key}: values must be non-negative, found {list(vals)}")
+        unread = any(q.startswith(("hand.mass_min", "hand.mass_max")) for q in problems)   # already reported
+        if not unread and len(hand.mass_min) == len(hand.mass_max) == ntask and any(
+                not lo <= hi for lo, hi in zip(hand.mass_min, hand.mass_max)):
+            problems.append(f"hand.mass_min must not exceed hand.mass_max, found {list(hand.mass_min)} and "
+                            f"{list(hand.mass_max)}")
     if workspace is not None:
         names = (
             [("xyz"[a]) for a in task.axes] if (workspace.space == "task" and task is not None) else list(independent)

@@ -156,13 +156,30 @@ class TaskSpace:
     axes: tuple
 
 
+#: The hand masses per task axis [kg] a controller is designed for when the device file does not say:
+#: human hands on a stylus or handle present roughly 0.05 to 0.5 kg.
+HAND_MASS_RANGE = (0.05, 0.5)
+
+
 @dataclass(frozen=True)
 class HandModel:
-    """Nominal hand impedance of eq. (2), diagonal per task axis."""
+    """Nominal hand impedance of eq. (2), diagonal per task axis, and the range of hand masses to design for.
+
+    Attributes
+    ----------
+    mass, damping, stiffness : tuple of float
+        Nominal ``M_H`` [kg], ``F_dH`` [N s/m], ``K_H`` [N/m] per task axis.
+    mass_min, mass_max : tuple of float
+        The hand masses per axis the controller must stay stable for (default 0.05 and 0.5 kg: human hands on
+        a stylus or handle present roughly this range).  They set the admittance VE's hand-inertia
+        compensation (``hand_comp``, the middle of the range).
+    """
 
     mass: tuple
     damping: tuple
     stiffness: tuple
+    mass_min: tuple = ()
+    mass_max: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -250,6 +267,13 @@ class Device:
     def dependent(self) -> tuple:
         """Names of the passive tree coordinates eliminated by the loops."""
         return tuple(j.name for j in self.movable_joints if j.name not in self.independent)
+
+    def hand_mass_range(self, n_axes: int) -> tuple:
+        """``(mass_min, mass_max)`` per task axis: the declared hand range, else :data:`HAND_MASS_RANGE`."""
+        h = self.hand
+        lo = h.mass_min if h is not None and h.mass_min else (HAND_MASS_RANGE[0],) * n_axes
+        hi = h.mass_max if h is not None and h.mass_max else (HAND_MASS_RANGE[1],) * n_axes
+        return tuple(lo), tuple(hi)
 
     @property
     def is_closed_chain(self) -> bool:

@@ -14,7 +14,18 @@ import yaml
 
 from ..errors import DeviceError
 from .assemble import AXIS_NAMES, assemble, check_joint_type
-from .model import Body, Device, HandModel, Inertial, Joint, LoopClosure, Parameter, TaskSpace, Workspace
+from .model import (
+    HAND_MASS_RANGE,
+    Body,
+    Device,
+    HandModel,
+    Inertial,
+    Joint,
+    LoopClosure,
+    Parameter,
+    TaskSpace,
+    Workspace,
+)
 from .urdf import parse_urdf
 from .values import (
     compose,
@@ -253,6 +264,8 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
             mass=_floats(h.get("mass", 0.0), "hand.mass", problems, ntask),
             damping=_floats(h.get("damping", 0.0), "hand.damping", problems, ntask),
             stiffness=_floats(h.get("stiffness", 0.0), "hand.stiffness", problems, ntask),
+            mass_min=_floats(h.get("mass_min", HAND_MASS_RANGE[0]), "hand.mass_min", problems, ntask),
+            mass_max=_floats(h.get("mass_max", HAND_MASS_RANGE[1]), "hand.mass_max", problems, ntask),
         )
     workspace = None
     if "workspace" in spec:

@@ -1,0 +1,77 @@
+"""Stiff walls against the hand's mass: the admittance controller with and without hand-inertia compensation.
+
+Usage: python benchmarks/hand_sweep.py [--json results_hand_sweep.json] [--devices pantograph,planar2r,...]
+                                      [--comps plain,default,0.1,0.2,...] [--hand-mass-max KG]
+
+For each built-in task-space device and model (full, lumped), the wall scenario (case 1: 5 N ramp-and-hold
+push, default sensing: 20 000 counts/rev, velocity estimate, one sample of delay; the plant integrated
+separately with RK4) at 10 000 and 16 000 N/m (300 N s/m), for hand masses 0.05 to 0.5 kg per axis
+(2 N s/m): a point passes when the run is stable, never saturates, and its steady penetration is within
+10 % of f / k.  ``hand_comp = 0`` is the plain VE of eq. (12); ``default`` the generated default (the
+middle of the declared hand range, 0.275 kg for the default 0.05-0.5 kg).  Also the free-motion perceived
+mass (m_tool = 0.35 kg) with a 0.1 and a 0.5 kg hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+from hapticgen.sim import experiments as ex
+from hapticgen.sim.simulate import Hand
+
+HANDS = (0.05, 0.1, 0.2, 0.3, 0.5)
+WALLS = (10000.0, 16000.0)
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def passes(sim, mh: float, k: float, overrides: dict) -> bool:
+    nx = sim.ctx["nx"]
+    try:
+        _, m = ex.run("wall", sim, overrides={**overrides, "k_wall": k}, hand=Hand((mh,) * nx, (2.0,) * nx, (0.0,) * nx))
+    except RuntimeError:       # the plant left its assembly
+        return False
+    return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - 5.0 / k) <= 0.5 / k)
+
+
+def perceived(sim, mh: float, overrides: dict) -> float:
+    nx = sim.ctx["nx"]
+    _, m = ex.run("free", sim, overrides=overrides, hand=Hand((mh,) * nx, (2.0,) * nx, (100.0,) * nx))
+    return float(m["perceived_mass"])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--json", default=os.path.join(HERE, "results_hand_sweep.json"))
+    ap.add_argument("--devices", default="pantograph,planar2r,phantom3,hapkit")
+    ap.add_argument("--comps", default="plain,default", help="hand_comp values: plain (0), default, or kg")
+    ap.add_argument("--hand-mass-max", type=float, help="bound of the adapted hand mass (parameterize's)")
+    args = ap.parse_args()
+    par_kwargs = {} if args.hand_mass_max is None else {"hand_mass_max": args.hand_mass_max}
+    rows = []
+    for device in args.devices.split(","):
+        for model in ("full", "lumped"):
+            t0 = time.perf_counter()
+            sim = ex.simulator(device, "admittance", model, **par_kwargs)
+            c = sim.controller
+            c.default_params()
+            default_comp = list(c.params.hand_comp)
+            for comp in args.comps.split(","):
+                value = 0.0 if comp == "plain" else (None if comp == "default" else float(comp))
+                over = {} if value is None else {"hand_comp": type(c.params.hand_comp)(*([value] * sim.ctx["nx"]))}
+                grid = {str(mh): [passes(sim, mh, k, over) for k in WALLS] for mh in HANDS}
+                row = {"device": device, "model": model, "hand_comp": default_comp if value is None else value,
+                       "passes": grid, "perceived_mass_0.1": perceived(sim, 0.1, over),
+                       "perceived_mass_0.5": perceived(sim, 0.5, over)}
+                rows.append(row)
+                marks = " ".join(f"{mh}:{''.join('+' if p else '-' for p in v)}" for mh, v in grid.items())
+                print(f"{device:11s} {model:6s} {comp:7s} {marks}  m_perc {row['perceived_mass_0.1']:.3f} / "
+                      f"{row['perceived_mass_0.5']:.3f}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+    with open(args.json, "w") as fh:
+        json.dump({"walls": WALLS, "hands": HANDS, "par_kwargs": par_kwargs, "rows": rows}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
