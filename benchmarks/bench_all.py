@@ -11,6 +11,8 @@ results file under benchmarks/ (the tables of docs/benchmarks.md quote them):
 * bench_parts.py       -> results_parts.json        ns per tree regressor and plant (M, b), CasADi of each
 * bench_baselines.py   -> results_baselines.json    Pinocchio rnea / regressor, a Python step on Pinocchio,
                                                      NumPy step, ratios
+* hand_sweep.py        -> results_hand_sweep.json   stiff walls against the hand's mass, with and without
+                                                     hand-inertia compensation, every task-space built-in
 * scaling.py           -> results_scaling.json      n = 1 .. 8 planar and spatial chains (+ scaling.png)
 * cortex_m4.py         -> results_cortex_m4.json    code size and stack on a Cortex-M4F (skips without
                                                      the arm-none-eabi toolchain)
@@ -55,6 +57,7 @@ def main() -> None:
     run("bench_step.py", *j("results_step.json"))
     run("bench_parts.py", *j("results_parts.json"))
     run("bench_baselines.py", *j("results_baselines.json"))
+    run("hand_sweep.py", "--jobs", "0", *j("results_hand_sweep.json"))
     run("scaling.py", "--n-max", "5" if args.quick else "8", *j("results_scaling.json"),
         "--png", os.path.join(HERE, "scaling.png"))
     run("cortex_m4.py", "--install", *j("results_cortex_m4.json"))

@@ -20,6 +20,7 @@ import os
 import time
 
 from hapticgen.sim import experiments as ex
+from hapticgen.sim.executor import SimSpec, run_cases
 from hapticgen.sim.simulate import Hand
 
 HANDS = (0.05, 0.1, 0.2, 0.3, 0.5)
@@ -42,35 +43,42 @@ def perceived(sim, mh: float, overrides: dict) -> float:
     return float(m["perceived_mass"])
 
 
+def row(case: tuple) -> dict:
+    """One device, model and hand_comp: the pass grid over HANDS x WALLS and the perceived masses."""
+    device, model, comp, par_kwargs = case
+    t0 = time.perf_counter()
+    sim = ex.simulator_for(SimSpec(device, "admittance", model, tuple(sorted(par_kwargs.items()))))
+    c = sim.controller
+    c.default_params()
+    value = 0.0 if comp == "plain" else (None if comp == "default" else float(comp))
+    over = {} if value is None else {"hand_comp": [value] * sim.ctx["nx"]}
+    grid = {str(mh): [passes(sim, mh, k, over) for k in WALLS] for mh in HANDS}
+    out = {"device": device, "model": model, "hand_comp": list(c.params.hand_comp) if value is None else value,
+           "passes": grid, "perceived_mass_0.1": perceived(sim, 0.1, over),
+           "perceived_mass_0.5": perceived(sim, 0.5, over), "seconds": time.perf_counter() - t0}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--json", default=os.path.join(HERE, "results_hand_sweep.json"))
     ap.add_argument("--devices", default="pantograph,planar2r,phantom3,hapkit")
     ap.add_argument("--comps", default="plain,default", help="hand_comp values: plain (0), default, or kg")
     ap.add_argument("--hand-mass-max", type=float, help="bound of the adapted hand mass (parameterize's)")
+    ap.add_argument("--jobs", type=int, default=1, help="local worker processes (0: one per core)")
+    ap.add_argument("--scheduler", help="a Dask distributed scheduler's address")
     args = ap.parse_args()
     par_kwargs = {} if args.hand_mass_max is None else {"hand_mass_max": args.hand_mass_max}
-    rows = []
-    for device in args.devices.split(","):
-        for model in ("full", "lumped"):
-            t0 = time.perf_counter()
-            sim = ex.simulator(device, "admittance", model, **par_kwargs)
-            c = sim.controller
-            c.default_params()
-            default_comp = list(c.params.hand_comp)
-            for comp in args.comps.split(","):
-                value = 0.0 if comp == "plain" else (None if comp == "default" else float(comp))
-                over = {} if value is None else {"hand_comp": type(c.params.hand_comp)(*([value] * sim.ctx["nx"]))}
-                grid = {str(mh): [passes(sim, mh, k, over) for k in WALLS] for mh in HANDS}
-                row = {"device": device, "model": model, "hand_comp": default_comp if value is None else value,
-                       "passes": grid, "perceived_mass_0.1": perceived(sim, 0.1, over),
-                       "perceived_mass_0.5": perceived(sim, 0.5, over)}
-                rows.append(row)
-                marks = " ".join(f"{mh}:{''.join('+' if p else '-' for p in v)}" for mh, v in grid.items())
-                print(f"{device:11s} {model:6s} {comp:7s} {marks}  m_perc {row['perceived_mass_0.1']:.3f} / "
-                      f"{row['perceived_mass_0.5']:.3f}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+    cases = [(device, model, comp, par_kwargs) for device in args.devices.split(",") for model in ("full", "lumped")
+             for comp in args.comps.split(",")]
+    rows = run_cases(row, cases, jobs=args.jobs or None, scheduler=args.scheduler)
+    for (device, model, comp, _), r in zip(cases, rows):
+        marks = " ".join(f"{mh}:{''.join('+' if p else '-' for p in v)}" for mh, v in r["passes"].items())
+        print(f"{device:11s} {model:6s} {comp:7s} {marks}  m_perc {r['perceived_mass_0.1']:.3f} / "
+              f"{r['perceived_mass_0.5']:.3f}  ({r['seconds']:.0f} s)")
     with open(args.json, "w") as fh:
-        json.dump({"walls": WALLS, "hands": HANDS, "par_kwargs": par_kwargs, "rows": rows}, fh, indent=1)
+        json.dump({"walls": WALLS, "hands": HANDS, "par_kwargs": par_kwargs,
+                   "rows": [{k: v for k, v in r.items() if k != "seconds"} for r in rows]}, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -176,7 +176,8 @@ def cmd_zwidth(args: argparse.Namespace) -> int:
     sensors = Sensors(counts_per_rev=0, delay=args.delay, exact_velocity=args.exact_velocity)
     effects = PlantEffects(amplifier_tau=args.amplifier_tau)
     t1 = time.perf_counter()
-    rho, _ = an.zwidth_map(sim, ks, bs, scenario=scenario, sensors=sensors, effects=effects)
+    rho, _ = an.zwidth_map(sim, ks, bs, scenario=scenario, sensors=sensors, effects=effects, jobs=args.jobs or None,
+                           scheduler=args.scheduler)
     t2 = time.perf_counter()
     os.makedirs(args.output, exist_ok=True)
     stem = os.path.join(args.output, f"zwidth_{args.device if os.path.sep not in args.device else 'device'}"
@@ -265,6 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8")
     z.add_argument("--exact-velocity", action="store_true", help="no velocity estimate in the loop")
     z.add_argument("--amplifier-tau", type=float, default=0.0, help="first-order amplifier lag [s]")
+    z.add_argument("--jobs", type=int, default=1, help="local worker processes for the stiffness columns (0: one "
+                                                      "per core)")
+    z.add_argument("--scheduler", help="address of a Dask distributed scheduler to run the columns on "
+                                       "(needs hapticgen[dask])")
     z.set_defaults(func=cmd_zwidth)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", default="generated")

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import experiments as ex
 from .bisection import log_bisection
+from .executor import run_cases
 from .linearize import DEFAULT_SENSORS, NO_EFFECTS, LinearLoop, linearize, operating_point, spectral_radius
 from .simulate import Hand, PlantEffects, Sensors, Simulator
 
@@ -23,8 +24,34 @@ __all__ = ["LinearLoop", "linearize", "spectral_radius", "zwidth_map", "largest_
            "rendered_impedance", "min_stable_tool_mass", "passive", "passivity_limit"]
 
 
+def _zwidth_column(sim: Simulator, sc: ex.Scenario, k: float, bs: Sequence[float], b0: float, db: float,
+                   over: dict, kwargs: dict) -> tuple:
+    """One stiffness of :func:`zwidth_map`: ``(rho over bs, the loop at b0)``, ``(inf..., None)`` without an
+    operating point."""
+    base = {**over, "k_wall": float(k), "b_wall": b0}
+    try:
+        L0 = linearize(sim, sc, overrides=base, reduce=False, **kwargs)
+    except RuntimeError:      # no settled operating point at this wall: reported as unstable
+        return [np.inf] * len(bs), None
+    Lb = linearize(sim, sc, overrides={**base, "b_wall": b0 + db}, op=L0.info["op"], reduce=False, **kwargs)
+    Ab = (Lb.A - L0.A) / db
+    return [spectral_radius(L0.A + (b - b0) * Ab) for b in bs], L0
+
+
+def _zwidth_case(case: tuple) -> list:
+    """Worker of :func:`zwidth_map`: ``case = (spec, scenario, k, bs, b0, db, overrides, kwargs)``."""
+    spec, sc, k, bs, b0, db, over, kwargs = case
+    return _zwidth_column(ex.simulator_for(spec), sc, k, bs, b0, db, over, kwargs)[0]
+
+
+def _portable(overrides: dict) -> dict:
+    """Overrides with ctypes arrays as lists, so that they can be sent to worker processes."""
+    return {k: list(v) if hasattr(v, "_length_") else v for k, v in overrides.items()}
+
+
 def zwidth_map(sim: Simulator, ks: Sequence[float] | np.ndarray, bs: Sequence[float] | np.ndarray,
-               scenario: ex.Scenario | str = "wall", b0: float | None = None, **kwargs) -> tuple[np.ndarray, list]:
+               scenario: ex.Scenario | str = "wall", b0: float | None = None, jobs: int | None = 1,
+               scheduler: str | None = None, **kwargs) -> tuple[np.ndarray, list]:
     """Spectral radius of the linearized loop over a grid of wall stiffness ``ks`` and damping ``bs``.
 
     Per stiffness, one operating point (the push held against that wall) and two linearizations,
@@ -33,6 +60,10 @@ def zwidth_map(sim: Simulator, ks: Sequence[float] | np.ndarray, bs: Sequence[fl
     one eigenvalue computation.  Returns ``rho`` of shape ``(len(bs), len(ks))`` (stable where < 1;
     see :func:`spectral_radius`; ``inf`` where no run settled at that wall, so there is no operating
     point) and the loops at ``b0`` (None there).
+
+    The stiffnesses are independent cases: with ``jobs`` other than 1 or a Dask ``scheduler`` they run
+    through :func:`~hapticgen.sim.executor.run_cases` on simulators rebuilt from ``sim.spec`` (the loops
+    are then not returned: a list of None), with the same ``rho`` as the serial run.
     """
     sc = ex.for_controller(ex.SCENARIOS[scenario] if isinstance(scenario, str) else scenario, sim.ctx["controller"])
     c = sim.controller
@@ -40,23 +71,16 @@ def zwidth_map(sim: Simulator, ks: Sequence[float] | np.ndarray, bs: Sequence[fl
     b0 = float(c.params.b_wall if b0 is None else b0)
     db = 0.1 * max(b0, 1.0)
     over = dict(kwargs.pop("overrides", {}) or {})
-    rho = np.zeros((len(bs), len(ks)))
-    loops = []
-    for j, k in enumerate(ks):
-        base = {**over, "k_wall": float(k), "b_wall": b0}
-        try:
-            L0 = linearize(sim, sc, overrides=base, reduce=False, **kwargs)
-        except RuntimeError:      # no settled operating point at this wall: reported as unstable
-            rho[:, j] = np.inf
-            loops.append(None)
-            continue
-        Lb = linearize(sim, sc, overrides={**base, "b_wall": b0 + db}, op=L0.info["op"], reduce=False, **kwargs)
-        Ab = (Lb.A - L0.A) / db
-        for i, b in enumerate(bs):
-            rho[i, j] = spectral_radius(L0.A + (b - b0) * Ab)
-        loops.append(L0)
-    return rho, loops
-
+    bs = [float(b) for b in bs]
+    if jobs == 1 and scheduler is None:
+        cols = [_zwidth_column(sim, sc, k, bs, b0, db, over, kwargs) for k in ks]
+        return np.array([col for col, _ in cols]).T.reshape(len(bs), len(ks)), [L for _, L in cols]
+    if sim.spec is None:
+        raise ValueError("zwidth_map: a parallel map needs a simulator built by experiments.simulator from a "
+                         "device name or file (sim.spec)")
+    cases = [(sim.spec, sc, float(k), bs, b0, db, _portable(over), kwargs) for k in ks]
+    cols = run_cases(_zwidth_case, cases, jobs=jobs, scheduler=scheduler)
+    return np.array(cols).T.reshape(len(bs), len(ks)), [None] * len(ks)
 
 
 def largest_stable_stiffness(sim: Simulator, b_wall: float, k_lo: float = 500.0, k_hi: float = 200000.0,

@@ -30,6 +30,7 @@ Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -39,11 +40,11 @@ from scipy.signal import butter, sosfiltfilt
 
 from ..pipeline import generate
 from .bisection import log_bisection
+from .executor import SimSpec
 from .simulate import Hand, PlantEffects, Sensors, SimResult, Simulator
 
 if TYPE_CHECKING:
     import ctypes
-    import os
 
     from numpy.typing import ArrayLike
 
@@ -192,9 +193,29 @@ def for_controller(sc: Scenario, controller: str) -> Scenario:
 
 def simulator(device: Dynamics | Device | str | os.PathLike = "pantograph", controller: str = "admittance",
               model: str = "full", **par_kwargs) -> Simulator:
-    """Generate and compile ``controller`` for ``device`` with its simulator driver."""
+    """Generate and compile ``controller`` for ``device`` with its simulator driver.
+
+    A device given by name or path gets a :class:`~hapticgen.sim.executor.SimSpec` (``sim.spec``), so that
+    sweeps can rebuild the same simulator in worker processes (:func:`simulator_for`).
+    """
     files, ctx, _ = generate(device, controller=controller, model=model, **par_kwargs)
-    return Simulator(files, ctx)
+    sim = Simulator(files, ctx)
+    if isinstance(device, (str, os.PathLike)):
+        name = os.fspath(device)
+        if os.path.exists(name):
+            name = os.path.abspath(name)
+        sim.spec = SimSpec(name, controller, model, tuple(sorted(par_kwargs.items())))
+    return sim
+
+
+_SIMULATORS: dict = {}   # per process: a sweep's worker builds each simulator once
+
+
+def simulator_for(spec: SimSpec) -> Simulator:
+    """The simulator of ``spec`` in this process, generated and compiled on its first request."""
+    if spec not in _SIMULATORS:
+        _SIMULATORS[spec] = simulator(spec.device, spec.controller, spec.model, **dict(spec.par_kwargs))
+    return _SIMULATORS[spec]
 
 
 def run(scenario: Scenario | str, sim: Simulator | None = None,
@@ -214,6 +235,9 @@ def run(scenario: Scenario | str, sim: Simulator | None = None,
     for k, v in {**sc.params, **(overrides or {})}.items():
         if not hasattr(c.params, k):
             raise ValueError(f"unknown controller parameter {k!r}")
+        current = getattr(c.params, k)
+        if isinstance(v, (list, tuple, np.ndarray)) and hasattr(current, "_length_"):   # an array field
+            v = type(current)(*v)
         setattr(c.params, k, v)
     c.init()
     T = float(c.params.T)

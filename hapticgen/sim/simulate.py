@@ -141,6 +141,8 @@ class Simulator:
 
     def __init__(self, files: dict, ctx: dict) -> None:
         self.ctx = ctx
+        #: how to rebuild this simulator in another process (set by :func:`~hapticgen.sim.experiments.simulator`)
+        self.spec = None
         sim_files = render_sim(ctx)
         self.controller = build({**files, **sim_files}, ctx, extra_sources=list(sim_files))
         self._run = getattr(self.controller.lib, f"{ctx['prefix']}_simulate")
