@@ -1,4 +1,4 @@
-"""Command-line interface: ``hapticgen devices | verify | generate | simulate | zwidth | regenerate``.
+"""Command-line interface: ``hapticgen devices | verify | generate | simulate | zwidth | certify | regenerate``.
 
 A thin layer over the pipeline: it parses, calls one stage, prints and writes files.  The stages are
 imported inside the commands so that ``hapticgen --help`` does not load sympy, the compiler or matplotlib.
@@ -196,6 +196,46 @@ def cmd_zwidth(args: argparse.Namespace) -> int:
     return 0
 
 
+def _range(text: str, cast=float) -> tuple:
+    """``"LO:HI"`` (or one value) -> ``(lo, hi)``."""
+    parts = text.split(":")
+    if len(parts) not in (1, 2):
+        raise ValueError(f"expected LO:HI or one value, found {text!r}")
+    lo, hi = cast(parts[0]), cast(parts[-1])
+    if not lo <= hi:
+        raise ValueError(f"expected LO <= HI, found {text!r}")
+    return lo, hi
+
+
+def cmd_certify(args: argparse.Namespace) -> int:
+    """``hapticgen certify``: the linearized loop over workspace points x hands x delays x walls; exit 1 on FAIL."""
+    import os
+
+    import numpy as np
+
+    from .pipeline import derive
+    from .sim import experiments as ex
+    from .sim import plots
+    from .sim.certificate import certify
+
+    hand_lo, hand_hi = _range(args.hand_mass)
+    d_lo, d_hi = _range(args.delay, int)
+    sim = ex.simulator(args.device, args.controller, args.model)
+    dyn = derive(args.device)
+    cert = certify(sim, dyn, n_points=args.points, hand_masses=(hand_lo, hand_hi), n_hands=args.hands,
+                   delays=tuple(range(d_lo, d_hi + 1)), stiffnesses=tuple(args.k), b_wall=args.b_wall,
+                   confirm=args.confirm, jobs=args.jobs or None, scheduler=args.scheduler)
+    os.makedirs(args.output, exist_ok=True)
+    stem = os.path.join(args.output, f"certificate_{sim.ctx['device']}_{args.controller}_{args.model}")
+    header, data = cert.table()
+    np.savetxt(stem + ".csv", data, delimiter=",", header=header, comments="", fmt="%.9g")
+    title = f"{sim.ctx['device']}, {args.controller} ({args.model}): {'PASS' if cert.passed else 'FAIL'}"
+    _save_figure(plots.certificate_figure(cert, title), stem + ".png", dpi=120)
+    print(cert.format())
+    print(f"wrote       {stem}.csv\nwrote       {stem}.png")
+    return 0 if cert.passed else 1
+
+
 def _save_figure(fig, path: str, dpi: int) -> None:
     import matplotlib.pyplot as plt
 
@@ -271,6 +311,22 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument("--scheduler", help="address of a Dask distributed scheduler to run the columns on "
                                        "(needs hapticgen[dask])")
     z.set_defaults(func=cmd_zwidth)
+    c = sub.add_parser("certify", help="stability certificate of the linearized sampled loop over workspace points, "
+                                       "hand masses, delays and walls (CSV, PNG; exit 1 on FAIL)")
+    c.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
+    c.add_argument("--controller", choices=CONTROLLERS, default="admittance")
+    c.add_argument("--model", choices=SIMULATED_MODELS, default="full")
+    c.add_argument("-o", "--output", default="certificate", help="output directory (CSV and PNG)")
+    c.add_argument("--points", type=int, default=10, help="workspace points")
+    c.add_argument("--hand-mass", default="0.05:0.5", help="hand-mass range LO:HI [kg per axis]")
+    c.add_argument("--hands", type=int, default=5, help="hand masses in the range (geometric)")
+    c.add_argument("--delay", default="1", help="computation delays LO:HI [samples]")
+    c.add_argument("--k", type=float, nargs="+", default=[10000.0, 16000.0], help="wall stiffnesses [N/m]")
+    c.add_argument("--b-wall", type=float, default=300.0, help="wall damping [N s/m]")
+    c.add_argument("--confirm", type=int, default=4, help="points re-run in the nonlinear simulation")
+    c.add_argument("--jobs", type=int, default=1, help="local worker processes (0: one per core)")
+    c.add_argument("--scheduler", help="address of a Dask distributed scheduler (needs hapticgen[dask])")
+    c.set_defaults(func=cmd_certify)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", default="generated")
     r.set_defaults(func=cmd_regenerate)

@@ -222,8 +222,13 @@ def run(scenario: Scenario | str, sim: Simulator | None = None,
         device: Dynamics | Device | str | os.PathLike = "pantograph", model: str = "full",
         overrides: dict | None = None, hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS,
         plant_theta: ArrayLike | None = None, duration: float | None = None, substeps: int = 4,
-        effects: PlantEffects | None = None) -> tuple[SimResult, dict]:
-    """Run one scenario: returns (SimResult, metrics).  ``overrides``: params fields to set."""
+        effects: PlantEffects | None = None, q0: ArrayLike | None = None) -> tuple[SimResult, dict]:
+    """Run one scenario: returns (SimResult, metrics).
+
+    ``overrides``: params fields to set (lists are accepted for array fields).  ``q0``: the independent
+    coordinates to start from (default the workspace centre, ``ctx["start"]``); the wall then sits
+    0.02 m beyond the start along its normal, as it does from the centre, unless ``wall_offset`` is set.
+    """
     sc = SCENARIOS[scenario] if isinstance(scenario, str) else scenario
     if sim is None:
         sim = simulator(device, sc.controller, model)
@@ -232,7 +237,14 @@ def run(scenario: Scenario | str, sim: Simulator | None = None,
                          f"{sim.ctx['controller']}")
     c = sim.controller
     c.default_params()
-    for k, v in {**sc.params, **(overrides or {})}.items():
+    params = {**sc.params, **(overrides or {})}
+    start = sim.ctx["start"] if q0 is None else [float(v) for v in q0]
+    if q0 is not None and "wall_offset" not in params:
+        rc, x0, _ = c.kinematics(start)
+        if rc:
+            raise ValueError(f"q0 = {list(start)}: outside the device's assembly (kinematics returned {rc})")
+        params["wall_offset"] = float(np.dot(c.get(c.params, "wall_normal"), x0)) + 0.02
+    for k, v in params.items():
         if not hasattr(c.params, k):
             raise ValueError(f"unknown controller parameter {k!r}")
         current = getattr(c.params, k)
@@ -245,7 +257,7 @@ def run(scenario: Scenario | str, sim: Simulator | None = None,
     t = np.arange(n) * T
     fstar = force_profile(sc.force, sc.amplitude, t, sim.ctx["nx"])
     kw = {} if effects is None else {"effects": effects}
-    res = sim.run(fstar, sim.ctx["start"], plant_theta=plant_theta, hand=hand or sc.hand, sensors=sensors,
+    res = sim.run(fstar, start, plant_theta=plant_theta, hand=hand or sc.hand, sensors=sensors,
                   substeps=substeps, **kw)
     return res, metrics(res, c.params)
 

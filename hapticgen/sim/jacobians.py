@@ -27,8 +27,11 @@ _NOT_STATE = ("theta_hat", "qp", "qpd")
 
 def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict | None = None,
                     hand: Hand | None = None, duration: float = 3.0, plant_theta: ArrayLike | None = None,
-                    sensors: Sensors | None = None, effects: PlantEffects | None = None) -> dict:
+                    sensors: Sensors | None = None, effects: PlantEffects | None = None,
+                    q0: ArrayLike | None = None) -> dict:
     """Simulate ``scenario`` with ideal sensing and return the state at its end.
+
+    ``q0``: the start configuration (default the workspace centre; see :func:`hapticgen.sim.experiments.run`).
 
     The estimates theta_hat are frozen there.  With ``sensors`` (and ``effects``) given, they are
     first taken from a run with those sensors (quantized encoders drive the mass estimates onto
@@ -48,7 +51,7 @@ def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict
                and sc.params.get("wall_offset", 0.0) < 1.0)
     if sensors is not None and c.np:
         try:
-            res, _ = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, duration=duration,
+            res, _ = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, duration=duration, q0=q0,
                             plant_theta=plant_theta, effects=effects)
             th = res.theta_hat[-1]
         except RuntimeError:   # the sensed run left the assembly: keep the estimates of the ideal run
@@ -65,7 +68,7 @@ def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict
     for b_run in ([None] if b_req is None else [b_req, 4.0 * b_req + 50.0, 16.0 * b_req + 400.0]):
         run_over = overrides if b_run is None else {**overrides, "b_wall": b_run}
         try:
-            res, m = ex.run(sc, sim, overrides=run_over, hand=hand, sensors=ideal, duration=duration,
+            res, m = ex.run(sc, sim, overrides=run_over, hand=hand, sensors=ideal, duration=duration, q0=q0,
                             plant_theta=plant_theta)
         except RuntimeError:
             continue

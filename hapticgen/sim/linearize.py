@@ -46,6 +46,7 @@ from .simulate import Hand, PlantEffects, Sensors, Simulator
 
 if TYPE_CHECKING:
     from control import StateSpace
+    from numpy.typing import ArrayLike
 
     from .experiments import Scenario
 
@@ -200,7 +201,8 @@ def _assemble(parts: _Parts, T: float, sensors: Sensors):
 
 def linearize(sim: Simulator, scenario: Scenario | str = "wall", overrides: dict | None = None,
               hand: Hand | None = None, sensors: Sensors = DEFAULT_SENSORS, effects: PlantEffects = NO_EFFECTS,
-              op: dict | None = None, duration: float = 3.0, reduce: bool = True) -> LinearLoop:
+              op: dict | None = None, duration: float = 3.0, reduce: bool = True,
+              q0: ArrayLike | None = None) -> LinearLoop:
     """Linearize the sampled closed loop of ``sim`` (a :class:`hapticgen.sim.simulate.Simulator`).
 
     Parameters
@@ -224,6 +226,9 @@ def linearize(sim: Simulator, scenario: Scenario | str = "wall", overrides: dict
         Keep only the controller states that reach the torque (default); otherwise every real field
         of the state struct but theta_hat and the Newton warm start (the same states at any
         parameter values, as :func:`zwidth_map` needs).
+    q0 : array_like, optional
+        The configuration the scenario starts from (default the workspace centre; the wall 0.02 m
+        beyond it along its normal).
 
     Returns
     -------
@@ -231,7 +236,7 @@ def linearize(sim: Simulator, scenario: Scenario | str = "wall", overrides: dict
     """
     overrides = dict(overrides or {})
     if op is None:
-        op = operating_point(sim, scenario, overrides, hand, duration, sensors=sensors, effects=effects)
+        op = operating_point(sim, scenario, overrides, hand, duration, sensors=sensors, effects=effects, q0=q0)
     Ac, Bc, Ec, Cq, Cv, Cf, Df, Ff, Cx, Cxd = plant_jacobians(sim, op, effects)
     Az, Bz, Cz, Dz, zn = controller_jacobians(sim.controller, op, overrides, reduce, sim.ctx["theta_kinds"])
     parts = _Parts(Ac, Bc, Ec, Cq, Cv, Cf, Df, Ff, Cx, Cxd, Az, Bz, Cz, Dz, zn)

@@ -97,3 +97,23 @@ def zwidth_figure(ks: ArrayLike, bs: ArrayLike, rho: np.ndarray, title: str) -> 
     ax.set_title(title)
     fig.tight_layout()
     return fig
+
+
+def certificate_figure(cert, title: str):
+    """Spectral radius of every certificate point against the hand mass, one colour per wall stiffness, and
+    the boundary rho = 1 (points without an operating point drawn at the top)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    finite = [p.rho for p in cert.points if np.isfinite(p.rho)]
+    top = max(finite + [1.0]) * 1.001
+    for k in sorted({p.k_wall for p in cert.points}):
+        pts = [p for p in cert.points if p.k_wall == k]
+        ax.scatter([p.hand_mass for p in pts], [p.rho if np.isfinite(p.rho) else top for p in pts], s=14,
+                   label=f"k = {k:g} N/m")
+    ax.axhline(1.0, color="k", lw=1.0)
+    ax.set_xlabel("hand mass [kg per axis]")
+    ax.set_ylabel("spectral radius (stable below 1)")
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    return fig
