@@ -250,6 +250,26 @@ def example_program(ctx: dict) -> str:
     return render_example(ctx)
 
 
+def _certify_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``certify`` subcommand's arguments."""
+    c = sub.add_parser("certify", help="stability certificate of the linearized sampled loop over workspace points, "
+                                       "hand masses, delays and walls (CSV, PNG; exit 1 on FAIL)")
+    c.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
+    c.add_argument("--controller", choices=CONTROLLERS, default="admittance")
+    c.add_argument("--model", choices=SIMULATED_MODELS, default="full")
+    c.add_argument("-o", "--output", default="certificate", help="output directory (CSV and PNG)")
+    c.add_argument("--points", type=int, default=10, help="workspace points")
+    c.add_argument("--hand-mass", default="0.05:0.5", help="hand-mass range LO:HI [kg per axis]")
+    c.add_argument("--hands", type=int, default=5, help="hand masses in the range (geometric)")
+    c.add_argument("--delay", default="1", help="computation delays LO:HI [samples]")
+    c.add_argument("--k", type=float, nargs="+", default=[10000.0, 16000.0], help="wall stiffnesses [N/m]")
+    c.add_argument("--b-wall", type=float, default=300.0, help="wall damping [N s/m]")
+    c.add_argument("--confirm", type=int, default=4, help="points re-run in the nonlinear simulation")
+    c.add_argument("--jobs", type=int, default=1, help="local worker processes (0: one per core)")
+    c.add_argument("--scheduler", help="address of a Dask distributed scheduler (needs hapticgen[dask])")
+    c.set_defaults(func=cmd_certify)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     p = argparse.ArgumentParser(prog="hapticgen", description=__doc__)
@@ -311,22 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument("--scheduler", help="address of a Dask distributed scheduler to run the columns on "
                                        "(needs hapticgen[dask])")
     z.set_defaults(func=cmd_zwidth)
-    c = sub.add_parser("certify", help="stability certificate of the linearized sampled loop over workspace points, "
-                                       "hand masses, delays and walls (CSV, PNG; exit 1 on FAIL)")
-    c.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
-    c.add_argument("--controller", choices=CONTROLLERS, default="admittance")
-    c.add_argument("--model", choices=SIMULATED_MODELS, default="full")
-    c.add_argument("-o", "--output", default="certificate", help="output directory (CSV and PNG)")
-    c.add_argument("--points", type=int, default=10, help="workspace points")
-    c.add_argument("--hand-mass", default="0.05:0.5", help="hand-mass range LO:HI [kg per axis]")
-    c.add_argument("--hands", type=int, default=5, help="hand masses in the range (geometric)")
-    c.add_argument("--delay", default="1", help="computation delays LO:HI [samples]")
-    c.add_argument("--k", type=float, nargs="+", default=[10000.0, 16000.0], help="wall stiffnesses [N/m]")
-    c.add_argument("--b-wall", type=float, default=300.0, help="wall damping [N s/m]")
-    c.add_argument("--confirm", type=int, default=4, help="points re-run in the nonlinear simulation")
-    c.add_argument("--jobs", type=int, default=1, help="local worker processes (0: one per core)")
-    c.add_argument("--scheduler", help="address of a Dask distributed scheduler (needs hapticgen[dask])")
-    c.set_defaults(func=cmd_certify)
+    _certify_parser(sub)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", default="generated")
     r.set_defaults(func=cmd_regenerate)

@@ -153,13 +153,17 @@ def test_closed_chain_regroups_exactly_with_symbolic_lengths(derived):
 
 @pytest.mark.parametrize("name", ["planar2r", "phantom3", "hapkit", "pantograph"])
 def test_hand_column_relations_are_exact_in_task_space(derived, name):
-    """Hand columns that depend on device columns (a tip point mass is a hand mass; f_h* along gravity
-    is a tip weight) are regrouped with exact rational beta and proved in joint form through J^T
-    (closed chains: numerators over a common power of det(Phi_p), an identity in the free ring)."""
+    """Hand columns that are linearly related to device columns (a tip point mass is a hand mass; a tip
+    weight is a constant force along gravity, regrouped into f_h*, which is offered first) are regrouped
+    with exact rational beta and proved in joint form through J^T (closed chains: numerators over a
+    common power of det(Phi_p), an identity in the free ring)."""
     par = hapticgen.parameterize(derived(name))
     assert par.space == "task" and not par.info["numeric_columns"]
-    assert any(par.columns[j].kind in ("hand_mass", "exogenous") for (_, j) in par.beta)
+    hand = ("hand_mass", "exogenous")
+    assert any((par.columns[i].kind in hand) != (par.columns[j].kind in hand) for (i, j) in par.beta)
     assert par.verification.startswith("Property III exact")
+    # f_h* is never regrouped into a physical parameter: its estimate keeps a constant regressor
+    assert not any(par.columns[j].kind == "exogenous" for (_, j) in par.beta)
 
 
 def test_exact_grouping_check_rejects_a_wrong_beta(derived, rng):
@@ -167,7 +171,7 @@ def test_exact_grouping_check_rejects_a_wrong_beta(derived, rng):
     from hapticgen.identification.verify import verify_grouping as _verify_grouping
 
     par = hapticgen.parameterize(derived("phantom3"))
-    (i, j), b = next(((k, v) for k, v in par.beta.items() if par.columns[k[1]].kind == "exogenous"))
+    (i, j), b = next(((k, v) for k, v in par.beta.items() if par.columns[k[0]].kind == "exogenous"))
     wrong = dict(par.beta)
     wrong[(i, j)] = b * sp.Rational(1000001, 1000000)
     fields = {f: getattr(par, f) for f in par.__dataclass_fields__}

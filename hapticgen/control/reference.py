@@ -54,7 +54,7 @@ class ReferenceController:
         self.f = self.reg.jn
         self.n = self.dyn.n
         self.task = self.dyn.J is not None
-        self.robust = np.array([par.columns[i].kind != "exogenous" for i in par.base])
+        self.robust = np.array([kind != "exogenous" for kind in par.base_kinds])
         self.init()
 
     def init(self) -> None:

@@ -7,6 +7,7 @@ numerical rank; the others are zero or dependent (regrouped in :mod:`~hapticgen.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -68,7 +69,7 @@ def greedy_independent(W: np.ndarray, tol: float = 1e-9) -> tuple[list, list]:
 
 
 
-def independent_columns(W: np.ndarray, base: bool = True) -> tuple:
+def independent_columns(W: np.ndarray, base: bool = True, first: Sequence[int] = ()) -> tuple:
     """Split the columns of ``W`` (shape (rows, P)) into independent, zero and dependent ones.
 
     Parameters
@@ -77,6 +78,11 @@ def independent_columns(W: np.ndarray, base: bool = True) -> tuple:
         The full regressor stacked at random states.
     base : bool
         Keep only columns that raise the rank (base parameters); otherwise every non-zero column.
+    first : sequence of int
+        Columns offered to the greedy selection before all others (then in column order): the exogenous
+        force f_h*, so that a column collinear with it (a tip weight along gravity) is regrouped into f_h*,
+        whose regressor is constant, rather than f_h* into a physical parameter whose regressor carries
+        the velocity noise (and whose robust adaptation would then bias the rendered force).
 
     Returns
     -------
@@ -87,7 +93,9 @@ def independent_columns(W: np.ndarray, base: bool = True) -> tuple:
     """
     P = W.shape[1]
     if base:
-        keep, zero = greedy_independent(W)
+        order = list(first) + [j for j in range(P) if j not in set(first)]
+        keep, zero = greedy_independent(W[:, order])
+        keep, zero = sorted(order[j] for j in keep), sorted(order[j] for j in zero)
     else:
         norms = np.linalg.norm(W, axis=0)
         zero = [j for j in range(P) if norms[j] <= 1e-12 * norms.max()]

@@ -118,7 +118,8 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
     spread = 0.05 if dyn.kinematics.dependent else 0.3
     generic = ({s: v * rng.uniform(1 - spread, 1 + spread) for s, v in nominal_values.items()}
                if dyn.ring.parameters else nominal_values)
-    keep, zero, dependent, rank = independent_columns(W_at(generic), base)
+    exogenous = [j for j, c in enumerate(cols) if c.kind == "exogenous"]
+    keep, zero, dependent, rank = independent_columns(W_at(generic), base, first=exogenous)
     lift_cache: dict = {}   # products of hand tables with powers of det(Phi_p), shared by the exact checks
     W_nom = W_at(nominal_values) if dependent else None
     beta, exact_cols, numeric_cols, how_beta = regroup(dyn, cols, keep, dependent, W_nom, nominal_values, lift_cache)

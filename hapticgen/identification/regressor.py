@@ -81,6 +81,20 @@ class Parameterization:
         """Degrees of freedom."""
         return self.dyn.n
 
+    @property
+    def base_kinds(self) -> tuple:
+        """The kind of each base parameter: its kept column's, or ``"exogenous"`` where it regroups f_h*.
+
+        A base parameter whose group contains the exogenous hand force (a constant force regrouped with a
+        tip weight, ``MX_paddleR = MX_paddle + fh_x / 109``) carries the hand's push: it is adapted like
+        f_h* (no dead zone, no leak toward theta0, which would bias the rendered force).
+        """
+        out = []
+        for i in self.base:
+            group = {self.columns[i].kind} | {self.columns[j].kind for (a, j) in self.beta if a == i}
+            out.append("exogenous" if "exogenous" in group else self.columns[i].kind)
+        return tuple(out)
+
     def numeric(self) -> RegressorNumeric:
         """Numeric regressor at the nominal geometry."""
         return RegressorNumeric(self)

@@ -13,6 +13,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
     from numpy.typing import ArrayLike
 
+    from .certificate import Certificate
     from .experiments import Scenario
     from .simulate import SimResult, Simulator
 
@@ -99,7 +100,7 @@ def zwidth_figure(ks: ArrayLike, bs: ArrayLike, rho: np.ndarray, title: str) -> 
     return fig
 
 
-def certificate_figure(cert, title: str):
+def certificate_figure(cert: Certificate, title: str) -> Figure:
     """Spectral radius of every certificate point against the hand mass, one colour per wall stiffness, and
     the boundary rho = 1 (points without an operating point drawn at the top)."""
     plt = _pyplot()
