@@ -914,7 +914,7 @@ void hapkit_default_params(hapkit_params *p)
     p->Gamma[3] = 200.0;
     p->Gamma[4] = 1400.0;
     p->Gamma[5] = 1400.0;
-    p->Gamma[6] = 4000.0;
+    p->Gamma[6] = 806.818;
     p->theta_min[0] = 8.96e-05;
     p->theta_min[1] = 0.00192;
     p->theta_min[2] = 0.00015;

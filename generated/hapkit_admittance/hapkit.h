@@ -50,7 +50,7 @@ typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125 */
     hg_real Kd[1];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0 */
     hg_real Lambda[1];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0 */
-    hg_real Gamma[7];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.00557389, 0.10247, 0.0780345, 200.0, 1400.0, 1400.0, 4000.0 */
+    hg_real Gamma[7];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.00557389, 0.10247, 0.0780345, 200.0, 1400.0, 1400.0, 806.818 */
     hg_real theta_min[7];  /* [-] lower projection bounds of theta_hat; default 8.96e-05, 0.00192, 0.00015, 0.0, 0.0, 0.0, -40.05232 */
     hg_real theta_max[7];  /* [-] upper projection bounds of theta_hat; default 0.0001344, 0.00288, 0.0006, 0.2, 20.0, 1000.0, 40.05232 */
     hg_real theta0[7];  /* [-] initial theta_hat (nominal base parameters); default 0.000112, 0.0024, 0.0003, 0.05, 1.0, 0.0, 0.0 */

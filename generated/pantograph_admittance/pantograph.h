@@ -51,7 +51,7 @@ typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125 */
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0 */
-    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 4000.0, 4000.0 */
+    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 3882.11, 4143.47 */
     hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -0.2, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
     hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.011077465608, 0.0128946, 0.0024, 0.069, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 0.2, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */

@@ -1247,8 +1247,8 @@ void pantograph_default_params(pantograph_params *p)
     p->Gamma[13] = 1400.0f;
     p->Gamma[14] = 1400.0f;
     p->Gamma[15] = 1400.0f;
-    p->Gamma[16] = 4000.0f;
-    p->Gamma[17] = 4000.0f;
+    p->Gamma[16] = 3882.11f;
+    p->Gamma[17] = 4143.47f;
     p->theta_min[0] = 0.00424764226866f;
     p->theta_min[1] = 0.0031904f;
     p->theta_min[2] = -0.0024f;

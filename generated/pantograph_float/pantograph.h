@@ -51,7 +51,7 @@ typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125f */
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0f, 10.0f */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0f, 100.0f */
-    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0105804f, 0.0334394f, 0.434736f, 2.17668f, 0.0105804f, 0.0334394f, 0.434736f, 0.12961f, 0.042895f, 0.12961f, 0.042895f, 200.0f, 1400.0f, 1400.0f, 1400.0f, 1400.0f, 4000.0f, 4000.0f */
+    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0105804f, 0.0334394f, 0.434736f, 2.17668f, 0.0105804f, 0.0334394f, 0.434736f, 0.12961f, 0.042895f, 0.12961f, 0.042895f, 200.0f, 1400.0f, 1400.0f, 1400.0f, 1400.0f, 3882.11f, 4143.47f */
     hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866f, 0.0031904f, -0.0024f, 0.0192f, 0.00158079147739f, -0.0016144f, -0.0024f, 0.001f, 0.00025f, 0.001f, 0.00025f, -0.2f, 0.0f, 0.0f, 0.0f, 0.0f, -40.0f, -40.0f */
     hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.011077465608f, 0.0128946f, 0.0024f, 0.069f, 0.00377834101493f, 9.6e-06f, 0.0024f, 0.004f, 0.001f, 0.004f, 0.001f, 0.2f, 20.0f, 1000.0f, 20.0f, 1000.0f, 40.0f, 40.0f */
     hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762f, 0.008f, 0.0f, 0.044f, 0.00267f, -0.0008f, 0.0f, 0.002f, 0.0005f, 0.002f, 0.0005f, 0.0f, 2.0f, 0.0f, 2.0f, 0.0f, 0.0f, 0.0f */

@@ -1166,8 +1166,8 @@ void pantograph_default_params(pantograph_params *p)
     p->Gamma[13] = 1400.0;
     p->Gamma[14] = 1400.0;
     p->Gamma[15] = 1400.0;
-    p->Gamma[16] = 4000.0;
-    p->Gamma[17] = 4000.0;
+    p->Gamma[16] = 3882.11;
+    p->Gamma[17] = 4143.47;
     p->theta_min[0] = 0.00424764226866;
     p->theta_min[1] = 0.0031904;
     p->theta_min[2] = -0.0024;

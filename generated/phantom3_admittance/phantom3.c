@@ -1309,9 +1309,9 @@ void phantom3_default_params(phantom3_params *p)
     p->Gamma[23] = 1400.0;
     p->Gamma[24] = 1400.0;
     p->Gamma[25] = 1400.0;
-    p->Gamma[26] = 4000.0;
-    p->Gamma[27] = 4000.0;
-    p->Gamma[28] = 4000.0;
+    p->Gamma[26] = 2087.5;
+    p->Gamma[27] = 1885.81;
+    p->Gamma[28] = 2097.61;
     p->theta_min[0] = 0.0006376;
     p->theta_min[1] = 0.0010952;
     p->theta_min[2] = -0.0001044;

@@ -1034,8 +1034,8 @@ void planar2r_default_params(planar2r_params *p)
     p->Gamma[8] = 1400.0;
     p->Gamma[9] = 1400.0;
     p->Gamma[10] = 1400.0;
-    p->Gamma[11] = 4000.0;
-    p->Gamma[12] = 4000.0;
+    p->Gamma[11] = 14726.4;
+    p->Gamma[12] = 15444.4;
     p->theta_min[0] = 0.04576;
     p->theta_min[1] = -0.05898;
     p->theta_min[2] = -0.02;

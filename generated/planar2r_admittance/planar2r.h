@@ -50,7 +50,7 @@ typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125 */
     hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); default 100.0, 100.0 */
-    hg_real Gamma[13];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0323729, 0.0156119, 0.335481, 0.408097, 0.453221, 0.0287552, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 4000.0, 4000.0 */
+    hg_real Gamma[13];  /* [-] adaptation gains (diagonal of Gamma, eq. 19); default 0.0323729, 0.0156119, 0.335481, 0.408097, 0.453221, 0.0287552, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 14726.4, 15444.4 */
     hg_real theta_min[13];  /* [-] lower projection bounds of theta_hat; default 0.04576, -0.05898, -0.02, 0.04, 0.01, 0.01, -0.2, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
     hg_real theta_max[13];  /* [-] upper projection bounds of theta_hat; default 0.17664, -0.01972, 0.02, 0.21, 0.04, 0.04, 0.2, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[13];  /* [-] initial theta_hat (nominal base parameters); default 0.1112, -0.03935, 0.0, 0.125, 0.02, 0.02, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */

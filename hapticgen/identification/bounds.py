@@ -23,6 +23,10 @@ if TYPE_CHECKING:
 
 #: Default adaptation gain per column kind (the paper's Table 1 gains for mass-, damping- and
 #: force-like parameters); rigid-body and friction parameters are rescaled by :func:`with_scaled_gamma`.
+#: The rendered mass per axis [kg] at which the paper used its f_h* gain (Table 1, 4000): the pantograph's
+#: task-space inertia with the 0.1 kg hand (0.31 and 0.33 kg in the built-in model).
+FORCE_GAIN_MASS = 0.32
+
 KIND_GAMMA = {"lumped_mass": LUMPED_GAMMA[0], "lumped_damping": LUMPED_GAMMA[1], "exogenous": LUMPED_GAMMA[2],
               "hand_mass": LUMPED_GAMMA[0], "hand_damping": LUMPED_GAMMA[1], "hand_stiffness": LUMPED_GAMMA[1]}
 
@@ -100,4 +104,36 @@ def with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: f
         idx = [k for k in range(p) if kinds[k] == kind and mu2[k] > 1e-12 * max(mu2.max(), 1e-300)]
         for k in idx:
             gamma[k] = float(f"{g / (len(idx) * mu2[k]):.6g}")
+    return dataclasses.replace(par, gamma=gamma)
+
+
+def with_scaled_force_gain(par: Parameterization, gamma_force: float = LUMPED_GAMMA[2],
+                           mass_ref: float = FORCE_GAIN_MASS) -> Parameterization:
+    """``Gamma`` of the exogenous force f_h* per task axis ``a``: ``gamma_force M_a / mass_ref``.
+
+    ``M_a`` is the median over the workspace of the nominal model's rendered task-space mass ``M_x[a, a]``
+    (with the hand).  The f_h* estimate integrates s (its regressor is -1), and with the device's apparent
+    mass it forms a loop whose rate is ``Gamma / M_a``: the scaling keeps the rate of Table 1's pantograph on
+    every device (measured: Table 1's 4000 is too fast for the 0.065 kg hapkit, ``benchmarks/hand_sweep.py``).
+    Applied to the full model, whose rigid-body and friction gains are derived per device the same way
+    (:func:`with_scaled_gamma`); the lumped model keeps Table 1's gains.  Joint-space parameterizations keep
+    ``gamma_force`` (their masses are inertias, not comparable).
+    """
+    if par.space != "task":
+        return par
+    dyn = par.dyn
+    rn = par.numeric()
+    qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), 25)
+    n = dyn.n
+    zero = np.zeros(n)
+    th = par.theta_nominal
+    # M_x e_a = Y(q, 0, 0, e_a) theta - Y(q, 0, 0, 0) theta: the gravity and constant-force terms cancel
+    masses = np.array([[((rn.Y(q, zero, zero, np.eye(n)[a]) - rn.Y(q, zero, zero, zero)) @ th)[a] for a in range(n)]
+                       for q in qs])
+    m_axis = np.median(masses, axis=0)
+    gamma = np.array(par.gamma, dtype=float)
+    for k, kind in enumerate(par.base_kinds):
+        if kind == "exogenous":
+            a = par.columns[par.base[k]].axis
+            gamma[k] = float(f"{gamma_force * max(m_axis[a], 0.0) / mass_ref:.6g}")
     return dataclasses.replace(par, gamma=gamma)

@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 
 from ..model.dynamics import INERTIAL_NAMES, Dynamics
-from .bounds import base_parameters, with_scaled_gamma
+from .bounds import base_parameters, with_scaled_force_gain, with_scaled_gamma
 from .columns import HAND_BOUNDS, LUMPED_GAMMA, MODELS, Column, physical_columns
 from .independent import independent_columns, sample_states, stack
 from .regressor import Parameterization, RegressorNumeric, symbolic_regressor
@@ -133,6 +133,6 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
               "exact_columns": [cols[j].symbol for j in exact_cols],
               "numeric_columns": [cols[j].symbol for j in numeric_cols]},
     )
-    if model != "lumped":
-        par = with_scaled_gamma(par, gamma_mass, gamma_damping)
+    if model != "lumped":   # the lumped model keeps the paper's gains (Table 1, Fig. 7) literally
+        par = with_scaled_force_gain(with_scaled_gamma(par, gamma_mass, gamma_damping))
     return dataclasses.replace(par, verification=verify_grouping(par, rng, lift_cache))
