@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -80,24 +81,47 @@ def base_parameters(dyn: Dynamics, cols: list, keep: list, dependent: list, beta
             "upper": np.array(hi), "gamma": np.array(gamma)}
 
 
-def with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: float) -> Parameterization:
-    """``Gamma_k = gamma / (N mu_k^2)`` for rigid-body and friction parameters.
+@dataclass(frozen=True)
+class UnitResponses:
+    """The base regressor's responses to unit motions at workspace samples, shared by the gain rules.
 
-    See ``gamma_mass`` and ``gamma_damping`` of :func:`~hapticgen.identification.parameterization.parameterize`.
+    Attributes
+    ----------
+    accel, veloc : numpy.ndarray, shape (samples, n, n, p)
+        ``Y(q, 0, 0, e_a)`` and ``Y(q, 0, e_a, 0)`` per sample and task axis ``a``.
+    rest : numpy.ndarray, shape (samples, n, p)
+        ``Y(q, 0, 0, 0)`` (gravity and the constant forces).
     """
+
+    accel: np.ndarray
+    veloc: np.ndarray
+    rest: np.ndarray
+
+
+def unit_responses(par: Parameterization, samples: int = 25) -> UnitResponses:
+    """:class:`UnitResponses` of ``par`` at ``samples`` workspace configurations (a fixed grid)."""
     dyn = par.dyn
     rn = par.numeric()
-    qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), 25)
-    n, p = dyn.n, par.p
-    zero = np.zeros(n)
-    mass2, damp2 = np.zeros(p), np.zeros(p)
-    for q in qs:
-        for a in range(n):
-            e = np.eye(n)[a]
-            mass2 += np.sum(rn.Y(q, zero, zero, e) ** 2, axis=0)
-            damp2 += np.sum(rn.Y(q, zero, e, zero) ** 2, axis=0)
-    mass2 /= len(qs)
-    damp2 /= len(qs)
+    qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), samples)
+    n = dyn.n
+    zero, eye = np.zeros(n), np.eye(n)
+    accel = np.array([[rn.Y(q, zero, zero, eye[a]) for a in range(n)] for q in qs])
+    veloc = np.array([[rn.Y(q, zero, eye[a], zero) for a in range(n)] for q in qs])
+    rest = np.array([rn.Y(q, zero, zero, zero) for q in qs])
+    return UnitResponses(accel, veloc, rest)
+
+
+def with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: float,
+                      responses: UnitResponses | None = None) -> Parameterization:
+    """``Gamma_k = gamma / (N mu_k^2)`` for rigid-body and friction parameters.
+
+    See ``gamma_mass`` and ``gamma_damping`` of :func:`~hapticgen.identification.parameterization.parameterize`;
+    ``responses``: :func:`unit_responses` of ``par`` (computed if not given).
+    """
+    r = unit_responses(par) if responses is None else responses
+    p = par.p
+    mass2 = np.sum(r.accel ** 2, axis=(1, 2)).sum(axis=0) / len(r.accel)
+    damp2 = np.sum(r.veloc ** 2, axis=(1, 2)).sum(axis=0) / len(r.veloc)
     kinds = [par.columns[i].kind for i in par.base]
     gamma = np.array(par.gamma, dtype=float)
     for kind, mu2, g in (("rigid", mass2, gamma_mass), ("viscous", damp2, gamma_damping)):
@@ -108,7 +132,8 @@ def with_scaled_gamma(par: Parameterization, gamma_mass: float, gamma_damping: f
 
 
 def with_scaled_force_gain(par: Parameterization, gamma_force: float = LUMPED_GAMMA[2],
-                           mass_ref: float = FORCE_GAIN_MASS) -> Parameterization:
+                           mass_ref: float = FORCE_GAIN_MASS,
+                           responses: UnitResponses | None = None) -> Parameterization:
     """``Gamma`` of the exogenous force f_h* per task axis ``a``: ``gamma_force M_a / mass_ref``.
 
     ``M_a`` is the median over the workspace of the nominal model's rendered task-space mass ``M_x[a, a]``
@@ -117,20 +142,16 @@ def with_scaled_force_gain(par: Parameterization, gamma_force: float = LUMPED_GA
     every device (measured: Table 1's 4000 is too fast for the 0.065 kg hapkit, ``benchmarks/hand_sweep.py``).
     Applied to the full model, whose rigid-body and friction gains are derived per device the same way
     (:func:`with_scaled_gamma`); the lumped model keeps Table 1's gains.  Joint-space parameterizations keep
-    ``gamma_force`` (their masses are inertias, not comparable).
+    ``gamma_force`` (their masses are inertias, not comparable).  ``responses``: :func:`unit_responses` of
+    ``par`` (computed if not given; the gains do not enter them).
     """
     if par.space != "task":
         return par
-    dyn = par.dyn
-    rn = par.numeric()
-    qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), 25)
-    n = dyn.n
-    zero = np.zeros(n)
-    th = par.theta_nominal
+    r = unit_responses(par) if responses is None else responses
+    n = par.dyn.n
     # M_x e_a = Y(q, 0, 0, e_a) theta - Y(q, 0, 0, 0) theta: the gravity and constant-force terms cancel
-    masses = np.array([[((rn.Y(q, zero, zero, np.eye(n)[a]) - rn.Y(q, zero, zero, zero)) @ th)[a] for a in range(n)]
-                       for q in qs])
-    m_axis = np.median(masses, axis=0)
+    moved = (r.accel - r.rest[:, None, :, :]) @ par.theta_nominal          # (samples, a, n)
+    m_axis = np.median(moved[:, np.arange(n), np.arange(n)], axis=0)
     gamma = np.array(par.gamma, dtype=float)
     for k, kind in enumerate(par.base_kinds):
         if kind == "exogenous":

@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 
 from ..model.dynamics import INERTIAL_NAMES, Dynamics
-from .bounds import base_parameters, with_scaled_force_gain, with_scaled_gamma
+from .bounds import base_parameters, unit_responses, with_scaled_force_gain, with_scaled_gamma
 from .columns import HAND_BOUNDS, LUMPED_GAMMA, MODELS, Column, physical_columns
 from .independent import independent_columns, sample_states, stack
 from .regressor import Parameterization, RegressorNumeric, symbolic_regressor
@@ -134,5 +134,6 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
               "numeric_columns": [cols[j].symbol for j in numeric_cols]},
     )
     if model != "lumped":   # the lumped model keeps the paper's gains (Table 1, Fig. 7) literally
-        par = with_scaled_force_gain(with_scaled_gamma(par, gamma_mass, gamma_damping))
+        responses = unit_responses(par)   # one pass over the workspace for both gain rules
+        par = with_scaled_force_gain(with_scaled_gamma(par, gamma_mass, gamma_damping, responses), responses=responses)
     return dataclasses.replace(par, verification=verify_grouping(par, rng, lift_cache))
