@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from ..errors import DeviceError
 from .assemble import assemble, check_joint_type
 from .model import Body, Device, Inertial, Joint
-from .values import exact, exact_vector, rpy_matrix, transform, unit_axis
+from .values import exact, exact_vector, real, rpy_matrix, transform, unit_axis
 
 if TYPE_CHECKING:
     import os
@@ -60,6 +60,7 @@ def parse_urdf(text: str, source: str, symbols: dict | None = None, problems: li
         inertial = None
         if inert is not None:
             where = f"link '{name}' inertial"
+            before = len(problems)
             com = _origin(inert, where, symbols, problems)
             m = inert.find("mass")
             if m is None or m.get("value") is None:
@@ -74,7 +75,8 @@ def parse_urdf(text: str, source: str, symbols: dict | None = None, problems: li
                 inertia = tuple(exact(0.0, symbols, where, []) for _ in keys)
             else:
                 inertia = tuple(exact(i.get(k, "0"), symbols, f"{where} inertia {k}", problems) for k in keys)
-            inertial = Inertial(mass=mass, com=com, inertia=inertia)
+            # unreadable values: no physical checks of the placeholders
+            inertial = Inertial(mass=mass, com=com, inertia=inertia) if len(problems) == before else None
         bodies.append(Body(name=name, inertial=inertial))
     joints = []
     for j in robot.findall("joint"):
@@ -91,12 +93,12 @@ def parse_urdf(text: str, source: str, symbols: dict | None = None, problems: li
         axis = exact_vector((ax.get("xyz", "1 0 0") if ax is not None else "1 0 0").split(), 3, symbols,
                             f"{where} axis", problems)
         dyn = j.find("dynamics")
-        damping = float(dyn.get("damping", 0.0)) if dyn is not None else 0.0
-        friction = float(dyn.get("friction", 0.0)) if dyn is not None else 0.0
+        damping = real(dyn.get("damping", 0.0), f"{where} dynamics damping", problems) if dyn is not None else 0.0
+        friction = real(dyn.get("friction", 0.0), f"{where} dynamics friction", problems) if dyn is not None else 0.0
         lim = j.find("limit")
         limits = None
         if lim is not None and j.get("type") != "continuous" and "lower" in lim.attrib and "upper" in lim.attrib:
-            limits = (float(lim.get("lower")), float(lim.get("upper")))
+            limits = tuple(real(lim.get(k), f"{where} limit {k}", problems) for k in ("lower", "upper"))
         joints.append(
             Joint(
                 name=name,

@@ -3,13 +3,23 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import sympy as sp
 
+from .expression import NONFINITE, ExpressionError, UndeclaredNames, parse_expression
 from .model import Inertial, Transform
 
 _SNAP = 1e-15
+_MAX_INT = 10**300
+#: A plain decimal literal, read by ``float`` exactly as before.
+_LITERAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d{1,3})?")
+
+
+def _reject_nonfinite_text(text: str) -> bool:
+    """``nan``, ``-inf``, ``.inf``, ``oo``... (any case, any sign)."""
+    return text.lstrip("+-").lstrip(".").lower() in NONFINITE
 
 
 def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
@@ -20,19 +30,29 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
     value : object
         An int, float or str (anything else is reported as a problem).  A
         float becomes the exact decimal of its shortest repr (``0.1`` is
-        ``1/10``); a string is parsed by sympy and may use ``pi`` and the
-        declared parameter names.
+        ``1/10``); a string is read by the safe parser
+        :func:`~hapticgen.device.expression.parse_expression` (never
+        evaluated as Python) and may use ``pi``, the declared parameter
+        names and a few functions.
     symbols : dict
         Declared parameter names to sympy symbols.
     where : str
         Element description for error messages.
     problems : list of str
         Problems are appended here instead of raising.
+
+    Returns
+    -------
+    sympy.Expr
+        The value, or ``0`` after a problem was reported.
     """
     if isinstance(value, bool) or value is None:
         problems.append(f"{where}: expected a number, found {value!r}")
         return sp.Integer(0)
     if isinstance(value, int):
+        if abs(value) > _MAX_INT:
+            problems.append(f"{where}: expected a number of magnitude at most 1e300, found {value:.3g}")
+            return sp.Integer(0)
         return sp.Integer(value)
     if isinstance(value, float):
         if not math.isfinite(value):
@@ -40,38 +60,91 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
             return sp.Integer(0)
         return sp.Rational(repr(value))
     if isinstance(value, str):
-        text = value.strip()
-        try:
-            return sp.Rational(text)
-        except (TypeError, ValueError):
-            pass
-        local = dict(symbols)
-        local["pi"] = sp.pi
-        try:
-            expr = sp.sympify(text, locals=local, rational=True)
-        except Exception as exc:  # sympify raises many kinds on junk input
-            problems.append(f"{where}: cannot parse {value!r} as a number or expression ({exc})")
+        if _reject_nonfinite_text(value.strip()):
+            problems.append(f"{where}: expected a finite number, found {value!r}")
             return sp.Integer(0)
-        unknown = sorted(str(s) for s in expr.free_symbols if s not in set(symbols.values()))
-        if unknown:
+        try:
+            return parse_expression(value, symbols)
+        except UndeclaredNames as exc:
             problems.append(
-                f"{where}: {value!r} uses undeclared name(s) {', '.join(unknown)}; "
+                f"{where}: {value!r} uses undeclared name(s) {', '.join(exc.names)}; "
                 f"declared parameters: {', '.join(sorted(symbols)) or 'none'}"
             )
-            return sp.Integer(0)
-        return expr
-    problems.append(f"{where}: expected a number, found {type(value).__name__} {value!r}")
+        except ExpressionError as exc:
+            problems.append(f"{where}: cannot read {_shown(value)} as a number or expression: {exc}")
+        return sp.Integer(0)
+    problems.append(f"{where}: expected a number, found {type(value).__name__} {_shown(value)}")
     return sp.Integer(0)
+
+
+def _shown(value: object, limit: int = 200) -> str:
+    """``repr`` of a found value, shortened for a message."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
+
+
+def real(value: object, where: str, problems: list, default: float = 0.0) -> float:
+    """A finite float from a number or a constant expression (no parameters).
+
+    Parameters
+    ----------
+    value : object
+        An int, a float, or a str read like :func:`exact` (``"1e-4"``,
+        ``"pi/2"``) but without parameter names.
+    where : str
+        Element description for error messages.
+    problems : list of str
+        Problems are appended here instead of raising.
+    default : float
+        Returned after a problem was reported.
+
+    Returns
+    -------
+    float
+    """
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        try:
+            out = float(value)
+        except OverflowError:
+            out = math.inf
+        if math.isfinite(out):
+            return out
+        problems.append(f"{where}: expected a finite number, found {value!r}")
+        return default
+    if isinstance(value, str) and _LITERAL.fullmatch(value.strip()):
+        out = float(value)
+        if math.isfinite(out):
+            return out
+        problems.append(f"{where}: expected a finite number, found {value!r}")
+        return default
+    if isinstance(value, str) and not _reject_nonfinite_text(value.strip()):
+        mine: list = []
+        expr = exact(value, {}, where, mine)
+        if mine and not any("undeclared name" in m for m in mine):
+            problems.extend(mine)
+            return default
+        if not mine:
+            return float(expr)
+        problems.append(f"{where}: expected a number (parameters cannot be used here), found {_shown(value)}")
+        return default
+    found = f"{type(value).__name__} {_shown(value)}" if not isinstance(value, str) else _shown(value)
+    problems.append(f"{where}: expected a finite number, found {found}")
+    return default
 
 
 def exact_vector(values: object, n: int, symbols: dict, where: str, problems: list) -> tuple:
     """A list of ``n`` exact expressions (see :func:`exact`)."""
-    if isinstance(values, str):
-        values = values.split()
     if not isinstance(values, (list, tuple)) or len(values) != n:
-        problems.append(f"{where}: expected {n} numbers, found {values!r}")
+        problems.append(f"{where}: expected a list of {n} numbers, found {_found(values)}")
         return tuple(sp.Integer(0) for _ in range(n))
     return tuple(exact(v, symbols, f"{where}[{i}]", problems) for i, v in enumerate(values))
+
+
+def _found(value: object) -> str:
+    """What was found, with its type when that is the problem."""
+    if isinstance(value, (list, tuple)):
+        return f"a list of {len(value)}: {_shown(list(value))}"
+    return f"{type(value).__name__} {_shown(value)}"
 
 
 def _exact_trig(angle: sp.Expr) -> tuple:
@@ -141,7 +214,8 @@ def check_inertial(inertial: Inertial, where: str, problems: list, nominal: dict
     if not m > 0:
         problems.append(f"{where}: mass must be positive, found {m:g}")
     try:
-        ixx, ixy, ixz, iyy, iyz, izz = (float(sp.sympify(v).subs(nominal)) for v in inertial.inertia)
+        ixx, ixy, ixz, iyy, iyz, izz = (float(v.subs(nominal) if isinstance(v, sp.Basic) else v)
+                                        for v in inertial.inertia)
     except TypeError:
         problems.append(f"{where}: inertia does not evaluate to numbers")
         return
