@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ..errors import DeviceError
 from .model import Device, HandModel, Joint, TaskSpace, Workspace
+from .schema import suggest
 from .values import check_inertial
 
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
@@ -122,7 +123,8 @@ def assemble(
         for q in independent:
             if q not in movable:
                 problems.append(
-                    f"actuated: '{q}' is not a movable joint (movable joints: {', '.join(movable)})"
+                    f"actuated: '{q}' is not a movable joint{suggest(q, movable)} "
+                    f"(movable joints: {', '.join(movable)})"
                 )
         ncons = sum(len(lp.axes) for lp in loops)
         npassive = len(movable) - len(independent)
@@ -160,7 +162,9 @@ def assemble(
         if workspace.space == "task" and task is None:
             problems.append("workspace: task-space ranges given but no 'task:' declared")
         elif sorted(got) != sorted(names):
-            problems.append(f"workspace: expected ranges for {', '.join(names)}, found {', '.join(got) or 'none'}")
+            hints = "".join(f"; '{g}': {suggest(g, names)[2:]}" for g in got if g not in names and suggest(g, names))
+            problems.append(f"workspace: expected ranges for {', '.join(names)}, found {', '.join(got) or 'none'}"
+                            + hints)
         for nm, lo, hi in workspace.ranges:
             if not lo < hi:
                 problems.append(f"workspace.{nm}: expected lower < upper, found [{lo}, {hi}]")

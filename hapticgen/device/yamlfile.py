@@ -9,11 +9,13 @@ bounds, the task point and axes, the workspace, the hand model, gravity.
 from __future__ import annotations
 
 import os
+import re
 
 import yaml
 
 from ..errors import DeviceError
 from .assemble import AXIS_NAMES, assemble, check_joint_type
+from .expression import FUNCTIONS, NONFINITE
 from .model import (
     HAND_MASS_RANGE,
     Body,
@@ -26,11 +28,27 @@ from .model import (
     TaskSpace,
     Workspace,
 )
+from .schema import (
+    DH_ROW,
+    HAND,
+    JOINT,
+    LINK,
+    LOOP,
+    LOOP_END,
+    PARAMETER,
+    TASK,
+    TOP,
+    check_mapping,
+    kind_of,
+    mapping_list,
+    suggest,
+)
 from .urdf import parse_urdf
 from .values import (
     compose,
     exact,
     exact_vector,
+    real,
     rot_transform,
     rpy_matrix,
     trans_transform,
@@ -38,15 +56,15 @@ from .values import (
     unit_axis,
 )
 
-TOP_KEYS = {
-    "name", "description", "gravity", "parameters", "urdf", "dh", "mdh", "base", "links", "joints",
-    "loops", "actuated", "assembly", "task", "workspace", "hand",
-}
+TOP_KEYS = set(TOP)
+#: A parameter name the expression parser can refer to: an identifier that is not ``pi``, a function or
+#: a spelling of infinity.
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 def _axes(value, where: str, problems: list) -> tuple:
     if not isinstance(value, list) or not value:
-        problems.append(f"{where}: expected a list of axes such as [x, y], found {value!r}")
+        problems.append(f"{where}: expected a list of axes such as [x, y], found {kind_of(value)}")
         return ()
     out = []
     for a in value:
@@ -58,26 +76,29 @@ def _axes(value, where: str, problems: list) -> tuple:
 
 
 def _floats(value, where: str, problems: list, n: int | None = None) -> tuple:
-    if isinstance(value, (int, float)) and n is not None:
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and n is not None:
         value = [value] * n
     if not isinstance(value, list) or (n is not None and len(value) != n):
-        problems.append(f"{where}: expected a list of {n if n else 'some'} numbers, found {value!r}")
+        problems.append(f"{where}: expected a list of {n if n else 'some'} numbers, found {kind_of(value)}")
         return tuple([0.0] * (n or 0))
-    try:
-        return tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        problems.append(f"{where}: expected numbers, found {value!r}")
-        return tuple([0.0] * len(value))
+    return tuple(real(v, f"{where}[{i}]", problems) for i, v in enumerate(value))
 
 
 def _inertial(spec: dict, where: str, symbols: dict, problems: list) -> Inertial | None:
     if "mass" not in spec:
+        for key in ("com", "com_rpy", "inertia"):
+            if key in spec:
+                problems.append(f"{where}.{key}: given without 'mass' (a body without mass has no inertial data)")
         return None
+    before = len(problems)
     mass = exact(spec["mass"], symbols, f"{where}.mass", problems)
     com = exact_vector(spec.get("com", [0, 0, 0]), 3, symbols, f"{where}.com", problems)
     rpy = exact_vector(spec.get("com_rpy", [0, 0, 0]), 3, symbols, f"{where}.com_rpy", problems)
     inertia = exact_vector(spec.get("inertia", [0, 0, 0, 0, 0, 0]), 6, symbols, f"{where}.inertia", problems)
-    return Inertial(mass=mass, com=transform(com, rpy_matrix(rpy, f"{where}.com_rpy", problems)), inertia=inertia)
+    com_frame = transform(com, rpy_matrix(rpy, f"{where}.com_rpy", problems))
+    if len(problems) > before:
+        return None      # unreadable values: no physical checks of the placeholders
+    return Inertial(mass=mass, com=com_frame, inertia=inertia)
 
 
 def _limits(spec: dict, where: str, problems: list):
@@ -87,25 +108,25 @@ def _limits(spec: dict, where: str, problems: list):
     return lim
 
 
+def _name(spec: dict, key: str, default: str) -> str:
+    """``spec[key]`` as a string (a value of the wrong type is reported by the schema check)."""
+    value = spec.get(key, default)
+    return value if isinstance(value, str) else default
+
+
 def _dh(rows, modified: bool, base: str, symbols: dict, problems: list):
     key = "mdh" if modified else "dh"
     bodies, joints = [Body(base)], []
     if not isinstance(rows, list) or not rows:
-        problems.append(f"{key}: expected a list of rows, found {rows!r}")
+        problems.append(f"{key}: expected a list of rows, found {kind_of(rows)}")
         return bodies, joints
     parent = base
-    for i, row in enumerate(rows):
+    for i, row in mapping_list({key: rows}, key, DH_ROW, problems):
         where = f"{key}[{i}]"
-        if not isinstance(row, dict):
-            problems.append(f"{where}: expected a mapping, found {row!r}")
-            continue
-        unknown = set(row) - {"joint", "type", "a", "alpha", "d", "theta", "link", "mass", "com", "com_rpy",
-                              "inertia", "damping", "friction", "limits"}
-        for k in sorted(unknown):
-            problems.append(f"{where}: unknown key '{k}'")
-        name = str(row.get("joint", f"q{i + 1}"))
-        link = str(row.get("link", f"link{i + 1}"))
-        jtype = check_joint_type(name, row.get("type", "revolute"), problems)
+        name = _name(row, "joint", f"q{i + 1}")
+        link = _name(row, "link", f"link{i + 1}")
+        raw = row.get("type", "revolute")
+        jtype = check_joint_type(name, raw, problems) if isinstance(raw, str) else "revolute"
         if jtype == "fixed":
             problems.append(f"{where}: joint '{name}': DH rows describe revolute or prismatic joints")
             jtype = "revolute"
@@ -124,7 +145,8 @@ def _dh(rows, modified: bool, base: str, symbols: dict, problems: list):
             post = compose(compose(trans_transform((0, 0, d)), trans_transform((a, 0, 0))), rot_transform(0, alpha))
         joints.append(
             Joint(name=name, type=jtype, parent=parent, child=link, origin=pre, axis=(0, 0, 1), post=post,
-                  damping=float(row.get("damping", 0.0)), friction=float(row.get("friction", 0.0)),
+                  damping=real(row.get("damping", 0.0), f"{where}.damping", problems),
+                  friction=real(row.get("friction", 0.0), f"{where}.friction", problems),
                   limits=_limits(row, where, problems))
         )
         bodies.append(Body(link, _inertial(row, where, symbols, problems)))
@@ -134,20 +156,16 @@ def _dh(rows, modified: bool, base: str, symbols: dict, problems: list):
 
 def _tree(spec: dict, symbols: dict, problems: list):
     bodies, joints = [], []
-    for i, lk in enumerate(spec.get("links") or []):
-        where = f"links[{i}]"
-        if not isinstance(lk, dict) or "name" not in lk:
-            problems.append(f"{where}: expected a mapping with a 'name', found {lk!r}")
+    for _, lk in mapping_list(spec, "links", LINK, problems, ("name",)):
+        if isinstance(lk.get("name"), str) and lk["name"]:
+            bodies.append(Body(lk["name"], _inertial(lk, f"links.{lk['name']}", symbols, problems)))
+    for _, jt in mapping_list(spec, "joints", JOINT, problems, ("name",)):
+        if not (isinstance(jt.get("name"), str) and jt["name"]):
             continue
-        bodies.append(Body(str(lk["name"]), _inertial(lk, f"links.{lk['name']}", symbols, problems)))
-    for i, jt in enumerate(spec.get("joints") or []):
-        where = f"joints[{i}]"
-        if not isinstance(jt, dict) or "name" not in jt:
-            problems.append(f"{where}: expected a mapping with a 'name', found {jt!r}")
-            continue
-        name = str(jt["name"])
+        name = jt["name"]
         where = f"joint '{name}'"
-        jtype = check_joint_type(name, jt.get("type", "<missing>"), problems)
+        raw = jt.get("type", "<missing>")
+        jtype = check_joint_type(name, raw, problems) if isinstance(raw, str) else "fixed"
         for k in ("parent", "child"):
             if k not in jt:
                 problems.append(f"{where}: '{k}' is missing")
@@ -155,13 +173,107 @@ def _tree(spec: dict, symbols: dict, problems: list):
         rpy = exact_vector(jt.get("rpy", [0, 0, 0]), 3, symbols, f"{where}.rpy", problems)
         axis = exact_vector(jt.get("axis", [0, 0, 1]), 3, symbols, f"{where}.axis", problems)
         joints.append(
-            Joint(name=name, type=jtype, parent=str(jt.get("parent", "")), child=str(jt.get("child", "")),
+            Joint(name=name, type=jtype, parent=_name(jt, "parent", ""), child=_name(jt, "child", ""),
                   origin=transform(xyz, rpy_matrix(rpy, f"{where}.rpy", problems)),
                   axis=unit_axis(axis, f"{where}.axis", problems) if jtype != "fixed" else (0, 0, 1),
-                  damping=float(jt.get("damping", 0.0)), friction=float(jt.get("friction", 0.0)),
+                  damping=real(jt.get("damping", 0.0), f"{where}.damping", problems),
+                  friction=real(jt.get("friction", 0.0), f"{where}.friction", problems),
                   limits=_limits(jt, where, problems))
         )
     return bodies, joints
+
+
+def _parameters(value, problems: list) -> list:
+    """The declared parameters (``parameters:``), each a number or ``{nominal, min, max}``."""
+    params: list = []
+    if not isinstance(value, dict):
+        return params          # None: no parameters; anything else is reported by the top-level check
+    reserved = {"pi", *FUNCTIONS}
+    for pname, pv in value.items():
+        where = f"parameters.{pname}"
+        if not isinstance(pname, str) or not _IDENT.fullmatch(pname) or pname in reserved \
+                or pname.lower() in NONFINITE:
+            problems.append(f"{where}: expected a name of letters, digits and _ (not starting with a digit, "
+                            f"not {', '.join(sorted(reserved))}), found {pname!r}")
+            continue
+        if isinstance(pv, (int, float, str)) and not isinstance(pv, bool):
+            pv = {"nominal": pv}
+        if not isinstance(pv, dict):
+            problems.append(f"{where}: expected a number or {{nominal, min, max}}, found {kind_of(pv)}")
+            continue
+        check_mapping(pv, PARAMETER, where, problems, ("nominal",))
+        before = len(problems)
+        if "nominal" not in pv:
+            continue
+        nom = real(pv["nominal"], f"{where}.nominal", problems)
+        lo = real(pv.get("min", nom), f"{where}.min", problems)
+        hi = real(pv.get("max", nom), f"{where}.max", problems)
+        if len(problems) > before:
+            continue
+        if not lo <= nom <= hi:
+            problems.append(f"{where}: expected min <= nominal <= max, found {lo} <= {nom} <= {hi}")
+        params.append(Parameter(pname, nom, lo, hi))
+    return params
+
+
+def _loops(spec: dict, symbols: dict, problems: list) -> list:
+    loops = []
+    for i, lp in mapping_list(spec, "loops", LOOP, problems, ("a", "b")):
+        where = f"loops[{i}]"
+        ends = []
+        for side in ("a", "b"):
+            end = lp.get(side)
+            if side in lp and check_mapping(end, LOOP_END, f"{where}.{side}", problems, ("link",)) \
+                    and isinstance(end.get("link"), str):
+                point = exact_vector(end.get("point", [0, 0, 0]), 3, symbols, f"{where}.{side}.point", problems)
+                ends.append((end["link"], point))
+        axes = _axes(lp.get("axes", ["x", "y", "z"]), f"{where}.axes", problems)
+        if len(ends) == 2:
+            loops.append(LoopClosure(name=_name(lp, "name", f"loop{i}"), body_a=ends[0][0], point_a=ends[0][1],
+                                     body_b=ends[1][0], point_b=ends[1][1], axes=axes))
+    return loops
+
+
+def _assembly(value, joints: list, problems: list) -> tuple:
+    """``assembly:`` as (joint, value) pairs; names that are not movable joints are reported."""
+    if not isinstance(value, dict):
+        return ()
+    movable = [j.name for j in joints if j.movable]
+    out = []
+    for k, v in value.items():
+        if joints and k not in movable:
+            problems.append(f"assembly: unknown joint {k!r}{suggest(k, movable)} "
+                            f"(movable joints: {', '.join(movable) or 'none'})")
+        out.append((str(k), real(v, f"assembly.{k}", problems)))
+    return tuple(out)
+
+
+def _task(spec: dict, symbols: dict, problems: list) -> TaskSpace | None:
+    t = spec.get("task") or {}
+    if "task" not in spec or not isinstance(t, dict):
+        return None           # a task that is not a mapping is reported by the top-level check
+    check_mapping(t, TASK, "task", problems, ("link",))
+    if not isinstance(t.get("link"), str):
+        return None
+    return TaskSpace(
+        body=t["link"],
+        point=exact_vector(t.get("point", [0, 0, 0]), 3, symbols, "task.point", problems),
+        axes=_axes(t.get("axes", ["x", "y", "z"]), "task.axes", problems),
+    )
+
+
+def _hand(spec: dict, ntask: int, problems: list) -> HandModel | None:
+    h = spec.get("hand") or {}
+    if "hand" not in spec or not isinstance(h, dict):
+        return None
+    check_mapping(h, HAND, "hand", problems)
+    return HandModel(
+        mass=_floats(h.get("mass", 0.0), "hand.mass", problems, ntask),
+        damping=_floats(h.get("damping", 0.0), "hand.damping", problems, ntask),
+        stiffness=_floats(h.get("stiffness", 0.0), "hand.stiffness", problems, ntask),
+        mass_min=_floats(h.get("mass_min", HAND_MASS_RANGE[0]), "hand.mass_min", problems, ntask),
+        mass_max=_floats(h.get("mass_max", HAND_MASS_RANGE[1]), "hand.mass_max", problems, ntask),
+    )
 
 
 def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
@@ -179,110 +291,60 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
     if not isinstance(spec, dict):
         raise DeviceError(source, [f"expected a mapping at the top level, found {type(spec).__name__}"])
     problems: list = []
-    for k in sorted(set(spec) - TOP_KEYS):
-        problems.append(f"unknown top-level key '{k}' (known: {', '.join(sorted(TOP_KEYS))})")
-
-    params = []
-    for pname, pv in (spec.get("parameters") or {}).items():
-        where = f"parameters.{pname}"
-        if isinstance(pv, (int, float)):
-            pv = {"nominal": pv}
-        if not isinstance(pv, dict) or "nominal" not in pv:
-            problems.append(f"{where}: expected a number or {{nominal, min, max}}, found {pv!r}")
-            continue
-        try:
-            nom = float(pv["nominal"])
-            lo, hi = float(pv.get("min", nom)), float(pv.get("max", nom))
-        except (TypeError, ValueError):
-            problems.append(f"{where}: nominal, min and max must be numbers, found {pv!r}")
-            continue
-        if not lo <= nom <= hi:
-            problems.append(f"{where}: expected min <= nominal <= max, found {lo} <= {nom} <= {hi}")
-        params.append(Parameter(str(pname), nom, lo, hi))
+    check_mapping(spec, TOP, "", problems)
+    params = _parameters(spec.get("parameters"), problems)
     symbols = {p.name: p.symbol for p in params}
 
     sources = [k for k in ("urdf", "dh", "mdh", "joints") if k in spec]
     if len(sources) != 1:
         problems.append(f"expected exactly one of 'urdf', 'dh', 'mdh', 'joints', found {sources or 'none'}")
-    name = str(spec.get("name", os.path.splitext(os.path.basename(source))[0]))
+    name = _name(spec, "name", os.path.splitext(os.path.basename(source))[0])
     bodies, joints = [], []
-    if "urdf" in spec and len(sources) == 1:
-        upath = os.path.join(base_dir, str(spec["urdf"]))
+    if "urdf" in spec and len(sources) == 1 and isinstance(spec["urdf"], str):
+        upath = os.path.join(base_dir, spec["urdf"])
+        found: list = []
         try:
             with open(upath, encoding="utf-8") as fh:
-                parts = parse_urdf(fh.read(), upath, symbols, problems)
+                parts = parse_urdf(fh.read(), upath, symbols, found)
         except OSError as exc:
             raise DeviceError(source, [f"urdf: cannot read '{upath}': {exc.strerror}"]) from None
+        problems += [f"{upath}: {p}" for p in found]
         bodies, joints = parts["bodies"], parts["joints"]
     elif "dh" in spec or "mdh" in spec:
         modified = "mdh" in spec
-        bodies, joints = _dh(spec["mdh" if modified else "dh"], modified, str(spec.get("base", "base")),
+        bodies, joints = _dh(spec["mdh" if modified else "dh"], modified, _name(spec, "base", "base"),
                              symbols, problems)
     elif "joints" in spec:
         bodies, joints = _tree(spec, symbols, problems)
 
-    loops = []
-    for i, lp in enumerate(spec.get("loops") or []):
-        where = f"loops[{i}]"
-        try:
-            a, b = lp["a"], lp["b"]
-            loops.append(
-                LoopClosure(
-                    name=str(lp.get("name", f"loop{i}")),
-                    body_a=str(a["link"]),
-                    point_a=exact_vector(a.get("point", [0, 0, 0]), 3, symbols, f"{where}.a.point", problems),
-                    body_b=str(b["link"]),
-                    point_b=exact_vector(b.get("point", [0, 0, 0]), 3, symbols, f"{where}.b.point", problems),
-                    axes=_axes(lp.get("axes", ["x", "y", "z"]), f"{where}.axes", problems),
-                )
-            )
-        except (KeyError, TypeError):
-            problems.append(f"{where}: expected {{a: {{link, point}}, b: {{link, point}}, axes}}, found {lp!r}")
-
+    loops = _loops(spec, symbols, problems)
     independent = spec.get("actuated")
-    if independent is not None:
-        independent = tuple(str(q) for q in independent)
+    if isinstance(independent, list) and all(isinstance(q, str) for q in independent):
+        independent = tuple(independent)
+    elif independent is not None:
+        independent = None        # reported by the top-level check
     elif loops:
         problems.append("actuated: a device with loops must list its actuated (independent) joints")
 
-    task = None
-    if "task" in spec:
-        t = spec["task"] or {}
-        if not isinstance(t, dict) or "link" not in t:
-            problems.append(f"task: expected {{link, point, axes}}, found {t!r}")
-        else:
-            task = TaskSpace(
-                body=str(t["link"]),
-                point=exact_vector(t.get("point", [0, 0, 0]), 3, symbols, "task.point", problems),
-                axes=_axes(t.get("axes", ["x", "y", "z"]), "task.axes", problems),
-            )
-    hand = None
-    if "hand" in spec:
-        h = spec["hand"] or {}
-        ntask = len(task.axes) if task else len(independent or [j for j in joints if j.movable])
-        hand = HandModel(
-            mass=_floats(h.get("mass", 0.0), "hand.mass", problems, ntask),
-            damping=_floats(h.get("damping", 0.0), "hand.damping", problems, ntask),
-            stiffness=_floats(h.get("stiffness", 0.0), "hand.stiffness", problems, ntask),
-            mass_min=_floats(h.get("mass_min", HAND_MASS_RANGE[0]), "hand.mass_min", problems, ntask),
-            mass_max=_floats(h.get("mass_max", HAND_MASS_RANGE[1]), "hand.mass_max", problems, ntask),
-        )
+    task = _task(spec, symbols, problems)
+    ntask = len(task.axes) if task else len(independent or [j for j in joints if j.movable])
+    hand = _hand(spec, ntask, problems)
     workspace = None
     if "workspace" in spec:
         w = spec["workspace"] or {}
-        if not isinstance(w, dict):
-            problems.append(f"workspace: expected a mapping of coordinate: [lower, upper], found {w!r}")
-        else:
+        if isinstance(w, dict):
             ranges = tuple((str(k), *_floats(v, f"workspace.{k}", problems, 2)) for k, v in w.items())
             space = "task" if ranges and all(r[0] in AXIS_NAMES for r in ranges) and task is not None else "joint"
             workspace = Workspace(space=space, ranges=ranges)
-    assembly = tuple((str(k), float(v)) for k, v in (spec.get("assembly") or {}).items())
+    assembly = _assembly(spec.get("assembly"), joints, problems)
     gravity = _floats(spec.get("gravity", [0.0, 0.0, -9.81]), "gravity", problems, 3)
+    description = spec.get("description")
+    description = description if isinstance(description, str) else ""
 
     return assemble(
         name=name, source=source, bodies=bodies, joints=joints, problems=problems, loops=tuple(loops),
         independent=independent, gravity=gravity, task=task, hand=hand, workspace=workspace,
-        parameters=tuple(params), assembly=assembly, description=str(spec.get("description", "")),
+        parameters=tuple(params), assembly=assembly, description=description,
     )
 
 

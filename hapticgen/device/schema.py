@@ -1,0 +1,127 @@
+"""The keys of every mapping of the YAML device format, and the check that reports the others.
+
+Each schema maps a key to the kind of value it holds.  :func:`check_mapping` reports unknown keys
+(with the closest valid key), missing required keys and values of the wrong kind for ``NAME``,
+``TEXT``, ``MAPPING``, ``LIST`` and ``NAMES``; numbers (``VALUE``, ``VALUES``) are checked where they
+are converted (:func:`~hapticgen.device.values.exact` and :func:`~hapticgen.device.values.real`),
+so that each problem is reported once.  The format itself is documented in ``docs/device-format.md``.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+NAME = "a name (string)"
+TEXT = "a text (string)"
+VALUE = "a number or expression"
+VALUES = "a list of numbers"
+MAPPING = "a mapping"
+LIST = "a list"
+NAMES = "a list of names"
+
+INERTIAL = {"mass": VALUE, "com": VALUES, "com_rpy": VALUES, "inertia": VALUES}
+FRICTION = {"damping": VALUE, "friction": VALUE, "limits": VALUES}
+
+TOP = {
+    "name": NAME, "description": TEXT, "gravity": VALUES, "parameters": MAPPING, "urdf": NAME, "dh": LIST,
+    "mdh": LIST, "base": NAME, "links": LIST, "joints": LIST, "loops": LIST, "actuated": NAMES,
+    "assembly": MAPPING, "task": MAPPING, "workspace": MAPPING, "hand": MAPPING,
+}
+LINK = {"name": NAME, **INERTIAL}
+JOINT = {"name": NAME, "type": NAME, "parent": NAME, "child": NAME, "xyz": VALUES, "rpy": VALUES, "axis": VALUES,
+         **FRICTION}
+DH_ROW = {"joint": NAME, "type": NAME, "a": VALUE, "alpha": VALUE, "d": VALUE, "theta": VALUE, "link": NAME,
+          **INERTIAL, **FRICTION}
+LOOP = {"name": NAME, "a": MAPPING, "b": MAPPING, "axes": LIST}
+LOOP_END = {"link": NAME, "point": VALUES}
+TASK = {"link": NAME, "point": VALUES, "axes": LIST}
+HAND = {"mass": VALUES, "damping": VALUES, "stiffness": VALUES, "mass_min": VALUES, "mass_max": VALUES}
+PARAMETER = {"nominal": VALUE, "min": VALUE, "max": VALUE}
+
+_TYPES = {NAME: str, TEXT: str, MAPPING: dict, LIST: list, NAMES: list}
+
+
+def suggest(key: object, valid: Iterable) -> str:
+    """``", did you mean 'inertia'?"`` for the closest valid key, or ``""``."""
+    close = difflib.get_close_matches(str(key), [str(v) for v in valid], n=1, cutoff=0.6)
+    return f", did you mean '{close[0]}'?" if close else ""
+
+
+def kind_of(value: object) -> str:
+    """A short description of a found value for messages: its type and (shortened) repr."""
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:60] + "..."
+    return f"{type(value).__name__} {text}"
+
+
+def check_mapping(value: object, schema: dict, where: str, problems: list, required: tuple = ()) -> bool:
+    """Report what in ``value`` does not follow ``schema``.
+
+    Parameters
+    ----------
+    value : object
+        The mapping read from the file.
+    schema : dict
+        Valid keys mapped to the kind of value each holds (``NAME``, ``VALUE``...).
+    where : str
+        Key path of ``value`` for messages (``links[1]``, ``loops[0].a``).
+    problems : list of str
+        Problems are appended here.
+    required : tuple of str
+        Keys that must be present.
+
+    Returns
+    -------
+    bool
+        Whether ``value`` is a mapping (when not, the caller skips it).
+    """
+    if not isinstance(value, dict):
+        problems.append(f"{where}: expected a mapping with keys {', '.join(schema)}, found {kind_of(value)}")
+        return False
+    unknown = f"{where}: unknown key" if where else "unknown top-level key"
+    for key in value:
+        if key not in schema:
+            problems.append(f"{unknown} '{key}'{suggest(key, schema)} (valid keys: {', '.join(schema)})")
+    for key in required:
+        if key not in value:
+            problems.append(f"{where}: '{key}' is missing")
+    for key, kind in schema.items():
+        if key in value and kind in _TYPES:
+            check_kind(value[key], kind, f"{where}.{key}" if where else key, problems)
+    return True
+
+
+def check_kind(value: object, kind: str, where: str, problems: list) -> bool:
+    """Report ``value`` unless it is of ``kind`` (``NAME``, ``TEXT``, ``MAPPING``, ``LIST`` or ``NAMES``).
+
+    An empty value (``key:`` with nothing after it, read as ``None``) is accepted for every kind but
+    ``NAME``: it stands for an empty text, mapping or list, as the loader has always read it.
+    """
+    if value is None and kind != NAME:
+        return True
+    ok = isinstance(value, _TYPES[kind]) and not (kind == NAME and not value)
+    if ok and kind == NAMES:
+        ok = all(isinstance(v, str) and v for v in value)
+    if not ok:
+        problems.append(f"{where}: expected {kind}, found {kind_of(value)}")
+    return ok
+
+
+def mapping_list(spec: dict, key: str, schema: dict, problems: list, required: tuple = ()) -> list:
+    """The entries of the list ``spec[key]`` that are mappings, each checked against ``schema``.
+
+    Returns ``(index, entry)`` pairs; a missing key is an empty list.
+    """
+    items = spec.get(key)
+    if items is None:
+        return []
+    if not isinstance(items, list):
+        return []      # reported by check_mapping on the enclosing mapping
+    return [(i, it) for i, it in enumerate(items) if check_mapping(it, schema, f"{key}[{i}]", problems, required)]
+
+
+__all__ = ["check_mapping", "check_kind", "mapping_list", "suggest", "kind_of", "TOP", "LINK", "JOINT", "DH_ROW",
+           "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST",
+           "NAMES"]
