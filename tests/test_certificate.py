@@ -177,7 +177,9 @@ def test_the_certificate_finds_the_unstable_points_beyond_the_hand_range():
 def test_the_3000_point_certificate_agrees_with_the_simulation():
     """The grid of the timing (50 workspace points x 10 hands of 0.05-0.5 kg x delays 1-3 x 10 000 and 16 000
     N/m): every point also in the nonlinear simulation.  At least 95 % agreement, and the points the certificate
-    rejects (the 0.5 kg hand at 2 samples of delay, the outer workspace) are mostly unstable there too."""
+    rejects are mostly unstable there too.  With the defaults of issue 15 (adapt_contact 0.1) the certificate
+    rejects none of them (before: 26, 21 unstable in the simulation); that it rejects the unstable points is
+    checked beyond the hand range (test_the_certificate_finds_the_unstable_points_beyond_the_hand_range)."""
     sim = ex.simulator("pantograph", "admittance", "full")
     cert = certify(sim, hapticgen.derive("pantograph"), n_points=50, hand_masses=(0.05, 0.5), n_hands=10,
                    delays=(1, 2, 3), confirm=0, jobs=2)
@@ -185,8 +187,8 @@ def test_the_3000_point_certificate_agrees_with_the_simulation():
     nl = np.array(run_cases(_nonlinear_case, [(spec, p.q, p.hand_mass, p.delay, p.k_wall) for p in cert.points],
                             jobs=2))
     lin = np.array([p.stable for p in cert.points])
-    assert len(lin) == 3000 and np.mean(lin == nl) >= 0.95
-    assert (~lin).sum() >= 10 and np.mean(~nl[~lin]) >= 0.7
+    assert len(lin) == 3000 and np.mean(lin == nl) >= 0.95, (np.mean(lin == nl), (~lin).sum(), (~nl).sum())
+    assert not (~lin).any() or np.mean(~nl[~lin]) >= 0.7
 
 
 def _nonlinear_case(case):

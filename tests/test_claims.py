@@ -56,7 +56,7 @@ def test_coupler_stiffness_limits_and_the_effect_that_decides_them(sim):
 
 def plain(s):
     """Overrides that restore the paper's loop: the plain admittance VE of eq. (12) (no hand-inertia
-    compensation), Table 1's Lambda and f_h* gain."""
+    compensation), Table 1's K_d, Lambda and f_h* gain, adaptation in contact as eq. (19)."""
     c = s.controller
     c.default_params()
     return paper_overrides(s.ctx["theta_kinds"], list(c.params.Gamma), s.ctx["nx"])
@@ -112,8 +112,9 @@ def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each(sim
     5000 counts/rev), the adaptive admittance controller still renders 16 000 N/m.  The amplifier lag
     that makes the coupler unstable at 4000 N/m (7 ms) leaves the adaptive controller stable at
     4000 and 16 000 N/m with the device-derived gains (control/gains.py; with Table 1's it buzzed at
-    4000), so the paper's pair of observations appears in one simulated plant; 10 ms destabilize
-    4000 N/m too."""
+    4000), so the paper's pair of observations appears in one simulated plant; 12 ms destabilize
+    4000 N/m too (10 ms did before the adaptation step dropped in contact, adapt_contact = 0.1; with 1 they
+    still do)."""
     cases = [(Sensors(delay=3), PlantEffects()), (Sensors(), PlantEffects(amplifier_tau=2e-3)),
              (Sensors(counts_per_rev=5000), PlantEffects())]
     for sens, eff in cases:
@@ -124,7 +125,9 @@ def test_adaptive_admittance_against_the_coupler_under_one_plant_effect_each(sim
     assert ex.largest_stable_stiffness(sim("coupler"), 40.0, iterations=7, effects=lag) < 4000.0
     s = sim("admittance", "lumped")
     assert ex.run("wall", s, overrides={"k_wall": 4000.0}, effects=lag)[1]["stable"]
-    assert not ex.run("wall", s, overrides={"k_wall": 4000.0}, effects=PlantEffects(amplifier_tau=10e-3))[1]["stable"]
+    assert not ex.run("wall", s, overrides={"k_wall": 4000.0}, effects=PlantEffects(amplifier_tau=12e-3))[1]["stable"]
+    assert not ex.run("wall", s, overrides={"k_wall": 4000.0, "adapt_contact": 1.0},
+                      effects=PlantEffects(amplifier_tau=10e-3))[1]["stable"]
     assert ex.run("wall", s, overrides={"k_wall": 16000.0}, effects=lag)[1]["stable"]
     _, m = ex.run("wall", s, overrides={**plain(s), "k_wall": 4000.0}, effects=lag)
     assert not m["stable"]
@@ -231,15 +234,16 @@ def _bounds_and_drift(res, c):
 
 def test_sixty_seconds_of_push_and_slide_plain_projection_drifts_the_default_does_not(sim):
     """Lumped model (the paper's), 60 s on the constraint wall with quantized encoders: with plain
-    projection the masses sit on their upper bounds most of the time (velocity noise biases their
-    gradient by Gamma Lambda E[n^2]) and the dampings drift upward; with the default dead zone and
-    leak no parameter touches a bound after the first 5 s and nothing drifts."""
+    projection (no dead zone, no leak, eq. 19's step in contact too) the masses sit on their upper bounds
+    most of the time (velocity noise biases their gradient by Gamma Lambda E[n^2]) and the dampings drift
+    upward; with the defaults no parameter touches a bound after the first 5 s and nothing drifts."""
     s = sim("admittance", "lumped")
     c = s.controller
     kinds = s.ctx["theta_kinds"]
     mass = np.array([k == "lumped_mass" for k in kinds])
     damp = np.array([k == "lumped_damping" for k in kinds])
-    res, m = ex.run("sliding", s, overrides={"adapt_deadzone": 0.0, "adapt_sigma": 0.0}, duration=60.0)
+    res, m = ex.run("sliding", s, overrides={"adapt_deadzone": 0.0, "adapt_sigma": 0.0, "adapt_contact": 1.0},
+                    duration=60.0)
     frac, drift = _bounds_and_drift(res, c)
     assert m["stable"] and frac[mass].max() > 0.5 and drift[damp].max() > 0.05
     res, m = ex.run("sliding", s, duration=60.0)

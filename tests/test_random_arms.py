@@ -55,6 +55,8 @@ def test_the_certificate_is_confirmed_by_the_nonlinear_simulation(arms, index, m
         worst = cert.worst
         assert _holds(sim, choice.chosen, worst.hand_mass, worst.q), (choice.format(), worst)
         assert _holds(sim, choice.chosen, 0.5), choice.format()
-    else:   # a refusal must be justified by the simulation at some certificate point
-        held = [_holds(sim, choice.requested, p.hand_mass, p.q) for p in cert.points if not p.stable]
-        assert not all(held), choice.format()
+    else:   # a refusal must be justified by the simulation at some certificate point: a rejected one, or a
+        # nonlinear confirmation that failed
+        judged = [p for p in cert.points if not p.stable] + [p for p, ok in cert.confirmations if not ok]
+        held = [_holds(sim, choice.requested, p.hand_mass, p.q) for p in judged]
+        assert judged and not all(held), choice.format()

@@ -944,7 +944,11 @@ static int adaptive_law(const pantograph_state *restrict s, const pantograph_par
     }
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
-    const hg_real T = p->T, Tdz = T * dz, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
+    /* in contact (an environment force this sample) the physical parameters' step is scaled by adapt_contact */
+    hg_real fe2 = HG_R(0.0);
+    for (int a = 0; a < NX; ++a) fe2 += o->f_e[a] * o->f_e[a];
+    const hg_real wc = fe2 > HG_R(0.0) ? p->adapt_contact : HG_R(1.0);
+    const hg_real T = p->T, Tdz = T * dz * wc, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
     /* projection (eq. 19) over the runs of parameters of one kind: the physical ones with the robust
      * step T dz and leak T (sigma + e |s|), the exogenous f_h* with step T and no leak */
     project(s->theta_hat, grad, p, 0, 16, Tdz, Tleak, o->theta_hat);   /* physical */
@@ -1054,6 +1058,11 @@ static int finish_step(const pantograph_params *p, pantograph_state *restrict s,
 /* Impedance-type VE (eqs. 13-15): reference from filtered hand force, environment force and velocity.
  * fe is the force of the environment on the device (a wall pushes back: negative along its normal),
  * the paper's f_e is the force on the environment, -fe: eq. 13 reads xd_r = A (fh_bar + fe_bar) + ...
+ * Hand-inertia compensation (hand_comp = m_c per axis; 0: the paper's filter): the hand force is filtered as
+ * fh_bar' = C_h (f_h + m_c xddh - fh_bar), C_h = C / (1 + A C m_c), with xddh = A C_h (f_h + m_c xddh - fh_bar)
+ * the hand path's share of xdd_r, taken from the previous sample.  In continuous time that is eq. 14 unchanged
+ * (fh_bar' = C (f_h - fh_bar)), but the hand's inertial force -M_H xdd in the measured f_h is met by m_c xddh:
+ * the sampled loop through the hand has the gain (M_H - m_c) / ((A C)^-1 + m_c) instead of M_H A C.
  * The filters move in the state; the caller saves and restores them around a faulting step. */
 static int impedance_core(pantograph_state *w, const pantograph_params *p, const kin_t *k, const hg_real *qd,
                           const hg_real *xd, const hg_real *fh, const hg_real *fe, hg_real *tau, step_out *o)
@@ -1061,17 +1070,23 @@ static int impedance_core(pantograph_state *w, const pantograph_params *p, const
     hg_real xdr[NX], xddr[NX];
     const hg_real AC = p->A * p->C, om = HG_R(1.0) - p->beta, g = HG_R(1.0) - HG_EXP(-p->C * p->T);
     hg_real vf[NX];   /* the velocity fed back: the device's (imp_velocity 0, eq. 13) or the reference's (1) */
+    hg_real fc[NX], gh[NX], xddh[NX];   /* compensated hand force, its filter's step, the hand path's xdd_r */
     for (int a = 0; a < NX; ++a) {
+        const hg_real ch = p->C / (HG_R(1.0) + AC * p->hand_comp[a]);
+        fc[a] = fh[a] + p->hand_comp[a] * w->xddh[a];
+        gh[a] = a > 0 && p->hand_comp[a] == p->hand_comp[a - 1] ? gh[a - 1] : HG_R(1.0) - HG_EXP(-ch * p->T);
+        xddh[a] = p->A * ch * (fc[a] - w->fh_bar[a]);
         xdr[a] = p->A * (w->fh_bar[a] + w->fe_bar[a]) + om * w->xd_bar[a];                       /* eq. 13 */
         vf[a] = p->imp_velocity ? xdr[a] : xd[a];
-        xddr[a] = AC * (fh[a] - w->fh_bar[a]) + AC * (fe[a] - w->fe_bar[a]) + om * p->C * (vf[a] - w->xd_bar[a]);
+        xddr[a] = xddh[a] + AC * (fe[a] - w->fe_bar[a]) + om * p->C * (vf[a] - w->xd_bar[a]);
         o->f_e[a] = fe[a];
     }
     int rc = adaptive_law(w, p, k, qd, xdr, xddr, tau, o);
     for (int a = 0; a < NX; ++a) {                                                              /* exact filters */
-        w->fh_bar[a] += g * (fh[a] - w->fh_bar[a]);
+        w->fh_bar[a] += gh[a] * (fc[a] - w->fh_bar[a]);
         w->fe_bar[a] += g * (fe[a] - w->fe_bar[a]);
         w->xd_bar[a] += g * (vf[a] - w->xd_bar[a]);
+        w->xddh[a] = xddh[a];
     }
     return rc;
 }
@@ -1079,20 +1094,24 @@ static int impedance_core(pantograph_state *w, const pantograph_params *p, const
 static void impedance_first(pantograph_state *s, const hg_real *xd, const hg_real *fh, const hg_real *fe)
 {
     if (s->initialized) return;
-    for (int a = 0; a < NX; ++a) { s->fh_bar[a] = fh[a]; s->fe_bar[a] = fe[a]; s->xd_bar[a] = xd[a]; }
+    for (int a = 0; a < NX; ++a) { s->fh_bar[a] = fh[a]; s->fe_bar[a] = fe[a]; s->xd_bar[a] = xd[a]; s->xddh[a] = HG_R(0.0); }
 }
 
 /* the filter states, saved before they move and restored if the step faults afterwards */
-typedef struct { hg_real fh_bar[NX], fe_bar[NX], xd_bar[NX]; } ve_saved;
+typedef struct { hg_real fh_bar[NX], fe_bar[NX], xd_bar[NX], xddh[NX]; } ve_saved;
 
 static void ve_save(ve_saved *b, const pantograph_state *s)
 {
-    for (int a = 0; a < NX; ++a) { b->fh_bar[a] = s->fh_bar[a]; b->fe_bar[a] = s->fe_bar[a]; b->xd_bar[a] = s->xd_bar[a]; }
+    for (int a = 0; a < NX; ++a) {
+        b->fh_bar[a] = s->fh_bar[a]; b->fe_bar[a] = s->fe_bar[a]; b->xd_bar[a] = s->xd_bar[a]; b->xddh[a] = s->xddh[a];
+    }
 }
 
 static void ve_restore(pantograph_state *s, const ve_saved *b)
 {
-    for (int a = 0; a < NX; ++a) { s->fh_bar[a] = b->fh_bar[a]; s->fe_bar[a] = b->fe_bar[a]; s->xd_bar[a] = b->xd_bar[a]; }
+    for (int a = 0; a < NX; ++a) {
+        s->fh_bar[a] = b->fh_bar[a]; s->fe_bar[a] = b->fe_bar[a]; s->xd_bar[a] = b->xd_bar[a]; s->xddh[a] = b->xddh[a];
+    }
 }
 
 static int impedance_run(pantograph_state *s, const pantograph_params *p, const kin_t *k, const hg_real *qd,
@@ -1166,8 +1185,8 @@ void pantograph_default_params(pantograph_params *p)
     p->Gamma[13] = 1400.0;
     p->Gamma[14] = 1400.0;
     p->Gamma[15] = 1400.0;
-    p->Gamma[16] = 1295.65;
-    p->Gamma[17] = 1295.65;
+    p->Gamma[16] = 1132.55;
+    p->Gamma[17] = 1132.55;
     p->theta_min[0] = 0.00424764226866;
     p->theta_min[1] = 0.0031904;
     p->theta_min[2] = -0.0024;
@@ -1225,6 +1244,7 @@ void pantograph_default_params(pantograph_params *p)
     p->adapt_deadzone = 0.03;
     p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
+    p->adapt_contact = 0.1;
     p->ref_bandwidth = 0.0;
     p->m_tool = 0.35;
     p->hand_comp[0] = 0.5;

@@ -22,6 +22,7 @@
  *     physical parameters; the exogenous force f_h* always adapts by the plain gradient (w = 1, no leak);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
+ *     the hand force's with C_h = C / (1 + A C hand_comp) on f_h + hand_comp xddh (hand-inertia compensation);
  *   - velocities: the caller supplies qd, e.g. from pantograph_velocity_update (backward difference
  *     of positions + exact first-order low-pass);
  *   - closed chains: every loop is a planar dyad, solved in closed form (the loop point is the
@@ -49,18 +50,19 @@ typedef double hg_real;
 
 typedef struct {
     hg_real T;  /* [s] sample period; default 0.00048828125 */
-    hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
+    hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); None: 10 (Table 1), raised in task space to damp the f_h* loop that transparency asks for, up to 40 (control/gains.py); default 10.0, 10.0 */
     hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); None: 100 (Table 1), lowered to 30 N s/m / M_a on devices heavier than 0.3 kg (control/gains.py); default 83.9, 83.9 */
-    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19; f_h*: control/gains.py); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 1295.65, 1295.65 */
+    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19; f_h*: control/gains.py); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 1132.55, 1132.55 */
     hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -0.2, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
     hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.011077465608, 0.0128946, 0.0024, 0.069, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 0.2, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
     hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
     hg_real adapt_deadzone;  /* [m/s] dead zone on |s| for the physical parameters: their gradient is scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README); default 0.03 */
     hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); default 1.0 */
     hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); default 0.0 */
+    hg_real adapt_contact;  /* [-] scale of the physical parameters' adaptation step while in contact (the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the f_h* estimate keeps adapting; default measured, see docs/controllers.md); default 0.1 */
     hg_real ref_bandwidth;  /* [rad/s] admittance: bandwidth w_r of the filtered position error e_f in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) (0: eq. 11 as the paper); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
-    hg_real hand_comp[2];  /* [kg] admittance VE: hand-inertia compensation m_c per task axis, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e (0: off, the plain VE of eq. 12; default: the upper end of the declared hand-mass range); default 0.5, 0.5 */
+    hg_real hand_comp[2];  /* [kg] hand-inertia compensation m_c per task axis: admittance VE, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) (0: off, the plain VE of eq. 12 or 14; default: the upper end of the declared hand-mass range); default 0.5, 0.5 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
     hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); default 400.0 */
@@ -99,6 +101,7 @@ typedef struct {
     hg_real fh_bar[2];  /* [N] filtered hand force (impedance VE) */
     hg_real fe_bar[2];  /* [N] filtered environment force (impedance VE) */
     hg_real xd_bar[2];  /* [m/s] filtered velocity (impedance VE) */
+    hg_real xddh[2];  /* [m/s^2] impedance VE: the hand path's share of xdd_r, last sample (hand-inertia compensation) */
     hg_real x[2];  /* [m] last task position */
     hg_real s[2];  /* [m/s] last sliding variable s = xd - xd_r */
     hg_real ef[2];  /* [m] admittance: filtered position error e_f of the reference (ref_bandwidth) */

@@ -736,7 +736,11 @@ static int adaptive_law(const planar2r_state *restrict s, const planar2r_params 
     }
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
-    const hg_real T = p->T, Tdz = T * dz, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
+    /* in contact (an environment force this sample) the physical parameters' step is scaled by adapt_contact */
+    hg_real fe2 = HG_R(0.0);
+    for (int a = 0; a < NX; ++a) fe2 += o->f_e[a] * o->f_e[a];
+    const hg_real wc = fe2 > HG_R(0.0) ? p->adapt_contact : HG_R(1.0);
+    const hg_real T = p->T, Tdz = T * dz * wc, Tleak = T * (p->adapt_sigma + p->adapt_e * sn);
     /* projection (eq. 19) over the runs of parameters of one kind: the physical ones with the robust
      * step T dz and leak T (sigma + e |s|), the exogenous f_h* with step T and no leak */
     project(s->theta_hat, grad, p, 0, 11, Tdz, Tleak, o->theta_hat);   /* physical */
@@ -1159,6 +1163,7 @@ void planar2r_default_params(planar2r_params *p)
     p->adapt_deadzone = 0.03;
     p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
+    p->adapt_contact = 0.1;
     p->ref_bandwidth = 0.0;
     p->m_tool = 0.35;
     p->hand_comp[0] = 0.5;

@@ -22,6 +22,7 @@
  *     physical parameters; the exogenous force f_h* always adapts by the plain gradient (w = 1, no leak);
  *   - admittance VE tool: semi-implicit Euler, xdd_e saturated at acc_max;
  *   - impedance-VE filters (eqs. 14-15): exact, f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar);
+ *     the hand force's with C_h = C / (1 + A C hand_comp) on f_h + hand_comp xddh (hand-inertia compensation);
  *   - velocities: the caller supplies qd, e.g. from planar2r_velocity_update (backward difference
  *     of positions + exact first-order low-pass);
  *   - closed chains: passive joints by Newton's method warm-started from the previous sample
@@ -57,9 +58,10 @@ typedef struct {
     hg_real adapt_deadzone;  /* [m/s] dead zone on |s| for the physical parameters: their gradient is scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README); default 0.03 */
     hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); default 1.0 */
     hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); default 0.0 */
+    hg_real adapt_contact;  /* [-] scale of the physical parameters' adaptation step while in contact (the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the f_h* estimate keeps adapting; default measured, see docs/controllers.md); default 0.1 */
     hg_real ref_bandwidth;  /* [rad/s] admittance: bandwidth w_r of the filtered position error e_f in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) (0: eq. 11 as the paper); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
-    hg_real hand_comp[2];  /* [kg] admittance VE: hand-inertia compensation m_c per task axis, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e (0: off, the plain VE of eq. 12; default: the upper end of the declared hand-mass range); default 0.5, 0.5 */
+    hg_real hand_comp[2];  /* [kg] hand-inertia compensation m_c per task axis: admittance VE, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) (0: off, the plain VE of eq. 12 or 14; default: the upper end of the declared hand-mass range); default 0.5, 0.5 */
     hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
     hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); default 400.0 */
@@ -98,6 +100,7 @@ typedef struct {
     hg_real fh_bar[2];  /* [N] filtered hand force (impedance VE) */
     hg_real fe_bar[2];  /* [N] filtered environment force (impedance VE) */
     hg_real xd_bar[2];  /* [m/s] filtered velocity (impedance VE) */
+    hg_real xddh[2];  /* [m/s^2] impedance VE: the hand path's share of xdd_r, last sample (hand-inertia compensation) */
     hg_real x[2];  /* [m] last task position */
     hg_real s[2];  /* [m/s] last sliding variable s = xd - xd_r */
     hg_real ef[2];  /* [m] admittance: filtered position error e_f of the reference (ref_bandwidth) */

@@ -22,9 +22,22 @@ anywhere in it and along any direction:
   The sampled loop through the hand behind the force sensor has the gain ``(M_H - m_c)/(m_tool + m_c)``;
   over-compensation (``M_H < m_c``) keeps it negative and small, under-compensation is what buzzes.
 
-All three were chosen by measurement (``python benchmarks/hand_sweep.py``; docs/controllers.md,
-"Gains").  An option set explicitly (``Lambda``, ``hand_comp``) is used as given, and so is
-``K_d``, from which ``Gamma_f`` follows.
+The impedance-type VE has no ``Lambda`` (its reference velocity comes from the VE, not from the device's),
+and what limits it is transparency, not contact: the f_h* estimate must follow the human's force, or the
+device moves by the tracking error ``s`` on top of the VE.  With ``s = j w f / (Gamma_f - M w^2 + j w K_d)``
+the device renders the VE's mass ``m_v = (A C)^-1`` less ``(b_v^2 + w^2 m_v^2) / Gamma_f``
+(``b_v = beta / A``, the VE's damping).  Its ``Gamma_f`` is the smallest that keeps that loss below
+:data:`TRANSPARENCY_LOSS` of ``m_v`` at the human band :data:`HUMAN_BAND` (plus the ``M w^2`` of the
+heaviest direction and hand), at most :data:`IMPEDANCE_RATE_MAX` squared times the lightest, and its ``K_d``
+the smallest that keeps the damping ratio at :data:`FORCE_DAMPING_MIN`, from the option's ``K_d`` up to that
+plus :data:`FEEDFORWARD_DAMPING_MAX` (the velocity-gain budget the admittance loop spends on ``M_hat Lambda``):
+
+.. math:: \Gamma_{f,a} = \min\left(\frac{b_v^2 + \omega_h^2 m_v^2}{\epsilon\, m_v} + (m_2 + M_{H,\max})
+          \omega_h^2,\; \omega_{i}^2 (m_1 + M_{H,\min}),\; \frac{K_{d,a}^2}{4 \zeta_*^2 (m_2 + M_{H,\max})}\right)
+
+All of them were chosen by measurement (``python benchmarks/hand_sweep.py``; docs/controllers.md,
+"Gains").  An option set explicitly (``Lambda``, ``hand_comp``, ``K_d``) is used as given, and
+``Gamma_f`` follows from it.
 """
 
 from __future__ import annotations
@@ -48,6 +61,15 @@ FORCE_RATE_MAX = 100.0
 FEEDFORWARD_DAMPING_MAX = 30.0
 #: Lambda where the rendered mass allows it (Table 1).
 LAMBDA_DEFAULT = 100.0
+#: Impedance VE: largest loss of rendered mass to the f_h* tracking lag, as a fraction of (A C)^-1.  0.05 cost
+#: the planar2r its 1000 N/m wall with a 0.05 kg hand (K_d 33: one-count hunting), 0.15 left phantom3 at -13 %.
+TRANSPARENCY_LOSS = 0.1
+#: Impedance VE: the frequency [Hz] of the human's motion at which that loss is held (the free-motion push).
+HUMAN_BAND = 1.0
+#: Impedance VE: largest frequency [rad/s] of the f_h* loop with the lightest direction and hand.
+IMPEDANCE_RATE_MAX = 200.0
+#: K_d of a controller whose option leaves it to the device (Table 1).
+KD_DEFAULT = 10.0
 
 
 @dataclass(frozen=True)
@@ -56,6 +78,7 @@ class LoopGains:
 
     Attributes
     ----------
+    Kd : tuple of float, shape (n,)
     Lambda : tuple of float, shape (n,)
     gamma : tuple of float, shape (p,)
         Adaptation gains: the parameterization's, with ``Gamma_f`` on the f_h* parameters.
@@ -64,6 +87,7 @@ class LoopGains:
         The task-space mass bounds they were derived from (empty in joint space).
     """
 
+    Kd: tuple
     Lambda: tuple
     gamma: tuple
     hand_comp: tuple
@@ -80,15 +104,30 @@ def force_gain(kd: float, m1: float, m2: float, hand_min: float, hand_max: float
     return float(f"{max(g, 0.0):.6g}")
 
 
+def impedance_gains(kd: float | None, m1: float, m2: float, hand_min: float, hand_max: float, A: float, C: float,
+                    beta: float) -> tuple:
+    """``(K_d, Gamma_f)`` of one axis of the impedance VE (module docstring); ``kd`` None: derived."""
+    w = 2.0 * np.pi * HUMAN_BAND
+    mv, bv, heavy = 1.0 / (A * C), beta / A, m2 + hand_max
+    g = min((bv * bv + (w * mv) ** 2) / (TRANSPARENCY_LOSS * mv) + heavy * w * w,
+            IMPEDANCE_RATE_MAX ** 2 * (m1 + hand_min))
+    if kd is None:
+        kd = min(max(KD_DEFAULT, 2.0 * FORCE_DAMPING_MIN * np.sqrt(g * heavy)), KD_DEFAULT + FEEDFORWARD_DAMPING_MAX)
+        kd = float(f"{kd:.4g}")
+    g = min(g, kd * kd / (4.0 * FORCE_DAMPING_MIN ** 2 * heavy))
+    return kd, float(f"{max(g, 0.0):.6g}")
+
+
 def loop_gains(par: Parameterization, options: ControllerOptions, hand_range: tuple) -> LoopGains:
     """The gains of ``par`` under ``options`` for the hand range ``(lo, hi)`` (per axis, kg).
 
-    Joint-space parameterizations keep the parameterization's gains and Table 1's Lambda.
+    Joint-space parameterizations keep the parameterization's gains, Table 1's Lambda and K_d (or the option's).
     """
     n = par.dyn.n
     lo, hi = (np.asarray(v, dtype=float) for v in hand_range)
     bounds = tuple(par.mass_bounds)
-    kd = _per_axis(options.Kd, n)
+    impedance = options.VE == "impedance"
+    kd = _per_axis(KD_DEFAULT if options.Kd is None else options.Kd, n)
     gamma = np.array(par.gamma, dtype=float)
     if options.Lambda is not None:
         lam = _per_axis(options.Lambda, n)
@@ -100,10 +139,13 @@ def loop_gains(par: Parameterization, options: ControllerOptions, hand_range: tu
         for k, kind in enumerate(par.base_kinds):
             if kind == "exogenous":
                 a = par.columns[par.base[k]].axis
-                gamma[k] = force_gain(kd[a], bounds[0], bounds[1], lo[a], hi[a])
+                if impedance:
+                    kd[a], gamma[k] = impedance_gains(None if options.Kd is None else kd[a], bounds[0], bounds[1],
+                                                      lo[a], hi[a], options.A, options.C, options.beta)
+                else:
+                    gamma[k] = force_gain(kd[a], bounds[0], bounds[1], lo[a], hi[a])
     comp = hi if options.hand_comp is None else _per_axis(options.hand_comp, n)
-    return LoopGains(tuple(float(v) for v in lam), tuple(float(v) for v in gamma), tuple(float(v) for v in comp),
-                     bounds)
+    return LoopGains(*(tuple(float(v) for v in a) for a in (kd, lam, gamma, comp)), bounds)
 
 
 #: Table 1's f_h* adaptation gain (the paper's, for the pantograph).
@@ -111,8 +153,10 @@ PAPER_FORCE_GAIN = 4000.0
 
 
 def paper_overrides(kinds: list, gamma: list, nx: int) -> dict:
-    """Params overrides that restore the paper's loop on a generated controller: eq. (12) without hand-inertia
-    compensation, Table 1's Lambda (100) and f_h* gain (4000); ``kinds``: the base parameters' kinds
-    (``ctx["theta_kinds"]``), ``gamma``: the controller's current Gamma."""
+    """Params overrides that restore the paper's loop on a generated controller: eq. (12) or (14) without
+    hand-inertia compensation, Table 1's K_d (10), Lambda (100) and f_h* gain (4000), eq. (19)'s adaptation
+    in contact too (``adapt_contact`` 1); ``kinds``: the base parameters' kinds (``ctx["theta_kinds"]``),
+    ``gamma``: the controller's current Gamma."""
     g = [PAPER_FORCE_GAIN if k == "exogenous" else float(v) for k, v in zip(kinds, gamma)]
-    return {"hand_comp": [0.0] * nx, "Lambda": [LAMBDA_DEFAULT] * nx, "Gamma": g}
+    return {"hand_comp": [0.0] * nx, "Kd": [KD_DEFAULT] * nx, "Lambda": [LAMBDA_DEFAULT] * nx, "Gamma": g,
+            "adapt_contact": 1.0}

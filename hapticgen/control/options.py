@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -73,8 +73,11 @@ class ControllerOptions:
     paper's experiments: :class:`AdmittanceOptions`, :class:`ImpedanceOptions`, :class:`CouplerOptions`.
     """
 
+    #: The VE of the controller the options are for (the gains' rules differ: control/gains.py).
+    VE: ClassVar[str] = "admittance"
+
     T: float = _option(1.0 / 2048.0, "s", "sample period")
-    Kd: float = _option(10.0, "N s/m", "feedback gain K_d per task axis (eq. 8)", "axis")
+    Kd: float | None = _option(10.0, "N s/m", "feedback gain K_d per task axis (eq. 8)", "axis")
     Lambda: float | None = _option(None, "1/s", "reference gain Lambda per task axis (eq. 11); None: 100 (Table 1), "
                                    "lowered to 30 N s/m / M_a on devices heavier than 0.3 kg (control/gains.py)",
                                    "axis")
@@ -91,6 +94,11 @@ class ControllerOptions:
                                  "physical parameters, not on f_h* (0: off; default measured, see README)")
     adapt_e: float = _option(0.0, "1/m", "e-modification: theta_dot += -e |s| (theta_hat - theta0), same "
                              "parameters (0: off)")
+    # An adaptation gain that drops in contact, chosen by measurement (``python benchmarks/contact_adaptation.py``:
+    # 10 000 and 16 000 N/m walls at 8 workspace points, 0.05 and 0.5 kg hands; docs/controllers.md).
+    adapt_contact: float = _option(0.1, "-", "scale of the physical parameters' adaptation step while in contact "
+                                   "(the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the "
+                                   "f_h* estimate keeps adapting; default measured, see docs/controllers.md)")
     ref_bandwidth: float = _option(0.0, "rad/s", "admittance: bandwidth w_r of the filtered position error e_f "
                                    "in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) "
                                    "(0: eq. 11 as the paper)")
@@ -99,10 +107,12 @@ class ControllerOptions:
     # sampled loop through the hand's mass M_H behind the force sensor has the gain (M_H - m_c) / (m_tool + m_c)
     # instead of M_H / m_tool; None: the upper end of the device's declared hand-mass range per axis
     # (over-compensation keeps that gain small and negative; control/gains.py).
-    hand_comp: float | None = _option(None, "kg", "admittance VE: hand-inertia compensation m_c per task axis, "
+    hand_comp: float | None = _option(None, "kg", "hand-inertia compensation m_c per task axis: admittance VE, "
                                       "the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous "
-                                      "sample) + f_e - b_tool xd_e (0: off, the plain VE of eq. 12; default: the "
-                                      "upper end of the declared hand-mass range)", "axis")
+                                      "sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as "
+                                      "fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) "
+                                      "(0: off, the plain VE of eq. 12 or 14; default: the upper end of the "
+                                      "declared hand-mass range)", "axis")
     b_tool: float = _option(0.0, "N s/m", "virtual tool damping (admittance VE)")
     A: float = _option(0.01, "m/(N s)", "impedance-VE reference gain A (eq. 13)")
     C: float = _option(400.0, "rad/s", "first-order filter bandwidth C (eqs. 14-15)")
@@ -155,6 +165,11 @@ class AdmittanceOptions(ControllerOptions):
 class ImpedanceOptions(ControllerOptions):
     """The adaptive controller with the impedance-type VE; the wall of Fig. 11 (1000 N/m, 20 N s/m)."""
 
+    VE: ClassVar[str] = "impedance"
+    Kd: float | None = _option(None, "N s/m", "feedback gain K_d per task axis (eq. 8); None: 10 (Table 1), raised "
+                               "in task space to damp the f_h* loop that transparency asks for, up to 40 "
+                               "(control/gains.py)", "axis")
+
     k_wall: float = _option(1000.0, "N/m", "wall stiffness")
     b_wall: float = _option(20.0, "N s/m", "wall damping")
 
@@ -162,6 +177,8 @@ class ImpedanceOptions(ControllerOptions):
 @dataclass(frozen=True)
 class CouplerOptions(ControllerOptions):
     """The conventional spring-damper coupler; the wall of Fig. 5, right (4000 N/m, 40 N s/m)."""
+
+    VE: ClassVar[str] = "coupler"
 
     k_wall: float = _option(4000.0, "N/m", "wall stiffness")
     b_wall: float = _option(40.0, "N s/m", "wall damping")
@@ -235,13 +252,13 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
     o = _FieldMaker(options, nx, dyn.n, scalar)
     F = Field
     return [
-        o("T"), o("Kd"), o("Lambda", list(gains.Lambda)),
+        o("T"), o("Kd", list(gains.Kd)), o("Lambda", list(gains.Lambda)),
         F("Gamma", "real", par.p, "-", "adaptation gains (diagonal of Gamma, eq. 19; f_h*: control/gains.py)",
           list(gains.gamma)),
         F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
-        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("ref_bandwidth"), o("m_tool"),
+        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("adapt_contact"), o("ref_bandwidth"), o("m_tool"),
         o("hand_comp", list(gains.hand_comp)), o("b_tool"),
         o("A"), o("C"), o("beta"),
         o("imp_velocity"), o("k_wall"), o("b_wall"),
@@ -272,6 +289,8 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) 
         F("fh_bar", "real", nx, "N", "filtered hand force (impedance VE)", None),
         F("fe_bar", "real", nx, "N", "filtered environment force (impedance VE)", None),
         F("xd_bar", "real", nx, "m/s", "filtered velocity (impedance VE)", None),
+        F("xddh", "real", nx, "m/s^2", "impedance VE: the hand path's share of xdd_r, last sample (hand-inertia "
+          "compensation)", None),
         F("x", "real", nx, "m", "last task position", None),
         F("s", "real", nx, "m/s", "last sliding variable s = xd - xd_r", None),
         F("ef", "real", nx, "m", "admittance: filtered position error e_f of the reference (ref_bandwidth)", None),

@@ -12,7 +12,10 @@ as the generated code (see the generated header):
 * impedance (eqs. 13-15): ``xd_r = A (fh_bar + fe_bar) + (1 - beta) xd_bar``,
   ``xdd_r = AC (fh - fh_bar) + AC (fe - fe_bar) + (1 - beta) C (xd - xd_bar)``, with ``fe`` the
   force of the environment on the device (the paper's ``f_e`` is the force on the environment),
-  filters ``f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar)`` after the law;
+  filters ``f_bar <- f_bar + (1 - exp(-C T)) (f - f_bar)`` after the law; with hand-inertia compensation
+  ``m_c`` (``hand_comp``) the hand path is ``xddh = A C_h (fh + m_c xddh_prev - fh_bar)`` in place of
+  ``AC (fh - fh_bar)``, ``C_h = C / (1 + A C m_c)``, and ``fh_bar`` is filtered with ``C_h`` on
+  ``fh + m_c xddh_prev``;
 * coupler: ``tau = J^T f_wall(x, xd)``;
 * admittance step with ``po_mode`` 1 or 2, after the VE: the passivity observer
   ``E <- min(E + f_h . (x - x_prev), po_energy_max)`` and with 2 the controller: for ``E < 0``,
@@ -20,8 +23,9 @@ as the generated code (see the generated header):
   ``xd_e + beta f_h`` this sample (the tool keeps its own velocity);
 * law: ``f_u = Y_r theta_hat - K_d s``, ``tau = J^T f_u`` saturated,
   ``theta_hat <- clamp(theta_hat - T (w Gamma Y_r^T s + (sigma + e |s|)(theta_hat - theta0)))``
-  with the dead-zone weight ``w = max(0, 1 - dz / |s|)`` (``w = 1`` without dead zone), for the
-  physical parameters; the exogenous force f_h* keeps ``w = 1`` and no leak.
+  with the dead-zone weight ``w = max(0, 1 - dz / |s|)`` (``w = 1`` without dead zone), times
+  ``adapt_contact`` in contact (``f_e`` of the sample nonzero), for the physical parameters; the exogenous
+  force f_h* keeps ``w = 1`` and no leak.
 """
 
 from __future__ import annotations
@@ -69,9 +73,9 @@ class ReferenceController:
         z = np.zeros(n)
         theta0 = np.clip(np.array(self.p["theta0"], dtype=float), self.p["theta_min"], self.p["theta_max"])
         self.s = {"theta_hat": theta0, "xe": z.copy(), "xde": z.copy(), "xdde": z.copy(), "x0": z.copy(),
-                  "fh_bar": z.copy(), "fe_bar": z.copy(), "xd_bar": z.copy(), "f_ff": z.copy(), "f_fb": z.copy(),
-                  "f_e": z.copy(), "s": z.copy(), "ef": z.copy(), "m1x": 0.0, "m1v": 0.0, "m2x": 0.0, "m2v": 0.0,
-                  "vc": 0.0, "contact": 0, "stop_left": 0, "initialized": 0, "faults": 0,
+                  "fh_bar": z.copy(), "fe_bar": z.copy(), "xd_bar": z.copy(), "xddh": z.copy(), "f_ff": z.copy(),
+                  "f_fb": z.copy(), "f_e": z.copy(), "s": z.copy(), "ef": z.copy(), "m1x": 0.0, "m1v": 0.0,
+                  "m2x": 0.0, "m2v": 0.0, "vc": 0.0, "contact": 0, "stop_left": 0, "initialized": 0, "faults": 0,
                   "po_energy": 0.0, "po_beta": 0.0, "po_dissipated": 0.0}
 
     # -- helpers ---------------------------------------------------------------
@@ -104,6 +108,8 @@ class ReferenceController:
         sn = float(np.sqrt(sv @ sv))
         dz = p["adapt_deadzone"]
         scale = (max(0.0, 1.0 - dz / sn) if sn > 0 else 0.0) if dz > 0 else 1.0
+        if np.any(w["f_e"] != 0.0):   # in contact: the physical parameters' step scaled by adapt_contact
+            scale *= p["adapt_contact"]
         leak = (p["adapt_sigma"] + p["adapt_e"] * sn) * (th - p["theta0"])
         step = np.where(self.robust, p["Gamma"] * scale * (Y.T @ sv) + leak, p["Gamma"] * (Y.T @ sv))
         w["theta_hat"] = np.clip(th - p["T"] * step, p["theta_min"], p["theta_max"])
@@ -245,15 +251,22 @@ class ReferenceController:
             fe = self._wall(x, xd) if ve is None else np.asarray(ve, dtype=float)
             if not self.s["initialized"]:
                 w["fh_bar"], w["fe_bar"], w["xd_bar"] = fh.copy(), fe.copy(), xd.copy()
+                w["xddh"] = np.zeros(self.n)
             A, C, om = p["A"], p["C"], 1.0 - p["beta"]
+            # hand-inertia compensation: the hand force filtered with C_h on f_h + m_c xddh(previous sample)
+            mc = np.asarray(p["hand_comp"], dtype=float)
+            ch = C / (1.0 + A * C * mc)
+            fc = fh + mc * w["xddh"]
+            xddh = A * ch * (fc - w["fh_bar"])
             # fe: force of the environment on the device (the paper's f_e is the force on the environment, -fe)
             xdr = A * (w["fh_bar"] + w["fe_bar"]) + om * w["xd_bar"]
             vf = xdr if p["imp_velocity"] else xd   # the velocity fed back: device (eq. 13) or reference
-            xddr = A * C * (fh - w["fh_bar"]) + A * C * (fe - w["fe_bar"]) + om * C * (vf - w["xd_bar"])
+            xddr = xddh + A * C * (fe - w["fe_bar"]) + om * C * (vf - w["xd_bar"])
             w["f_e"] = fe
             tau = self._law(w, q, qd, x, J, xd, xdr, xddr)
             g = 1.0 - math.exp(-C * p["T"])
-            w["fh_bar"] = w["fh_bar"] + g * (fh - w["fh_bar"])
+            w["fh_bar"] = w["fh_bar"] + (1.0 - np.exp(-ch * p["T"])) * (fc - w["fh_bar"])
+            w["xddh"] = xddh
             w["fe_bar"] = w["fe_bar"] + g * (fe - w["fe_bar"])
             w["xd_bar"] = w["xd_bar"] + g * (vf - w["xd_bar"])
         else:
