@@ -74,8 +74,6 @@ def row(case: tuple) -> dict:
     c.default_params()
     if comp == "plain":
         value, over = 0.0, paper_overrides(sim.ctx["theta_kinds"], list(c.params.Gamma), sim.ctx["nx"])
-        if controller != "admittance":
-            over.pop("hand_comp")
     else:
         value = None if comp == "default" else float(comp)
         over = {} if value is None else {"hand_comp": [value] * sim.ctx["nx"]}
@@ -84,7 +82,7 @@ def row(case: tuple) -> dict:
     contact, free = SCENARIOS[controller]
     ws = walls(controller)
     grid = {str(mh): [passes(sim, contact, mh, k, b, over) for k, b in ws] for mh in HANDS}
-    comp_value = (list(c.params.hand_comp) if value is None else value) if controller == "admittance" else None
+    comp_value = (list(c.params.hand_comp) if value is None else value) if controller != "coupler" else None
     return {"controller": controller, "device": device, "model": model, "hand_comp": comp_value,
             "walls": [list(w) for w in ws], "passes": grid, "perceived_mass_0.1": perceived(sim, free, 0.1, over),
             "perceived_mass_0.5": perceived(sim, free, 0.5, over), "seconds": time.perf_counter() - t0}

@@ -8,7 +8,9 @@ hand with and without mass behind the force sensor.  Reported per adaptation set
 of the time after the first 5 s that some parameter sits on a bound, the largest drift of an
 estimate between 10 s (or mid-run for runs under 20 s) and the end (fraction of its range per minute), parameters on a bound at the
 end, chatter, stability and steady penetration of the contact (hapticgen.sim.experiments.metrics).
-The generated defaults (dead zone 0.03 m/s, sigma 1/s) were chosen from this table.
+The generated defaults (dead zone 0.03 m/s, sigma 1/s) were chosen from this table; every setting but the
+last runs eq. (19)'s step in contact too (``adapt_contact`` 1; its default 0.1 was chosen by
+``contact_adaptation.py``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from hapticgen.sim import experiments as ex
 from hapticgen.sim.simulate import Hand
 
-OFF = {"adapt_deadzone": 0.0, "adapt_sigma": 0.0, "adapt_e": 0.0}
+OFF = {"adapt_deadzone": 0.0, "adapt_sigma": 0.0, "adapt_e": 0.0, "adapt_contact": 1.0}
 SETTINGS = {
     "projection only": OFF,
     "dead zone 0.01 m/s": {**OFF, "adapt_deadzone": 0.01},
@@ -30,7 +32,8 @@ SETTINGS = {
     "sigma 1 /s": {**OFF, "adapt_sigma": 1.0},
     "sigma 10 /s": {**OFF, "adapt_sigma": 10.0},
     "e-mod 100 /m": {**OFF, "adapt_e": 100.0},
-    "dead zone 0.03 + sigma 1 (default)": {},
+    "dead zone 0.03 + sigma 1": {"adapt_contact": 1.0},
+    "the above + adapt_contact 0.1 (default)": {},
 }
 HANDS = {"no hand mass": Hand((0.0, 0.0), (2.0, 2.0), (0.0, 100.0)),
          "hand 0.1 kg": Hand((0.1, 0.1), (2.0, 2.0), (0.0, 100.0))}
@@ -45,7 +48,7 @@ def main() -> None:
     sim = ex.simulator("pantograph", "admittance", args.model)
     c = sim.controller
     rows = {}
-    print(f"{'hand':14s} {'adaptation':36s} {'time at bound':>13s} {'drift/min':>9s} {'at end':>6s} "
+    print(f"{'hand':14s} {'adaptation':40s} {'time at bound':>13s} {'drift/min':>9s} {'at end':>6s} "
           f"{'chatter':>8s} {'stable':>6s} {'pen. mm':>8s}")
     for hname, hand in HANDS.items():
         for sname, over in SETTINGS.items():
@@ -58,7 +61,7 @@ def main() -> None:
                           / (res.t[-1] - res.t[i10]) * 60.0)
             frac = float(at.any(axis=1).mean())
             rows[f"{hname} / {sname}"] = {**m, "time_at_bound": frac, "drift_per_minute": drift}
-            print(f"{hname:14s} {sname:36s} {frac:13.3f} {drift:9.3f} {m['theta_at_bounds']:6d} {m['chatter']:8.3f} "
+            print(f"{hname:14s} {sname:40s} {frac:13.3f} {drift:9.3f} {m['theta_at_bounds']:6d} {m['chatter']:8.3f} "
                   f"{str(m['stable']):>6s} {1e3 * m['penetration_steady']:8.3f}", flush=True)
     if args.json:
         with open(args.json, "w") as fh:
