@@ -21,6 +21,7 @@ from ..control.options import (
     state_fields,
 )
 from ..model.workspace import start_configuration, task_box
+from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
 
 if TYPE_CHECKING:
@@ -93,13 +94,12 @@ def _hand_columns(par) -> list:
     return out
 
 
-def _check_choices(controller: str, scalar: str, prefix: str) -> None:
+def _check_choices(controller: str, scalar: str, prefix: str, origin: str) -> None:
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, found {controller!r}")
     if scalar not in SCALARS:
         raise ValueError(f"scalar must be 'double' or 'float', found {scalar!r}")
-    if not prefix.isidentifier():
-        raise ValueError(f"prefix must be a C identifier, found {prefix!r}")
+    check_prefix(prefix, origin)
 
 
 def _plant_context(dyn, lit) -> dict:
@@ -146,7 +146,8 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
     controller : {"admittance", "impedance", "coupler"}
     scalar : {"double", "float"}
     prefix : str, optional
-        C prefix of every exported name (default: the device name).
+        C prefix of every exported name (default: the device name); checked by
+        :func:`~hapticgen.codegen.ctext.check_prefix` (a ``ValueError`` names what a bad one collides with).
     closed_form : bool
         ``False`` solves every loop by Newton's method even where a closed form exists
         (:func:`~hapticgen.model.kinematics.planar_dyads`), for comparison and to keep that path tested.
@@ -159,8 +160,9 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
     dict
     """
     dev = dyn.device
+    origin = "prefix" if prefix else f"the device name of {dev.source}; choose another with --prefix"
     prefix = prefix or dev.name
-    _check_choices(controller, scalar, prefix)
+    _check_choices(controller, scalar, prefix, origin)
     gen = device_functions(dyn, par, closed_form)
     f = dyn.joint.numeric()
     start_q, start_passive = start_configuration(dyn, f)

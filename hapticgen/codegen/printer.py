@@ -14,6 +14,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from ..model.expressions import float_coefficients
+from .ctext import is_c_identifier
 
 
 class HgPrinter(C99CodePrinter):
@@ -23,7 +24,8 @@ class HgPrinter(C99CodePrinter):
     Parameters
     ----------
     symbol_map : dict
-        sympy symbol -> :class:`Slot` or C name; symbols not in it print as their name.
+        sympy symbol -> :class:`Slot` or C name; symbols not in it print as their name, which must be a
+        C identifier (``ValueError`` otherwise).
     """
 
     def __init__(self, symbol_map: dict) -> None:
@@ -31,7 +33,14 @@ class HgPrinter(C99CodePrinter):
         self.symbol_map = dict(symbol_map)
 
     def _print_Symbol(self, expr):
-        return str(self.symbol_map.get(expr, expr.name))
+        name = self.symbol_map.get(expr)
+        if name is None:
+            # a symbol with no C slot prints as its name, which must then be a C identifier (a name from a
+            # device file that is not one never reaches the C text)
+            if not is_c_identifier(expr.name):
+                raise ValueError(f"symbol {expr.name!r} has no C name and is not a C identifier")
+            return expr.name
+        return str(name)
 
     def _print_Pow(self, expr):
         b, e = expr.as_base_exp()

@@ -13,6 +13,8 @@ import os
 
 import jinja2
 
+from .ctext import c_comment
+
 
 def template_dir() -> str:
     """The Jinja2 templates: ``templates/`` of a source checkout, else ``hapticgen/templates`` of a wheel."""
@@ -52,8 +54,12 @@ def runtime_sources() -> dict:
 
 
 def _env() -> jinja2.Environment:
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(template_dir()), undefined=jinja2.StrictUndefined,
-                              keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    """The templates' environment, with the filter ``c_comment`` (:func:`~hapticgen.codegen.ctext.c_comment`) that
+    every text from the device file or the options goes through before it is printed into a comment."""
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(template_dir()), undefined=jinja2.StrictUndefined,
+                             keep_trailing_newline=True, trim_blocks=True, lstrip_blocks=True)
+    env.filters["c_comment"] = c_comment
+    return env
 
 
 def render_example(ctx: dict) -> str:
