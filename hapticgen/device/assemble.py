@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from ..errors import DeviceError
 from .model import Device, HandModel, Joint, TaskSpace, Workspace
+from .reserved import reserved_name_problems
 from .schema import suggest
 from .values import check_inertial
 
@@ -120,6 +121,9 @@ def assemble(
     if independent is None:
         independent = tuple(movable)
     else:
+        for q in sorted({q for q in independent if independent.count(q) > 1}):
+            problems.append(f"actuated: joint '{q}' is listed {independent.count(q)} times (each actuated joint once)")
+        independent = tuple(dict.fromkeys(independent))
         for q in independent:
             if q not in movable:
                 problems.append(
@@ -170,6 +174,8 @@ def assemble(
                 problems.append(f"workspace.{nm}: expected lower < upper, found [{lo}, {hi}]")
     if len(gravity) != 3:
         problems.append(f"gravity: expected 3 numbers, found {gravity!r}")
+    axes = ["xyz"[a] for a in task.axes] if task is not None else list(independent)
+    problems += reserved_name_problems([p.name for p in parameters], bodies, ordered, axes)
 
     if problems:
         raise DeviceError(source, problems)
