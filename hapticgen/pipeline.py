@@ -14,6 +14,7 @@ from .codegen.context import context
 from .codegen.render import render
 from .control.options import MODELS, ControllerOptions
 from .device import load_device
+from .errors import SingularWorkspaceError
 from .identification.parameterization import parameterize
 from .identification.verify import format_property_iii, property_iii_residual
 from .model.dynamics import Dynamics, derive_dynamics
@@ -61,10 +62,22 @@ VERIFY_PARAMETERIZATIONS = ({"space": "joint", "hand": False, "friction": False,
 
 
 def property_iii_sections(dyn: Dynamics) -> tuple:
-    """Property III for :data:`VERIFY_PARAMETERIZATIONS`: ``(report lines, all hold)``."""
+    """Property III for :data:`VERIFY_PARAMETERIZATIONS`: ``(report lines, all hold)``.
+
+    A workspace holding singular configurations (:class:`~hapticgen.errors.SingularWorkspaceError`, raised
+    by the parameterization's workspace samples) makes a ``[FAIL]`` line: the check could not run there.
+    """
     lines, ok = [], True
     for kw in VERIFY_PARAMETERIZATIONS:
-        par = parameterize(dyn, **kw)
+        try:
+            par = parameterize(dyn, **kw)
+        except SingularWorkspaceError as exc:
+            ok = False
+            space = kw.get("space", "default")
+            lines.append(f"  [FAIL] Y_r theta = M a_r + C v_r + F v_r + G: not checked ({space} parameterization): "
+                         f"the workspace holds {len(exc.singularities)} singular configuration(s), "
+                         f"first {exc.singularities[0]}")
+            continue
         res = property_iii_residual(par)
         ok = ok and res < 1e-9 and not par.verification.startswith("EXACT CHECK FAILED")
         lines.append(format_property_iii(par, res))

@@ -22,7 +22,7 @@ import numpy as np
 import sympy as sp
 
 from .model.symbolic import TrigRing, christoffel_C
-from .model.workspace import workspace_samples
+from .model.workspace import SINGULAR_COND, find_singularities, workspace_samples, workspace_text
 from .timing import StageTimer
 
 if TYPE_CHECKING:
@@ -136,9 +136,19 @@ def prove_skew(M: sp.Matrix, C: sp.Matrix, q: Sequence[sp.Symbol], qd: Sequence[
 
 def skew_numeric(M: Callable[[np.ndarray], np.ndarray], C: Callable[[np.ndarray, np.ndarray], np.ndarray],
                  q0: np.ndarray, v: np.ndarray, rng: np.random.Generator, h: float = 1e-5, trials: int = 4) -> float:
-    """Largest relative ``|z^T (dM/dt - 2C) z|`` along the path ``q = q0 + t v``.
+    r"""Largest relative ``|z^T (dM/dt - 2C) z|`` along the path ``q = q0 + t v``.
 
-    ``dM/dt`` by central finite differences; relative to ``||dM/dt|| ||z||^2``.
+    ``dM/dt`` by central finite differences; relative to ``s ||z||^2`` with
+    ``s = max(||dM/dt||, 2 ||C(q0, v)||, ||M(q0)|| ||v||)`` (Frobenius norms).
+
+    Why this scale: the finite difference carries an error of about ``eps ||M|| / h`` (rounding) plus
+    ``h^2 ||d^3 M / dt^3||`` (truncation), which does not vanish where ``dM/dt`` and ``C`` do (a 2R arm
+    stretched out, ``sin q2 = 1e-16``): dividing by ``||dM/dt||`` alone turned that rounding into a relative
+    error of order 1.  ``||M|| ||v||`` has the units of ``dM/dt`` and ``C`` for revolute joints, is never 0
+    (``M`` is positive definite, ``v != 0``), and bounds the rounding term by ``eps / (h ||v||) ~ 1e-11``,
+    far below :data:`SKEW_TOL`.  The check keeps its power: an error ``dC`` in ``C`` gives
+    ``2 |z^T dC z|``, so a model error above ``SKEW_TOL / 2`` of ``max(||dM/dt||, 2 ||C||, ||M|| ||v||)``
+    still fails (a 1 % error in C gives 1e-4 to 5e-3 at random points of planar2r, phantom3 and puma560).
 
     Parameters
     ----------
@@ -146,13 +156,18 @@ def skew_numeric(M: Callable[[np.ndarray], np.ndarray], C: Callable[[np.ndarray,
     C : callable (q, qd) -> (n, n)
     """
     Md = (M(q0 + h * v) - M(q0 - h * v)) / (2 * h)
-    N = Md - 2 * C(q0, v)
-    scale = max(np.linalg.norm(Md), np.linalg.norm(C(q0, v)), 1e-300)
+    Cv = C(q0, v)
+    N = Md - 2 * Cv
+    scale = max(np.linalg.norm(Md), 2 * np.linalg.norm(Cv), np.linalg.norm(M(q0)) * np.linalg.norm(v), 1e-300)
     worst = 0.0
     for _ in range(trials):
         z = rng.normal(size=len(q0))
         worst = max(worst, abs(z @ N @ z) / (scale * (z @ z)))
     return worst
+
+
+#: The numeric skew check fails above this (see :func:`skew_numeric` for the scale).
+SKEW_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -183,6 +198,8 @@ class PropertyReport:
     closure_det_min : float or None
         Smallest |det Phi_p| (closed chains).
     timings : dict
+    singularities : tuple of Singularity
+        Configurations of the workspace where M, J or Phi_p is singular (each a ``[FAIL]`` line).
     """
 
     device: str
@@ -201,14 +218,23 @@ class PropertyReport:
     closure_det_min: float | None
     workspace: str
     timings: dict = field(default_factory=dict)
+    singularities: tuple = ()
+
+    @property
+    def checks(self) -> dict:
+        """Status of every ``[PASS]``/``[FAIL]`` line of :meth:`format` (the result line is their conjunction)."""
+        out = {"symmetric": self.symmetric, "pd": self.joint.m1 > 0,
+               "skew": self.skew and self.skew_numeric < SKEW_TOL, "singular": not self.singularities}
+        if self.task is not None:
+            out["pd_task"] = self.task.m1 > 0
+        if self.cond_max is not None:
+            out["jacobian"] = not self.det_sign_change and self.cond_max <= SINGULAR_COND
+        return out
 
     @property
     def ok(self) -> bool:
-        """True when every property holds over the workspace."""
-        bad = not (self.symmetric and self.skew and self.joint.m1 > 0 and self.skew_numeric < 1e-5)
-        if self.task is not None:
-            bad = bad or not self.task.m1 > 0 or self.det_sign_change or (self.cond_max or 0) > 1e8
-        return not bad
+        """True when every property holds over the workspace (every line of the report passes)."""
+        return all(self.checks.values())
 
     def format(self, sections: tuple = (), sections_ok: bool = True) -> str:
         """Human-readable report.
@@ -221,20 +247,21 @@ class PropertyReport:
         sections_ok : bool
             Whether those hold; the result line covers them.
         """
-        ok = lambda b: "PASS" if b else "FAIL"  # noqa: E731
+        st = {k: "PASS" if v else "FAIL" for k, v in self.checks.items()}
         L = [f"device {self.device}: n = {self.n}, workspace {self.workspace}"]
-        L.append(f"  [{ok(self.symmetric)}] M symmetric: exact (M - M^T reduced to 0)")
-        L.append(f"  [{ok(self.joint.m1 > 0)}] M positive definite (joint space): m1 = {self.joint.m1:.6g}, "
+        L.append(f"  [{st['symmetric']}] M symmetric: exact (M - M^T reduced to 0)")
+        L.append(f"  [{st['pd']}] M positive definite (joint space): m1 = {self.joint.m1:.6g}, "
                  f"m2 = {self.joint.m2:.6g} [sampled, {self.joint.samples} configurations]")
         if self.task is not None:
-            L.append(f"  [{ok(self.task.m1 > 0)}] M_x positive definite (task space): m1 = {self.task.m1:.6g}, "
+            L.append(f"  [{st['pd_task']}] M_x positive definite (task space): m1 = {self.task.m1:.6g}, "
                      f"m2 = {self.task.m2:.6g}")
         if self.task_with_hand is not None:
             L.append(f"         with the nominal hand M_x + M_H: m1 = {self.task_with_hand.m1:.6g}, "
                      f"m2 = {self.task_with_hand.m2:.6g}")
-        L.append(f"  [{ok(self.skew)}] dM/dt - 2C skew-symmetric: {self.skew_method}")
-        L.append(f"         numerically along random paths (dM/dt by finite differences): "
-                 f"max |z^T N z| / (|dM/dt| |z|^2) = {self.skew_numeric:.1e}")
+        L.append(f"  [{st['skew']}] dM/dt - 2C skew-symmetric: {self.skew_method}")
+        L.append(f"         numerically along random paths (dM/dt by finite differences): max |z^T N z| / "
+                 f"(s |z|^2) = {self.skew_numeric:.1e} (tolerance {SKEW_TOL:g}; "
+                 "s = max(|dM/dt|, 2 |C|, |M| |qd|))")
         if self.task is not None:
             L.append("         task space: dM_x/dt - 2C_x = J^-T (dM/dt - 2C) J^-1 + W - W^T with "
                      "W = J^-T M J^-1 dJ/dt J^-1, hence skew (congruence)")
@@ -242,13 +269,18 @@ class PropertyReport:
         if self.task is not None:
             L.append(f"         task space: eta_x = {self.task.eta:.6g}")
         if self.cond_max is not None:
-            sing = ok(not self.det_sign_change and self.cond_max <= 1e8)
-            L.append(f"  [{sing}] task Jacobian: max cond = {self.cond_max:.4g}, min |det J| = {self.det_min:.4g}"
+            L.append(f"  [{st['jacobian']}] task Jacobian: max cond = {self.cond_max:.4g}, min |det J| = "
+                     f"{self.det_min:.4g}"
                      + ("; det J changes sign inside the workspace (singular surface)" if self.det_sign_change else ""))
             for cfg in self.singular[:5]:
                 L.append(f"         near-singular at {cfg}")
         if self.closure_det_min is not None:
             L.append(f"         loop closure: min |det Phi_p| = {self.closure_det_min:.4g}")
+        for s in self.singularities[:5]:
+            L.append(f"  [FAIL] {s}")
+        if len(self.singularities) > 5:
+            L.append(f"         ... and {len(self.singularities) - 5} more singular configurations; declare a "
+                     "workspace that avoids them")
         L.extend(sections)
         L.append("  times: " + ", ".join(f"{k} {v:.2f} s" for k, v in self.timings.items()))
         L.append("result: " + ("all properties hold" if self.ok and sections_ok else "PROPERTY FAILURE"))
@@ -296,60 +328,68 @@ def verify(dyn: Dynamics, samples: int = 400, seed: int = 0,
     proof = prove_skew_structural(dyn)
     tick("proofs")
     f = dyn.joint.numeric()
-    qs = workspace_samples(dyn, f, rng, samples)
+    qs = workspace_samples(dyn, f, rng, samples, check=False)
     if not qs:
         raise ValueError(f"{dyn.device.source}: no workspace configuration could be reached")
+    found = find_singularities(dyn, f, qs)
+    # bounds over the samples where the matrices they use can be evaluated (joint) and inverted (task)
+    bad_joint = {s.index for s in found if s.what == "Phi_p"}
+    bad_task = {s.index for s in found}
+    qj = [q for i, q in enumerate(qs) if i not in bad_joint]
     tick("workspace samples")
     n = dyn.n
-    skew_num = 0.0
-    for q in qs[:: max(1, len(qs) // 25)]:
-        skew_num = max(skew_num, skew_numeric(f.M, f.C, q, rng.normal(size=n), rng))
-    ev = np.array([np.linalg.eigvalsh(f.M(q))[[0, -1]] for q in qs])
-    eta_stride = max(1, len(qs) // 100)
-    eta = max(_eta_at(f.C, q, n, rng) for q in qs[::eta_stride])
-    joint = Bounds(float(ev[:, 0].min()), float(ev[:, 1].max()), float(eta), len(qs))
+    skew_num, ev, eta = 0.0, np.full((1, 2), np.nan), np.nan
+    if qj:
+        for q in qj[:: max(1, len(qj) // 25)]:
+            skew_num = max(skew_num, skew_numeric(f.M, f.C, q, rng.normal(size=n), rng))
+        ev = np.array([np.linalg.eigvalsh(f.M(q))[[0, -1]] for q in qj])
+        eta = max(_eta_at(f.C, q, n, rng) for q in qj[:: max(1, len(qj) // 100)])
+    joint = Bounds(float(ev[:, 0].min()), float(ev[:, 1].max()), float(eta), len(qj))
     tick("joint bounds")
-    task = task_h = None
-    cond_max = det_min = None
-    sign_change = False
-    singular = []
-    closure_min = None
+    task = task_h = cond_max = det_min = closure_min = None
+    sign_change, singular = False, []
+    qt = [q for i, q in enumerate(qs) if i not in bad_task]
     if dyn.J is not None:
-        tn = dyn.task.numeric()
-        dets, conds, evs, evh = [], [], [], []
-        MH = np.diag(dyn.device.hand.mass) if dyn.device.hand is not None else None
-        for q in qs:
-            J = f.J(q)
-            dets.append(np.linalg.det(J))
-            c = np.linalg.cond(J)
-            conds.append(c)
-            if c > COND_LIMIT:
-                singular.append(tuple(round(float(v), 4) for v in q))
-            Mx = tn.M(q)
-            evs.append(np.linalg.eigvalsh(Mx)[[0, -1]])
-            if MH is not None:
-                evh.append(np.linalg.eigvalsh(Mx + MH)[[0, -1]])
-        evs = np.array(evs)
-        etax = max(_eta_at(tn.C, q, n, rng) for q in qs[::eta_stride])
-        task = Bounds(float(evs[:, 0].min()), float(evs[:, 1].max()), float(etax), len(qs))
-        if evh:
-            evh = np.array(evh)
-            task_h = Bounds(float(evh[:, 0].min()), float(evh[:, 1].max()), float(etax), len(qs))
-        dets = np.array(dets)
-        cond_max, det_min = float(max(conds)), float(np.min(np.abs(dets)))
-        sign_change = bool(np.any(dets > 0) and np.any(dets < 0))
+        task, task_h, cond_max, det_min, sign_change, singular = _task_bounds(dyn, f, qs, qt, rng)
         tick("task bounds")
-    if dyn.kinematics.dependent:
-        closure_min = float(min(abs(f.delta(q)) for q in qs))
-    ws = dyn.device.workspace
-    ws_text = "none declared (joint box [-pi, pi])" if ws is None else ws.space + " " + ", ".join(
-        f"{nm} in [{lo:g}, {hi:g}]" for nm, lo, hi in ws.ranges)
+    if dyn.kinematics.dependent and qj:
+        closure_min = float(min(abs(f.delta(q)) for q in qj))
     return PropertyReport(
         device=dyn.device.name, n=n, symmetric=symmetric, skew=proof.holds, skew_method=proof.method,
         skew_numeric=float(skew_num), joint=joint, task=task, task_with_hand=task_h, cond_max=cond_max,
         det_min=det_min, det_sign_change=sign_change, singular=tuple(singular), closure_det_min=closure_min,
-        workspace=ws_text, timings=timings,
+        workspace=workspace_text(dyn), timings=timings, singularities=tuple(found),
     )
+
+
+def _task_bounds(dyn: Dynamics, f, qs: list, qt: list, rng: np.random.Generator) -> tuple:
+    """Task-space bounds over ``qt`` (the samples where J is invertible); J's conditioning over ``qs``."""
+    n = dyn.n
+    dets, conds, singular = [], [], []
+    for q in qs:
+        try:
+            J = f.J(q)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            continue
+        dets.append(np.linalg.det(J))
+        conds.append(np.linalg.cond(J) if np.all(np.isfinite(J)) else np.inf)
+        if not conds[-1] <= COND_LIMIT:
+            singular.append(tuple(round(float(v), 4) for v in q))
+    dets = np.array(dets)
+    task = task_h = None
+    if qt:
+        tn = dyn.task.numeric()
+        MH = np.diag(dyn.device.hand.mass) if dyn.device.hand is not None else None
+        Mx = [tn.M(q) for q in qt]
+        evs = np.array([np.linalg.eigvalsh(m)[[0, -1]] for m in Mx])
+        etax = max(_eta_at(tn.C, q, n, rng) for q in qt[:: max(1, len(qt) // 100)])
+        task = Bounds(float(evs[:, 0].min()), float(evs[:, 1].max()), float(etax), len(qt))
+        if MH is not None:
+            evh = np.array([np.linalg.eigvalsh(m + MH)[[0, -1]] for m in Mx])
+            task_h = Bounds(float(evh[:, 0].min()), float(evh[:, 1].max()), float(etax), len(qt))
+    cond_max = float(max(conds)) if conds else float("inf")
+    det_min = float(np.min(np.abs(dets))) if dets.size else 0.0
+    return task, task_h, cond_max, det_min, bool(np.any(dets > 0) and np.any(dets < 0)), singular
 
 
 __all__ = ["verify", "prove_skew", "prove_skew_structural", "prove_symmetric", "skew_numeric",

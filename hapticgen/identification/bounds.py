@@ -96,7 +96,11 @@ class UnitResponses:
 
 
 def unit_responses(par: Parameterization, samples: int = 25) -> UnitResponses:
-    """:class:`UnitResponses` of ``par`` at ``samples`` workspace configurations (a fixed grid)."""
+    """:class:`UnitResponses` of ``par`` at ``samples`` workspace configurations (a fixed grid).
+
+    A workspace holding singular configurations raises :class:`~hapticgen.errors.SingularWorkspaceError`
+    (from :func:`~hapticgen.model.workspace.workspace_samples`), which names them.
+    """
     dyn = par.dyn
     rn = par.numeric()
     qs = workspace_samples(dyn, rn.jn, np.random.default_rng(0), samples)
@@ -133,7 +137,8 @@ def rendered_mass_bounds(par: Parameterization, samples: int = 200) -> tuple:
 
     :func:`hapticgen.properties.task_mass_bounds` at ``samples`` workspace configurations (a fixed grid,
     the lumped model's): the smallest and largest eigenvalue of ``M_x(q)``, without the hand.  The control
-    stage sets the loop gains from them (:mod:`hapticgen.control.gains`).
+    stage sets the loop gains from them (:mod:`hapticgen.control.gains`).  A workspace holding singular
+    configurations (where ``M_x`` does not exist) raises :class:`~hapticgen.errors.SingularWorkspaceError`.
     """
     if par.space != "task":
         return ()

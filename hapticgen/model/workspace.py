@@ -7,21 +7,145 @@ the controller's defaults (workspace box, start pose).
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ..errors import SingularWorkspaceError
 
 if TYPE_CHECKING:
     from .dynamics import Dynamics
     from .numeric import JointNumeric
 
 
-def workspace_samples(dyn: Dynamics, f: JointNumeric, rng: np.random.Generator, max_samples: int = 400) -> list:
+#: A matrix counts as singular when its condition number exceeds this (smallest singular value below
+#: 1e-8 of the largest): solving with it then loses more than half of double precision's digits, and the
+#: task-space bounds built from its inverse are meaningless.  The same limit fails the Jacobian line of
+#: ``hapticgen verify``.
+SINGULAR_COND = 1e8
+
+#: What a singular configuration can be singular in (the matrices the stages invert).
+SINGULAR_WHAT = {"M": "M (joint-space mass matrix)", "J": "J (task Jacobian)", "Phi_p": "Phi_p (loop closure, "
+                 "Jacobian w.r.t. the passive joints)"}
+
+
+@dataclass(frozen=True)
+class Singularity:
+    """A configuration of the workspace where a matrix the stages invert is singular.
+
+    Attributes
+    ----------
+    q : tuple of float
+        Independent coordinates (the device's order).
+    names : tuple of str
+        Their names.
+    what : {"M", "J", "Phi_p"}
+        The singular matrix (:data:`SINGULAR_WHAT`).
+    detail : str
+        The measure found (condition number, determinant, or the sign change that located it).
+    index : int or None
+        Index of the sample, or None for a configuration located between two samples.
+    """
+
+    q: tuple
+    names: tuple
+    what: str
+    detail: str
+    index: int | None = None
+
+    def where(self) -> str:
+        """``(q1 = 0.1, q2 = 0)``."""
+        return "(" + ", ".join(f"{nm} = {v if abs(v) > 1e-9 else 0.0:.4g}" for nm, v in zip(self.names, self.q)) + ")"
+
+    def __str__(self) -> str:
+        return f"{SINGULAR_WHAT[self.what]} singular at {self.where()}: {self.detail}"
+
+
+def _measures(dyn: Dynamics, f: JointNumeric, q: np.ndarray) -> tuple:
+    """``(det J or None, delta or None, problems)`` at ``q``; problems: list of (what, detail)."""
+    out = []
+    try:
+        ev = np.abs(np.linalg.eigvalsh(f.M(q)))
+        if not np.all(np.isfinite(ev)) or ev.min() * SINGULAR_COND <= ev.max():
+            out.append(("M", f"|eig M| in [{ev.min():.3g}, {ev.max():.3g}]"))
+        detj = delta = None
+        if dyn.kinematics.dependent:
+            delta = f.delta(q)
+        if dyn.J is not None:
+            J = f.J(q)
+            detj = float(np.linalg.det(J))
+            c = np.linalg.cond(J) if np.all(np.isfinite(J)) else np.inf
+            if not c <= SINGULAR_COND:
+                out.append(("J", f"cond J = {c:.3g}, det J = {detj:.3g}"))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return None, None, [("Phi_p" if dyn.kinematics.dependent else "M", f"evaluation failed ({exc})")]
+    return detj, delta, out
+
+
+def _bisect(fun, qa: np.ndarray, qb: np.ndarray, steps: int = 40) -> np.ndarray | None:
+    """A zero of ``fun`` on the segment from ``qa`` to ``qb`` (opposite signs at the ends), or None."""
+    fa = fun(qa)
+    for _ in range(steps):
+        qm = (qa + qb) / 2
+        try:
+            fm = fun(qm)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            return qm
+        if np.sign(fm) == np.sign(fa):
+            qa, fa = qm, fm
+        else:
+            qb = qm
+    return (qa + qb) / 2
+
+
+def find_singularities(dyn: Dynamics, f: JointNumeric, qs: list, limit: int = 1000) -> list:
+    """Every :class:`Singularity` among the samples ``qs`` and between consecutive ones.
+
+    A sample is singular when ``M`` or ``J`` has a condition number above :data:`SINGULAR_COND`, when
+    ``|det Phi_p|`` is below ``1 / SINGULAR_COND`` of its largest value over the samples, or when the
+    dynamics cannot be evaluated there (the loop closure does not solve).  Between consecutive samples
+    (grid neighbours: :func:`workspace_samples` orders its grid as a serpentine), a sign change of
+    ``det J`` or ``det Phi_p`` crosses a singular surface; the crossing is located by bisection on the
+    segment and reported as a configuration too.  At most ``limit`` are returned.
+    """
+    names = tuple(q.name for q in dyn.q)
+    found, meas = [], []
+    for i, q in enumerate(qs):
+        detj, delta, probs = _measures(dyn, f, q)
+        meas.append((detj, delta))
+        found += [Singularity(tuple(float(v) for v in q), names, w, d, i) for w, d in probs]
+    deltas = [abs(m[1]) for m in meas if m[1] is not None]
+    dmax = max(deltas, default=0.0)
+    for i, (_, delta) in enumerate(meas):
+        if delta is not None and abs(delta) * SINGULAR_COND <= dmax:
+            found.append(Singularity(tuple(float(v) for v in qs[i]), names, "Phi_p", f"det Phi_p = {delta:.3g}", i))
+    flagged = {s.index for s in found}
+    for i in range(len(qs) - 1):
+        if i in flagged or i + 1 in flagged or len(found) >= limit:
+            continue
+        for k, what, fun in ((1, "Phi_p", f.delta), (0, "J", lambda q: np.linalg.det(f.J(q)))):
+            a, b = meas[i][k], meas[i + 1][k]
+            if a is not None and b is not None and a * b < 0:
+                qz = _bisect(fun, np.asarray(qs[i], float), np.asarray(qs[i + 1], float))
+                found.append(Singularity(tuple(float(v) for v in qz), names, what,
+                                         f"det {what} changes sign between neighbouring samples; 0 here"))
+                break
+    return found[:limit]
+
+
+def workspace_samples(dyn: Dynamics, f: JointNumeric, rng: np.random.Generator, max_samples: int = 400,
+                      check: bool = True) -> list:
     """Independent-coordinate samples covering the declared workspace.
 
     A grid (serpentine order, so Newton's method for the inverse kinematics
     can warm-start from the previous point and stays on one branch) for
     ``n <= 3``; random points plus the box corners otherwise.
+
+    With ``check`` (the default), a workspace holding singular configurations (:func:`find_singularities`:
+    ``M``, ``J`` or ``Phi_p``) raises :class:`~hapticgen.errors.SingularWorkspaceError`, which names them:
+    every stage that samples the workspace inverts these matrices there.  ``hapticgen verify`` samples with
+    ``check=False`` and reports the singular configurations as a failed property.
     """
     dev = dyn.device
     n = dyn.n
@@ -53,7 +177,26 @@ def workspace_samples(dyn: Dynamics, f: JointNumeric, rng: np.random.Generator, 
         corners = np.array(list(itertools.product(*[(lo[i], hi[i]) for i in range(n)])))
         pts = np.vstack([corners[: max_samples // 4], lo + (hi - lo) * rng.random((max_samples, n))])
     if space == "joint":
-        return [np.array(p) for p in pts]
+        out = [np.array(p) for p in pts]
+    else:
+        out = _inverse_kinematics(f, pts)
+    if check:
+        found = find_singularities(dyn, f, out)
+        if found:
+            raise SingularWorkspaceError(dev.source, workspace_text(dyn), [str(s) for s in found])
+    return out
+
+
+def workspace_text(dyn: Dynamics) -> str:
+    """The declared workspace as text (or the default joint box)."""
+    ws = dyn.device.workspace
+    if ws is None:
+        return "none declared (joint box [-pi, pi])"
+    return ws.space + " " + ", ".join(f"{nm} in [{lo:g}, {hi:g}]" for nm, lo, hi in ws.ranges)
+
+
+def _inverse_kinematics(f: JointNumeric, pts: np.ndarray) -> list:
+    """Joint samples of the task-space points ``pts`` (warm-started; unreachable points are skipped)."""
     out, q = [], None
     for x in pts:
         try:
@@ -98,7 +241,12 @@ def start_configuration(dyn: Dynamics, f: JointNumeric) -> tuple[np.ndarray, lis
     """
     ws = dyn.device.workspace
     if ws is not None and ws.space == "task":
-        q = f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
+        centre = [(r[1] + r[2]) / 2 for r in ws.ranges]
+        try:
+            q = f.ik(centre)
+        except np.linalg.LinAlgError as exc:
+            raise SingularWorkspaceError(dyn.device.source, workspace_text(dyn), [
+                f"J (task Jacobian) singular on the way to the workspace centre {centre} ({exc})"]) from exc
     elif ws is not None:
         q = np.array([(r[1] + r[2]) / 2 for r in ws.ranges])
     else:
