@@ -11,6 +11,7 @@ import sys
 import time
 from collections.abc import Sequence
 
+from . import cli_args as ca
 from .control.options import CONTROLLERS, MODELS, SCALARS, SIMULATED_MODELS
 
 
@@ -177,12 +178,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                     duration=args.duration, effects=PlantEffects(amplifier_tau=args.amplifier_tau))
     if progress:
         progress(f"simulated {res.t[-1] + res.t[1]:g} s at {1.0 / res.t[1]:g} Hz", time.perf_counter() - t1)
-    os.makedirs(args.output, exist_ok=True)
-    csv = os.path.join(args.output, f"{sc.name}.csv")
     header, data = plots.run_table(res)
+    fig = plots.run_figure(res, sim, sc)   # table and figure first: an error in them writes nothing
+    os.makedirs(args.output, exist_ok=True)
+    csv, png = (os.path.join(args.output, f"{sc.name}.{ext}") for ext in ("csv", "png"))
     np.savetxt(csv, data, delimiter=",", header=header, comments="", fmt="%.9g")
-    png = os.path.join(args.output, f"{sc.name}.png")
-    _save_figure(plots.run_figure(res, sim, sc), png, dpi=90)
+    ca.save_figure(fig, png, dpi=90)
     print(f"scenario    {sc.name}: {sc.description}")
     print(f"controller  {sc.controller}, model {sim.ctx['model']}, device {sim.ctx['device']}")
     for k, v in m.items():
@@ -217,13 +218,14 @@ def cmd_zwidth(args: argparse.Namespace) -> int:
     rho, _ = an.zwidth_map(sim, ks, bs, scenario=scenario, sensors=sensors, effects=effects, jobs=args.jobs or None,
                            scheduler=args.scheduler)
     t2 = time.perf_counter()
-    os.makedirs(args.output, exist_ok=True)
     stem = os.path.join(args.output, f"zwidth_{args.device if os.path.sep not in args.device else 'device'}"
                                      f"_{args.controller}")
     header, data = plots.zwidth_table(ks, bs, rho)
-    np.savetxt(stem + ".csv", data, delimiter=",", header=header, comments="", fmt="%.9g")
     title = f"{args.device}, {args.controller} ({sim.ctx['model']}): stable (green), linearized loop"
-    _save_figure(plots.zwidth_figure(ks, bs, rho, title), stem + ".png", dpi=120)
+    fig = plots.zwidth_figure(ks, bs, rho, title)   # table and figure first: an error in them writes nothing
+    os.makedirs(args.output, exist_ok=True)
+    np.savetxt(stem + ".csv", data, delimiter=",", header=header, comments="", fmt="%.9g")
+    ca.save_figure(fig, stem + ".png", dpi=120)
     print(f"device      {args.device}, controller {args.controller}, model {sim.ctx['model']}")
     print(f"grid        {args.n} x {args.n}: k {args.k_min:g} .. {args.k_max:g} N/m (log), b 0 .. {b_hi:g} N s/m")
     print(f"loop        delay {args.delay}, velocity {'exact' if args.exact_velocity else 'estimate'}, "
@@ -232,17 +234,6 @@ def cmd_zwidth(args: argparse.Namespace) -> int:
     print(f"wrote       {stem}.csv\nwrote       {stem}.png")
     print(f"time        compile {t1 - t0:.1f} s, map {t2 - t1:.1f} s")
     return 0
-
-
-def _range(text: str, cast=float) -> tuple:
-    """``"LO:HI"`` (or one value) -> ``(lo, hi)``."""
-    parts = text.split(":")
-    if len(parts) not in (1, 2):
-        raise ValueError(f"expected LO:HI or one value, found {text!r}")
-    lo, hi = cast(parts[0]), cast(parts[-1])
-    if not lo <= hi:
-        raise ValueError(f"expected LO <= HI, found {text!r}")
-    return lo, hi
 
 
 def cmd_certify(args: argparse.Namespace) -> int:
@@ -256,29 +247,21 @@ def cmd_certify(args: argparse.Namespace) -> int:
     from .sim import plots
     from .sim.certificate import certify
 
-    hand_lo, hand_hi = _range(args.hand_mass)
-    d_lo, d_hi = _range(args.delay, int)
     sim = ex.simulator(args.device, args.controller, args.model)
     dyn = derive(args.device)
-    cert = certify(sim, dyn, n_points=args.points, hand_masses=(hand_lo, hand_hi), n_hands=args.hands,
-                   delays=tuple(range(d_lo, d_hi + 1)), stiffnesses=tuple(args.k), b_wall=args.b_wall,
+    cert = certify(sim, dyn, n_points=args.points, hand_masses=args.hand_mass, n_hands=args.hands,
+                   delays=tuple(range(args.delay[0], args.delay[1] + 1)), stiffnesses=tuple(args.k), b_wall=args.b_wall,
                    confirm=args.confirm, jobs=args.jobs or None, scheduler=args.scheduler)
-    os.makedirs(args.output, exist_ok=True)
     stem = os.path.join(args.output, f"certificate_{sim.ctx['device']}_{args.controller}_{args.model}")
     header, data = cert.table()
-    np.savetxt(stem + ".csv", data, delimiter=",", header=header, comments="", fmt="%.9g")
     title = f"{sim.ctx['device']}, {args.controller} ({args.model}): {'PASS' if cert.passed else 'FAIL'}"
-    _save_figure(plots.certificate_figure(cert, title), stem + ".png", dpi=120)
+    fig = plots.certificate_figure(cert, title)   # table and figure first: an error in them writes nothing
+    os.makedirs(args.output, exist_ok=True)
+    np.savetxt(stem + ".csv", data, delimiter=",", header=header, comments="", fmt="%.9g")
+    ca.save_figure(fig, stem + ".png", dpi=120)
     print(cert.format())
     print(f"wrote       {stem}.csv\nwrote       {stem}.png")
     return 0 if cert.passed else 1
-
-
-def _save_figure(fig, path: str, dpi: int) -> None:
-    import matplotlib.pyplot as plt
-
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
 
 
 def example_program(ctx: dict) -> str:
@@ -295,15 +278,17 @@ def _certify_parser(sub: argparse._SubParsersAction) -> None:
     c.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
     c.add_argument("--controller", choices=CONTROLLERS, default="admittance")
     c.add_argument("--model", choices=SIMULATED_MODELS, default="full")
-    c.add_argument("-o", "--output", default="certificate", help="output directory (CSV and PNG)")
-    c.add_argument("--points", type=int, default=10, help="workspace points")
-    c.add_argument("--hand-mass", default="0.05:0.5", help="hand-mass range LO:HI [kg per axis]")
-    c.add_argument("--hands", type=int, default=5, help="hand masses in the range (geometric)")
-    c.add_argument("--delay", default="1", help="computation delays LO:HI [samples]")
-    c.add_argument("--k", type=float, nargs="+", default=[10000.0, 16000.0], help="wall stiffnesses [N/m]")
-    c.add_argument("--b-wall", type=float, default=300.0, help="wall damping [N s/m]")
-    c.add_argument("--confirm", type=int, default=4, help="points re-run in the nonlinear simulation")
-    c.add_argument("--jobs", type=int, default=1, help="local worker processes (0: one per core)")
+    c.add_argument("-o", "--output", type=ca.output_dir, default="certificate", help="output directory (CSV, PNG)")
+    c.add_argument("--points", type=ca.count, default=10, help="workspace points")
+    c.add_argument("--hand-mass", type=ca.value_range(float, 0.0, "kg"), default="0.05:0.5",
+                   help="hand-mass range LO:HI [kg per axis]")
+    c.add_argument("--hands", type=ca.count, default=5, help="hand masses in the range (geometric)")
+    c.add_argument("--delay", type=ca.value_range(int, 0, "samples"), default="1",
+                   help="computation delays LO:HI [samples]")
+    c.add_argument("--k", type=ca.positive, nargs="+", default=[10000.0, 16000.0], help="wall stiffnesses [N/m]")
+    c.add_argument("--b-wall", type=ca.nonnegative, default=300.0, help="wall damping [N s/m]")
+    c.add_argument("--confirm", type=ca.nonnegative_int, default=4, help="points re-run in the nonlinear simulation")
+    c.add_argument("--jobs", type=ca.nonnegative_int, default=1, help="local worker processes (0: one per core)")
     c.add_argument("--scheduler", help="address of a Dask distributed scheduler (needs hapticgen[dask])")
     c.set_defaults(func=cmd_certify)
 
@@ -311,23 +296,25 @@ def _certify_parser(sub: argparse._SubParsersAction) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     p = argparse.ArgumentParser(prog="hapticgen", description=__doc__)
+    p.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error")
     sub = p.add_subparsers(dest="command", required=True)
     d = sub.add_parser("devices", help="list the built-in device library")
     d.set_defaults(func=cmd_devices)
     v = sub.add_parser("verify", help="derive the dynamics and print the property report")
     v.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
-    v.add_argument("--samples", type=int, default=400, help="workspace configurations for the bounds")
+    v.add_argument("--samples", type=ca.samples, default=400, help="workspace configurations for the bounds (>= 1)")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--no-cache", action="store_true", help="derive again even if a cached model exists")
     v.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     v.set_defaults(func=cmd_verify)
     g = sub.add_parser("generate", help="generate the C controller for a device")
     g.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
-    g.add_argument("-o", "--output", required=True, help="output directory (written atomically)")
+    g.add_argument("-o", "--output", type=ca.atomic_output_dir, required=True,
+                   help="output directory (written atomically)")
     g.add_argument("--controller", choices=CONTROLLERS, default="admittance")
     g.add_argument("--model", choices=MODELS, default="full")
     g.add_argument("--scalar", choices=SCALARS, default="double")
-    g.add_argument("--prefix", help="C prefix (default: the device name)")
+    g.add_argument("--prefix", type=ca.prefix, help="C prefix (default: the device name)")
     g.add_argument("--newton-loops", action="store_true",
                    help="solve loop closures by Newton's method even where a closed form exists")
     g.add_argument("--example", action="store_true", help="also write example_main.c (fixed-rate loop vs plant)")
@@ -343,57 +330,70 @@ def build_parser() -> argparse.ArgumentParser:
                                      "impedance_free, coupler")
     s.add_argument("--device", default="pantograph")
     s.add_argument("--model", choices=SIMULATED_MODELS, default="full")
-    s.add_argument("--duration", type=float, help="seconds (default: the scenario's)")
-    s.add_argument("--k-wall", type=float)
-    s.add_argument("--b-wall", type=float)
-    s.add_argument("--hand-mass", type=float, help="hand mass per axis [kg] (default: the scenario's, 0.1)")
+    s.add_argument("--duration", type=ca.duration,
+                   help=f"seconds, {ca.DURATION_MIN:g} to {ca.DURATION_MAX:g} (default: the scenario's)")
+    s.add_argument("--k-wall", type=ca.nonnegative)
+    s.add_argument("--b-wall", type=ca.nonnegative)
+    s.add_argument("--hand-mass", type=ca.hand_mass, help="hand mass per axis [kg] (default: the scenario's, 0.1)")
     s.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8",
                    help="computation delay in samples")
-    s.add_argument("--amplifier-tau", type=float, default=0.0, help="first-order amplifier lag [s] (0: ideal)")
+    s.add_argument("--amplifier-tau", type=ca.nonnegative, default=0.0, help="first-order amplifier lag [s] (0: ideal)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
-    s.add_argument("--counts", type=float, default=20000.0, help="encoder counts/rev (0: no quantization)")
+    s.add_argument("--counts", type=ca.nonnegative, default=20000.0, help="encoder counts/rev (0: no quantization)")
     s.add_argument("--exact-velocity", action="store_true", help="controller gets the plant's exact velocity")
-    s.add_argument("--force-noise", type=float, default=0.0, help="force-sensor noise std [N]")
-    s.add_argument("--plant-mass-scale", type=float, default=1.0, help="plant inertial parameters x this factor")
-    s.add_argument("-o", "--output", default="sim_out")
+    s.add_argument("--force-noise", type=ca.nonnegative, default=0.0, help="force-sensor noise std [N]")
+    s.add_argument("--plant-mass-scale", type=ca.positive, default=1.0, help="plant inertial parameters x this factor")
+    s.add_argument("-o", "--output", type=ca.output_dir, default="sim_out")
     s.set_defaults(func=cmd_simulate)
     z = sub.add_parser("zwidth", help="Z-width map: stability of the linearized sampled loop over (k_wall, b_wall)")
     z.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
     z.add_argument("--controller", choices=CONTROLLERS, default="coupler")
     z.add_argument("--model", choices=SIMULATED_MODELS, default="full")
-    z.add_argument("-o", "--output", required=True, help="output directory (CSV and PNG)")
-    z.add_argument("--n", type=int, default=40, help="grid points per axis")
-    z.add_argument("--k-min", type=float, default=500.0)
-    z.add_argument("--k-max", type=float, default=200000.0)
-    z.add_argument("--b-max", type=float, help="default: 3 x the controller's default wall damping")
+    z.add_argument("-o", "--output", type=ca.output_dir, required=True, help="output directory (CSV and PNG)")
+    z.add_argument("--n", type=ca.grid_points, default=40, help=f"grid points per axis (2 to {ca.ZWIDTH_N_MAX})")
+    z.add_argument("--k-min", type=ca.positive, default=500.0)
+    z.add_argument("--k-max", type=ca.positive, default=200000.0)
+    z.add_argument("--b-max", type=ca.nonnegative, help="default: 3 x the controller's default wall damping")
     z.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8")
     z.add_argument("--exact-velocity", action="store_true", help="no velocity estimate in the loop")
-    z.add_argument("--amplifier-tau", type=float, default=0.0, help="first-order amplifier lag [s]")
-    z.add_argument("--jobs", type=int, default=1, help="local worker processes for the stiffness columns (0: one "
-                                                      "per core)")
+    z.add_argument("--amplifier-tau", type=ca.nonnegative, default=0.0, help="first-order amplifier lag [s]")
+    z.add_argument("--jobs", type=ca.nonnegative_int, default=1,
+                   help="local worker processes for the stiffness columns (0: one per core)")
     z.add_argument("--scheduler", help="address of a Dask distributed scheduler to run the columns on "
                                        "(needs hapticgen[dask])")
     z.set_defaults(func=cmd_zwidth)
     _certify_parser(sub)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
-    r.add_argument("-o", "--output", default="generated")
+    r.add_argument("-o", "--output", type=ca.atomic_output_dir, default="generated")
     r.set_defaults(func=cmd_regenerate)
+    for command in sub.choices.values():   # --debug after the subcommand too
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point: run one subcommand; exit 2 with a message on bad input."""
+    """Entry point: run one subcommand; exit 2 with a message on bad input (a value is checked when parsed), 1
+    with a message and a hint on an unexpected error (the traceback with ``--debug``)."""
     from .errors import HapticgenError
 
-    args = build_parser().parse_args(argv)
+    args = ca.parse(build_parser(), argv)
+    if isinstance(args, int):   # --help, or a usage error (its message printed)
+        return args
     try:
         return args.func(args)
-    except HapticgenError as exc:
+    except (HapticgenError, FileNotFoundError, ValueError) as exc:
+        if args.debug:
+            raise
         print(f"hapticgen: error: {exc}", file=sys.stderr)
         return 2
-    except (FileNotFoundError, ValueError) as exc:
-        print(f"hapticgen: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print("hapticgen: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        print(f"hapticgen: error: {type(exc).__name__}: {exc}\n{ca.BUG_HINT}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
