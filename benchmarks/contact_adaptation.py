@@ -10,7 +10,7 @@ contact), the generated admittance controller with its defaults pushes into wall
 (300 N s/m) met at 8 configurations spread over the declared workspace (``certificate.workspace_points``), with
 the lightest and the heaviest declared hand (0.05 and 0.5 kg, 2 N s/m), default sensing: a point passes when
 the run is stable, never saturates and its steady penetration is within 10 % of f / k (the criterion of
-``hand_sweep.py``).  The plant is integrated separately (RK4).  ``--random-arms``: the five random 2R/3R arms of
+``hand_sweep.passes``).  The plant is integrated separately (RK4).  ``--random-arms``: the five random 2R/3R arms of
 ``tests/test_random_arms.py`` (``tests/arms.py``, seed 15) in place of the built-ins.  Also each setting on the paper's loop
 (``control.gains.paper_overrides``) with a 0.3 kg hand at the workspace centre, where it buzzes.
 """
@@ -26,28 +26,18 @@ import tempfile
 import time
 
 import numpy as np
+from hand_sweep import passes  # the sweep's criterion (benchmarks/ is on the path of a script)
 
 from hapticgen.control.gains import paper_overrides
 from hapticgen.pipeline import derive
 from hapticgen.sim import experiments as ex
 from hapticgen.sim.certificate import workspace_points
 from hapticgen.sim.executor import SimSpec, run_cases
-from hapticgen.sim.simulate import Hand
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 HANDS = (0.05, 0.5)
 WALLS = (10000.0, 16000.0)
 POINTS = 8
-
-
-def passes(sim, mh: float, k: float, over: dict, q_contact=None) -> bool:
-    nx = sim.ctx["nx"]
-    try:
-        _, m = ex.run("wall", sim, overrides={**over, "k_wall": k, "b_wall": 300.0}, q_contact=q_contact,
-                      hand=Hand((mh,) * nx, (2.0,) * nx, (0.0,) * nx))
-    except (RuntimeError, ValueError):   # the plant left its assembly, or the start is outside it
-        return False
-    return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - 5.0 / k) <= 0.5 / k)
 
 
 def row(case: tuple) -> dict:
@@ -59,10 +49,10 @@ def row(case: tuple) -> dict:
     c.default_params()
     over = {"adapt_contact": scale}
     pts = workspace_points(derive(device), POINTS)
-    grid = [passes(sim, mh, k, over, q) for q in pts for mh in HANDS for k in WALLS]
+    grid = [passes(sim, "wall", mh, k, 300.0, over, q) for q in pts for mh in HANDS for k in WALLS]
     paper = {**paper_overrides(sim.ctx["theta_kinds"], list(c.params.Gamma), sim.ctx["nx"]), **over}
     return {"device": device, "model": model, "adapt_contact": scale, "passed": sum(grid), "of": len(grid),
-            "paper_loop_0.3kg_passes": [passes(sim, 0.3, k, paper) for k in WALLS],
+            "paper_loop_0.3kg_passes": [passes(sim, "wall", 0.3, k, 300.0, paper) for k in WALLS],
             "seconds": time.perf_counter() - t0}
 
 

@@ -47,12 +47,13 @@ def walls(controller: str) -> tuple:
     return out if own.get("k_wall", WALLS[0]) in WALLS else out + ((own["k_wall"], own["b_wall"]),)
 
 
-def passes(sim, scenario: str, mh: float, k: float, b: float, overrides: dict) -> bool:
+def passes(sim, scenario: str, mh: float, k: float, b: float, overrides: dict, q_contact=None) -> bool:
+    """The sweep's criterion at one point (``q_contact``: where the wall is met; None: the workspace centre)."""
     nx = sim.ctx["nx"]
     try:
-        _, m = ex.run(scenario, sim, overrides={**overrides, "k_wall": k, "b_wall": b},
+        _, m = ex.run(scenario, sim, overrides={**overrides, "k_wall": k, "b_wall": b}, q_contact=q_contact,
                       hand=Hand((mh,) * nx, (2.0,) * nx, (0.0,) * nx))
-    except RuntimeError:       # the plant left its assembly
+    except (RuntimeError, ValueError):   # the plant left its assembly, or the start is outside it
         return False
     return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - 5.0 / k) <= 0.5 / k)
 

@@ -98,10 +98,18 @@ def _per_axis(value: object, n: int) -> np.ndarray:
     return np.array(value if isinstance(value, (list, tuple)) else [value] * n, dtype=float)
 
 
+def _damped(kd: float, heavy: float) -> float:
+    """The largest ``Gamma_f`` that keeps the f_h* loop's damping ratio at FORCE_DAMPING_MIN with mass ``heavy``."""
+    return kd * kd / (4.0 * FORCE_DAMPING_MIN ** 2 * heavy)
+
+
+def _rounded(g: float) -> float:
+    return float(f"{max(g, 0.0):.6g}")
+
+
 def force_gain(kd: float, m1: float, m2: float, hand_min: float, hand_max: float) -> float:
     """``Gamma_f`` of one axis (module docstring) for feedback ``kd``, mass bounds and hand range [kg]."""
-    g = min(kd * kd / (4.0 * FORCE_DAMPING_MIN ** 2 * (m2 + hand_max)), FORCE_RATE_MAX ** 2 * (m1 + hand_min))
-    return float(f"{max(g, 0.0):.6g}")
+    return _rounded(min(_damped(kd, m2 + hand_max), FORCE_RATE_MAX ** 2 * (m1 + hand_min)))
 
 
 def impedance_gains(kd: float | None, m1: float, m2: float, hand_min: float, hand_max: float, A: float, C: float,
@@ -114,8 +122,7 @@ def impedance_gains(kd: float | None, m1: float, m2: float, hand_min: float, han
     if kd is None:
         kd = min(max(KD_DEFAULT, 2.0 * FORCE_DAMPING_MIN * np.sqrt(g * heavy)), KD_DEFAULT + FEEDFORWARD_DAMPING_MAX)
         kd = float(f"{kd:.4g}")
-    g = min(g, kd * kd / (4.0 * FORCE_DAMPING_MIN ** 2 * heavy))
-    return kd, float(f"{max(g, 0.0):.6g}")
+    return kd, _rounded(min(g, _damped(kd, heavy)))
 
 
 def loop_gains(par: Parameterization, options: ControllerOptions, hand_range: tuple) -> LoopGains:
