@@ -1,6 +1,10 @@
 """ns per generated controller step, timed in a C loop, against CasADi-generated C of the same law.
 
 Usage: python benchmarks/bench_step.py [--json results.json] [--repeats 7] [--n 200000] [variants...]
+       python benchmarks/bench_step.py --against OTHER/generated [--rounds 15] [variants...]
+
+``--against`` compares the step with the same variants of another generated/ tree (a worktree of an
+earlier commit), both harnesses run alternately, the minimum of each kept: the before/after of a change.
 
 For every variant (directory of generated/, e.g. pantograph_admittance, optionally followed by params
 settings such as ``+po_mode=2``: the same source with those fields set after the defaults, timed by the
@@ -262,25 +266,59 @@ def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
             "casadi_newton_updates": casadi_law.NEWTON_UPDATES if ctx["nd"] else 0}
 
 
-def time_step(variant: str, repeats: int, n: int) -> dict:
-    d, info = variant_info(variant)
-    prefix = info["device"]
+def _step_exe(tmp: str, d: str, variant: str, prefix: str, q0, repeats: int, n: int, tag: str = "bench") -> str:
+    """Compile the step harness against the generated source in directory ``d``; the executable's path."""
+    src = os.path.join(tmp, f"{tag}.c")
+    with open(src, "w") as fh:
+        fh.write(STEP_HARNESS % {"prefix": prefix, "PREFIX": prefix.upper(), "N": n, "R": repeats,
+                                 "q0": ", ".join(repr(float(v)) for v in q0), "setup": variant_settings(variant)[1]})
+    exe = os.path.join(tmp, tag)
+    subprocess.run(["cc", *CFLAGS, "-I", d, src, os.path.join(d, f"{prefix}.c"), "-o", exe, "-lm"], check=True)
+    return exe
+
+
+def _run_step_exe(exe: str) -> tuple:
+    ns, overhead, faults = subprocess.run([exe], capture_output=True, text=True, check=True).stdout.split()
+    return float(ns) - float(overhead), float(overhead), int(faults)
+
+
+def _start_q(info: dict):
     sys.path.insert(0, ROOT)
     from hapticgen.model.workspace import start_configuration as _start
     from hapticgen.pipeline import derive
 
     dyn = derive(info["device"])
-    q0, _ = _start(dyn, dyn.joint.numeric())
+    return _start(dyn, dyn.joint.numeric())[0]
+
+
+def time_step(variant: str, repeats: int, n: int) -> dict:
+    d, info = variant_info(variant)
+    prefix = info["device"]
+    q0 = _start_q(info)
     with tempfile.TemporaryDirectory() as tmp:
-        src = os.path.join(tmp, "bench.c")
-        with open(src, "w") as fh:
-            fh.write(STEP_HARNESS % {"prefix": prefix, "PREFIX": prefix.upper(), "N": n, "R": repeats,
-                                     "q0": ", ".join(repr(float(v)) for v in q0), "setup": variant_settings(variant)[1]})
-        exe = os.path.join(tmp, "bench")
-        subprocess.run(["cc", *CFLAGS, "-I", d, src, os.path.join(d, f"{prefix}.c"), "-o", exe, "-lm"], check=True)
-        ns, overhead, faults = subprocess.run([exe], capture_output=True, text=True, check=True).stdout.split()
-    return {"ns_per_step": float(ns) - float(overhead), "ns_loop_overhead": float(overhead), "faults": int(faults),
+        ns, overhead, faults = _run_step_exe(_step_exe(tmp, d, variant, prefix, q0, repeats, n))
+    return {"ns_per_step": ns, "ns_loop_overhead": overhead, "faults": faults,
             "p": info["p"], "operations": info["operations"], "step_operations": info["step_operations"]}
+
+
+def compare_step(variant: str, against: str, rounds: int, n: int) -> dict:
+    """The step of this tree's generated/ against the same variant in ``against`` (another generated/ tree,
+    e.g. of an earlier commit's worktree): the two executables run alternately ``rounds`` times each (3
+    repeats of ``n`` calls per run), and the minimum of each is kept, which load on the machine can only
+    raise.  Returns ns per step of both and their ratio (this tree / baseline)."""
+    d, info = variant_info(variant)
+    prefix = info["device"]
+    q0 = _start_q(info)
+    base_dir = os.path.join(against, variant_settings(variant)[0])
+    with tempfile.TemporaryDirectory() as tmp:
+        exe_new = _step_exe(tmp, d, variant, prefix, q0, 3, n, "new")
+        exe_old = _step_exe(tmp, base_dir, variant, prefix, q0, 3, n, "old")
+        new, old = [], []
+        for _ in range(rounds):
+            old.append(_run_step_exe(exe_old)[0])
+            new.append(_run_step_exe(exe_new)[0])
+    return {"ns_per_step": min(new), "baseline_ns_per_step": min(old), "ratio": min(new) / min(old),
+            "rounds": rounds, "baseline": os.path.abspath(base_dir)}
 
 
 def main() -> None:
@@ -290,7 +328,20 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=200000)
     ap.add_argument("variants", nargs="*", default=["pantograph_admittance", "pantograph_lumped", "planar2r_admittance",
                                                     "phantom3_admittance", "hapkit_admittance", "puma560_admittance"])
+    ap.add_argument("--against", help="a generated/ tree to compare the step with (e.g. a worktree of an earlier "
+                                      "commit: git worktree add /tmp/base <commit>; --against /tmp/base/generated)")
+    ap.add_argument("--rounds", type=int, default=15, help="--against: alternating runs of each executable")
     args = ap.parse_args()
+    if args.against:
+        rows = {}
+        print(f"{'variant':32s} {'baseline ns':>11s} {'this ns':>8s} {'ratio':>6s}")
+        for v in args.variants:
+            r = rows[v] = compare_step(v, args.against, args.rounds, (args.n if "puma" not in v else args.n // 4) // 4)
+            print(f"{v:32s} {r['baseline_ns_per_step']:11.1f} {r['ns_per_step']:8.1f} {r['ratio']:6.3f}", flush=True)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(rows, fh, indent=2)
+        return
     rows = {}
     print(f"{'variant':24s} {'p':>3s} {'step ops':>8s} {'ns/step':>8s} {'ns/control':>10s} {'CasADi law':>10s} "
           f"{'CasADi/ours':>11s} {'max rel diff':>12s}")

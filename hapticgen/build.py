@@ -101,9 +101,11 @@ class Controller:
         p = ctx["prefix"]
         self._fn = {k: getattr(self.lib, f"{p}_{k}") for k in
                     ("default_params", "init", "step", "control", "kinematics", "regressor", "forward_dynamics",
-                     "forward_dynamics_theta", "velocity_init", "velocity_update")}
-        for k in ("step", "control", "kinematics", "regressor", "forward_dynamics", "forward_dynamics_theta"):
+                     "forward_dynamics_theta", "velocity_init", "velocity_update", "check_params", "param_name")}
+        for k in ("init", "step", "control", "kinematics", "regressor", "forward_dynamics", "forward_dynamics_theta",
+                  "check_params"):
             self._fn[k].restype = ctypes.c_int
+        self._fn["param_name"].restype = ctypes.c_char_p
         self.params = self.Params()
         self.default_params()
         self.state = self.State()
@@ -128,9 +130,23 @@ class Controller:
         """Reset ``params`` to the generated defaults (``NAME_default_params``)."""
         self._fn["default_params"](ctypes.byref(self.params))
 
-    def init(self) -> None:
-        """Call ``PREFIX_init``: the state from ``params`` (theta_hat = theta0, VE at rest)."""
-        self._fn["init"](ctypes.byref(self.state), ctypes.byref(self.params))
+    def init(self) -> int:
+        """Call ``PREFIX_init``: the state from ``params`` (theta_hat = theta0, VE at rest).
+
+        Returns
+        -------
+        int
+            0, or the code of the first invalid params field (:meth:`param_name` names it).
+        """
+        return self._fn["init"](ctypes.byref(self.state), ctypes.byref(self.params))
+
+    def check_params(self) -> int:
+        """``PREFIX_check_params`` of ``params``: 0, or the code (1 + struct index) of the first invalid field."""
+        return self._fn["check_params"](ctypes.byref(self.params))
+
+    def param_name(self, code: int) -> str:
+        """The params field of a :meth:`check_params` code (``""`` for any other value)."""
+        return self._fn["param_name"](ctypes.c_int(code)).decode()
 
     def step(self, q: ArrayLike, qd: ArrayLike, fh: ArrayLike) -> tuple[int, np.ndarray]:
         """One step with the built-in VE: returns (rc, tau)."""

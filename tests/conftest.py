@@ -102,3 +102,23 @@ def simulator(derived):
         return sim, par
 
     return get
+
+
+@pytest.fixture
+def numeric(joint_numeric):
+    """numeric(par) -> the device's JointNumeric (one per session, see conftest)."""
+    return lambda par: joint_numeric(par.dyn)
+
+
+def workspace_centre(f, par):
+    """The joint configuration at the centre of the device's declared workspace (task boxes by f.ik)."""
+    ws = par.dyn.device.workspace
+    if ws.space == "task":
+        return f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
+    return np.array([(r[1] + r[2]) / 2 for r in ws.ranges])
+
+
+@pytest.fixture
+def centre(numeric):
+    """centre(par) -> the joint configuration at the centre of the device's workspace."""
+    return lambda par: workspace_centre(numeric(par), par)

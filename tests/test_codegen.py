@@ -6,6 +6,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from conftest import workspace_centre as _centre
 
 from hapticgen.build import build, write_files
 from hapticgen.control.reference import ReferenceController, params_dict
@@ -13,26 +14,6 @@ from hapticgen.pipeline import generate
 
 DEVICES = ["pantograph", "planar2r", "phantom3", "hapkit"]
 CONTROLLERS = ["admittance", "impedance", "coupler"]
-
-
-@pytest.fixture
-def numeric(joint_numeric):
-    """numeric(par) -> the device's JointNumeric (one per session, see conftest)."""
-    return lambda par: joint_numeric(par.dyn)
-
-
-def _centre(f, par):
-    dyn = par.dyn
-    ws = dyn.device.workspace
-    if ws.space == "task":
-        return f.ik([(r[1] + r[2]) / 2 for r in ws.ranges])
-    return np.array([(r[1] + r[2]) / 2 for r in ws.ranges])
-
-
-@pytest.fixture
-def centre(numeric):
-    """centre(par) -> the joint configuration at the centre of the device's workspace."""
-    return lambda par: _centre(numeric(par), par)
 
 
 def path_through_wall(f, c, par, k, steps):

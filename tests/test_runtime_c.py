@@ -36,7 +36,7 @@ def _prelude(real, macros):
     f = "f" if real == "float" else ""
     lines = ["#include <math.h>", f"typedef {real} hg_real;", "#define HG_R(x) ((hg_real)(x))"]
     lines += [f"#define HG_{m.upper()} {m}{f}" for m in ("fabs", "sin", "cos", "sqrt", "atan2", "exp")]
-    lines += [f"#define {k} {v}" for k, v in macros.items()]
+    lines += [f"#define {k} {v}" for k, v in {"NEWTON_ITER_MAX": 100, **macros}.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -990,9 +990,8 @@ def test_closed_chain_newton(kin, name):
 
 
 @needs_cc
-@pytest.mark.xfail(strict=True, reason="kin_eval's residual max skips NaN (NaN > res is false): a NaN residual "
-                   "with a finite Phi_p and J passes (a fix would change the generated code, kept byte-identical here)")
 def test_closed_chain_newton_nan_residual(kin):
+    """A NaN residual with a finite Phi_p and J faults (the running max keeps the NaN)."""
     k = kin("newton_2")
     k.lib.t_set_closure(_p(_arr(np.eye(2))), _p(_arr([0.5, 0.5])))
     assert k.eval(np.array([np.nan]))[0] == 3

@@ -20,9 +20,11 @@ from ..control.options import (
     params_fields,
     state_fields,
 )
+from ..control.validity import NEWTON_ITER_MAX, RANGES
 from ..model.workspace import start_configuration, task_box
 from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
+from .params_check import check_parts, param_codes
 
 if TYPE_CHECKING:
     from ..identification.regressor import Parameterization
@@ -92,6 +94,14 @@ def _hand_columns(par) -> list:
         if code is not None:
             out.append({"index": b, "kind": code, "axis": c.axis})
     return out
+
+
+def _params_context(fields: list, prefix: str, lit) -> dict:
+    """The params struct rows (with each field's valid range), the check's parts and the fields' codes."""
+    rows = [{**row, "range": RANGES[row["name"]].text()} for row in struct_context(fields, lit)]
+    parts = check_parts(fields, lit)
+    return {"params": rows, "param_check": parts, "n_param_parts": len(parts),
+            "param_codes": param_codes(fields, prefix), "newton_iter_max": NEWTON_ITER_MAX}
 
 
 def _check_choices(controller: str, scalar: str, prefix: str, origin: str) -> None:
@@ -198,8 +208,8 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
         "projection_runs": projection_runs(base_kinds),
-        "params": struct_context(params_fields(dyn, par, options or controller, scalar, task_box(dyn, f, start_q)),
-                                 lit),
+        **_params_context(params_fields(dyn, par, options or controller, scalar, task_box(dyn, f, start_q)),
+                          prefix, lit),
         "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads), lit),
         "newton_tol": c_exponent_literal(NEWTON_TOL[scalar]),
         "newton_iter_cold": NEWTON_ITER_COLD,

@@ -18,6 +18,7 @@ import numpy as np
 from ..identification.columns import MODELS
 from ..model import workspace
 from .gains import loop_gains
+from .validity import RANGES, check_value, field_problems
 
 if TYPE_CHECKING:
     from ..identification.regressor import Parameterization
@@ -147,13 +148,14 @@ class ControllerOptions:
                            "(x - x_prev), the work of the measured hand force on the device, capped at "
                            "po_energy_max, in the state), 2 observer and controller (E < 0: a series damper, "
                            "x_e += T beta f_h and this sample's xd_e + beta f_h, beta = min(-E / (T |f_h|^2), "
-                           "po_beta_max)); other values: off")
+                           "po_beta_max))")
     po_energy_max: float = _option(0.05, "J", "admittance: cap of the observed energy E, the credit the observer "
-                                   "keeps (+Inf: uncapped; default measured, see README); NaN or negative with "
-                                   "po_mode 1, 2: fault code 4")
+                                   "keeps (+Inf: uncapped; default measured, see README); NaN or negative: invalid "
+                                   "(code 5), with po_mode 1, 2 a fault 4 at once")
     po_beta_max: float = _option(0.001, "m/(N s)", "admittance: largest conductance beta of the passivity "
                                  "controller, whose series damper is at least 1 / po_beta_max (default measured, "
-                                 "see README); NaN, Inf or negative with po_mode 2: fault code 4")
+                                 "see README); NaN, Inf or negative: invalid (code 5), with po_mode 2 a fault 4 at "
+                                 "once")
 
 
 @dataclass(frozen=True)
@@ -251,7 +253,7 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
     gains = loop_gains(par, options, dyn.device.hand_mass_range(nx))
     o = _FieldMaker(options, nx, dyn.n, scalar)
     F = Field
-    return [
+    fields = [
         o("T"), o("Kd", list(gains.Kd)), o("Lambda", list(gains.Lambda)),
         F("Gamma", "real", par.p, "-", "adaptation gains (diagonal of Gamma, eq. 19; f_h*: control/gains.py)",
           list(gains.gamma)),
@@ -274,6 +276,10 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
         o("ve_mode"), o("stop_samples"), o("M1"), o("M2"), o("k1"), o("k2"), o("b1"), o("b2"), o("det_min"),
         o("newton_tol"), o("newton_iter"), o("po_mode"), o("po_energy_max"), o("po_beta_max"),
     ]
+    problems = field_problems(fields)
+    if problems:
+        raise ValueError("invalid controller parameters (valid ranges: docs/controllers.md): " + "; ".join(problems))
+    return fields
 
 
 def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) -> list:
@@ -306,6 +312,8 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) 
         F("stop_left", "int", 0, "-", "samples left in the stopping phase", None),
         F("initialized", "int", 0, "-", "1 after the first successful step", None),
         F("faults", "int", 0, "-", "number of faulted steps", None),
+        F("pcheck", "int", 0, "-", "the part of the parameter check the next step runs (one part per sample)",
+          None),
         F("po_energy", "real", 0, "J", "passivity observer: energy into the device at the hand port, the sum of "
           "f_h . (x - x_prev) capped at po_energy_max, with the controller's dissipation credited", None),
         F("po_beta", "real", 0, "m/(N s)", "passivity controller: conductance beta of the last sample (0: idle)",
@@ -342,5 +350,8 @@ def parse_assignments(items: Sequence[str], controller: str = "admittance") -> d
         if not all(np.isfinite(values)) or (len(values) > 1 and not f.metadata.get("per")):
             raise ValueError(f"--set {item!r}: expected one finite value"
                              f"{' (or one per ' + f.metadata['per'] + ')' if f.metadata.get('per') else ''}")
+        problem = check_value(name, values) if not RANGES[name].unit else None
+        if problem:
+            raise ValueError(f"--set {item!r}: {problem}")
         out[name] = values if len(values) > 1 else values[0]
     return out

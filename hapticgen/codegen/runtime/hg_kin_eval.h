@@ -6,10 +6,10 @@
  *   kin_eval(q, qp, tol, iter, det_min, k)  tree coordinates, s, c, S, x, J_t, J and the inverse or factors of
  *                                      J at the independent coordinates q: the loop closure in closed form
  *                                      (NDYAD) or by Newton's method from the warm start qp, iterated until
- *                                      max |Phi| <= tol, at most iter updates; qp (may be NULL: start from the
+ *                                      max |Phi| <= tol, at most min(iter, NEWTON_ITER_MAX) updates; qp (may be NULL: start from the
  *                                      assembly configuration) receives the solved passive angles; returns
  *                                      0, or 3 (no closure, a non-finite residual, |det Phi_p| <= det_min or
- *                                      |det J| <= det_min);
+ *                                      |det J| <= det_min, or det_min NaN);
  *   j_solve(k, b), j_solve_T(k, b)     b <- J^-1 b and b <- J^-T b with what kin_eval computed (identities if
  *                                      !HAS_TASK);
  *   tree_vel(k, v, t)                  t = S v (a copy for serial chains, S = I);
@@ -17,7 +17,7 @@
  *                                      (d Phi_q / dt) v_t for the dependent ones; returns 0.
  *
  * The including file defines: <math.h> (isfinite); hg_real; HG_R(x), HG_FABS, HG_ATAN2; the integer macros NT,
- * NQ, NX, ND, ND1, CLOSED, NDYAD, HAS_TASK; static const hg_real assembly[NT] (the assembly configuration) and
+ * NQ, NX, ND, ND1, CLOSED, NDYAD, HAS_TASK, NEWTON_ITER_MAX; static const hg_real assembly[NT] (the assembly configuration) and
  * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), is_revolute[NT]; the runtime files before this
  * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h); and the generated device functions
  * dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or dev_closure_q (if NDYAD).
@@ -25,9 +25,8 @@
  * Never allocates (fixed-size arrays on the stack, sized by the macros).  Singular input: kin_eval returns 3
  * when |det J| or |det Phi_p| is <= det_min (a NaN determinant counts as 0, see hg_linalg.h); the solves must
  * only follow a kin_eval that returned 0.  NaN/Inf: kin_eval does not check q (the step and
- * <prefix>_kinematics check it with all_finite first).  An infinite closure residual returns 3; a NaN one is
- * not caught by the residual test (the running max skips it: NaN > res is false), but comes with a NaN Phi_p
- * (from NaN sines and cosines) whose determinant counts as 0, and with a NaN J when J depends on q.
+ * <prefix>_kinematics check it with all_finite first).  A non-finite closure residual (infinite, or NaN in any
+ * component: the running max keeps a NaN) returns 3.
  */
 /* HG_RUNTIME_BODY: the lines below are copied verbatim into the generated <prefix>.c */
 #if CLOSED
@@ -37,9 +36,9 @@ static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
     for (int i = 0; i < ND; ++i)
         for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
 #if ND <= 3
-    return inverse_n(ND, k->phip, k->Pinv) <= det_min ? 3 : 0;
+    return !(inverse_n(ND, k->phip, k->Pinv) > det_min) ? 3 : 0;   /* a NaN det_min faults */
 #else
-    return lu_factor(ND, k->phip, k->phip_piv) <= det_min ? 3 : 0;
+    return !(lu_factor(ND, k->phip, k->phip_piv) > det_min) ? 3 : 0;
 #endif
 }
 #endif
@@ -65,15 +64,19 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         hg_real phi[ND], r[ND];
         int ok = 0;
         if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
+        const int iters = newton_iter < NEWTON_ITER_MAX ? newton_iter : NEWTON_ITER_MAX;   /* bounded time */
         trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
-        for (int it = 0; it <= newton_iter; ++it) {
+        for (int it = 0; it <= iters; ++it) {
             dev_closure(k->qt, k->s, k->c, phi, phi_q);
             hg_real res = HG_R(0.0);
-            for (int i = 0; i < ND; ++i) res = HG_FABS(phi[i]) > res ? HG_FABS(phi[i]) : res;
+            for (int i = 0; i < ND; ++i) {   /* a NaN component makes res NaN: !(NaN <= res) */
+                const hg_real a = HG_FABS(phi[i]);
+                res = !(a <= res) ? a : res;
+            }
             if (!isfinite(res)) return 3;
             if (passive_factor(phi_q, det_min, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
-            if (it == newton_iter) break;
+            if (it == iters) break;
 #if ND <= 3
             for (int i = 0; i < ND; ++i) {
                 hg_real acc = HG_R(0.0);
@@ -129,7 +132,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #else
     k->detJ = HG_R(1.0);   /* J = I: no factorization, the solves below are identities */
 #endif
-    if (k->detJ <= det_min) return 3;
+    if (!(k->detJ > det_min)) return 3;   /* a NaN det_min faults too */
     return 0;
 }
 
