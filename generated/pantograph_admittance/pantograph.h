@@ -12,8 +12,15 @@
  *     not close make pantograph_step return non-zero with tau = 0 and the state unchanged but for
  *     the fault counter (still usable for the next sample); the state is never copied whole: the
  *     inputs and kinematics are checked before anything moves, and a fault found later restores
- *     the virtual-environment fields saved before they moved;
- *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max];
+ *     the virtual-environment fields saved before they moved; every real field the step writes into
+ *     the state (theta_hat, the VE, the filters) is checked finite before the step returns 0;
+ *   - invalid parameters (a field outside the range listed at it below: NaN, Inf, a negative gain,
+ *     swapped bounds, ...) are refused: pantograph_init and pantograph_check_params return the code of
+ *     the first invalid field, and pantograph_step returns 5 (tau = 0, state untouched) at the latest
+ *     when its check reaches that field: the step checks one part of params per sample, all of them
+ *     within 15 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     all of them on a step that faults for any other reason (so the code names the cause);
+ *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
  *
  * Discretization (sample period T, one step per sample, zero-order hold on tau):
@@ -49,48 +56,93 @@ typedef double hg_real;
 /* Adapted parameters, in order: ZZ_prox_leftR, ZZ_dist_leftR, MY_dist_left, MX_dist_leftR, ZZ_prox_rightR, ZZ_dist_rightR, MY_dist_right, fv_q1, fv_q2, fv_q3, fv_q4, MH_xR, BH_x, KH_x, BH_y, KH_y, fh_x, fh_y */
 
 typedef struct {
-    hg_real T;  /* [s] sample period; default 0.00048828125 */
-    hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); default 10.0, 10.0 */
-    hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); None: 100 (Table 1), lowered to 30 N s/m / M_a on devices heavier than 0.3 kg (control/gains.py); default 83.9, 83.9 */
-    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19; f_h*: control/gains.py); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 1295.65, 1295.65 */
-    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -0.2, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
-    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; default 0.011077465608, 0.0128946, 0.0024, 0.069, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 0.2, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
-    hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
-    hg_real adapt_deadzone;  /* [m/s] dead zone on |s| for the physical parameters: their gradient is scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README); default 0.03 */
-    hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); default 1.0 */
-    hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); default 0.0 */
-    hg_real adapt_contact;  /* [-] scale of the physical parameters' adaptation step while in contact (the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the f_h* estimate keeps adapting; default measured, see docs/controllers.md); default 0.1 */
-    hg_real ref_bandwidth;  /* [rad/s] admittance: bandwidth w_r of the filtered position error e_f in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) (0: eq. 11 as the paper); default 0.0 */
-    hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); default 0.35 */
-    hg_real hand_comp[2];  /* [kg] hand-inertia compensation m_c per task axis: admittance VE, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) (0: off, the plain VE of eq. 12 or 14; default: the upper end of the declared hand-mass range); default 0.5, 0.5 */
-    hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); default 0.0 */
-    hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); default 0.01 */
-    hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); default 400.0 */
-    hg_real beta;  /* [-] impedance-VE velocity weight beta (eq. 13; not legible in the paper, chosen: damping A^-1 beta = 5 N s/m); default 0.05 */
-    int imp_velocity;  /* [-] velocity fed back in eq. 13: 0 the filtered device velocity (the paper), 1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on s or on the velocity estimate's lag; default, see README); default 1 */
-    hg_real k_wall;  /* [N/m] wall stiffness; default 10000.0 */
-    hg_real b_wall;  /* [N s/m] wall damping; default 300.0 */
-    hg_real wall_normal[2];  /* [-] unit wall normal; contact where dot(wall_normal, x) > wall_offset; default 1.0, 0.0 */
-    hg_real wall_offset;  /* [m] wall position along the normal (0.02 m from the workspace centre); default 0.02 */
-    hg_real tau_max[2];  /* [N m or N] actuator saturation per joint; default 5.0, 5.0 */
-    hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; default 100.0 */
-    hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default -0.12, 0.15 */
-    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; default 0.12, 0.33 */
-    int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; default 1 */
-    int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; default 10 */
-    hg_real M1;  /* [kg] double mass-spring-damper: first mass; default 0.5 */
-    hg_real M2;  /* [kg] double mass-spring-damper: second mass; default 0.5 */
-    hg_real k1;  /* [N/m] double mass: spring M1-M2; default 1000.0 */
-    hg_real k2;  /* [N/m] double mass: spring M2-ground; default 1000.0 */
-    hg_real b1;  /* [N s/m] double mass: damper M1-M2; default 3.0 */
-    hg_real b2;  /* [N s/m] double mass: damper M2-ground; default 3.0 */
-    hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; default 1e-06 */
-    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method (float: 5e-8, above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy); default 1e-14 */
-    int newton_iter;  /* [-] maximum Newton iterations per sample; default 8 */
-    int po_mode;  /* [-] admittance step (not _control): passivity layer at the hand port: 0 off, 1 observer (E += f_h . (x - x_prev), the work of the measured hand force on the device, capped at po_energy_max, in the state), 2 observer and controller (E < 0: a series damper, x_e += T beta f_h and this sample's xd_e + beta f_h, beta = min(-E / (T |f_h|^2), po_beta_max)); other values: off; default 0 */
-    hg_real po_energy_max;  /* [J] admittance: cap of the observed energy E, the credit the observer keeps (+Inf: uncapped; default measured, see README); NaN or negative with po_mode 1, 2: fault code 4; default 0.05 */
-    hg_real po_beta_max;  /* [m/(N s)] admittance: largest conductance beta of the passivity controller, whose series damper is at least 1 / po_beta_max (default measured, see README); NaN, Inf or negative with po_mode 2: fault code 4; default 0.001 */
+    hg_real T;  /* [s] sample period; valid (0, 1]; default 0.00048828125 */
+    hg_real Kd[2];  /* [N s/m] feedback gain K_d per task axis (eq. 8); valid [0, +Inf); default 10.0, 10.0 */
+    hg_real Lambda[2];  /* [1/s] reference gain Lambda per task axis (eq. 11); None: 100 (Table 1), lowered to 30 N s/m / M_a on devices heavier than 0.3 kg (control/gains.py); valid [0, +Inf); default 83.9, 83.9 */
+    hg_real Gamma[18];  /* [-] adaptation gains (diagonal of Gamma, eq. 19; f_h*: control/gains.py); valid [0, +Inf); default 0.0105804, 0.0334394, 0.434736, 2.17668, 0.0105804, 0.0334394, 0.434736, 0.12961, 0.042895, 0.12961, 0.042895, 200.0, 1400.0, 1400.0, 1400.0, 1400.0, 1295.65, 1295.65 */
+    hg_real theta_min[18];  /* [-] lower projection bounds of theta_hat; valid (-Inf, theta_max]; default 0.00424764226866, 0.0031904, -0.0024, 0.0192, 0.00158079147739, -0.0016144, -0.0024, 0.001, 0.00025, 0.001, 0.00025, -0.2, 0.0, 0.0, 0.0, 0.0, -40.0, -40.0 */
+    hg_real theta_max[18];  /* [-] upper projection bounds of theta_hat; valid (-Inf, +Inf); default 0.011077465608, 0.0128946, 0.0024, 0.069, 0.00377834101493, 9.6e-06, 0.0024, 0.004, 0.001, 0.004, 0.001, 0.2, 20.0, 1000.0, 20.0, 1000.0, 40.0, 40.0 */
+    hg_real theta0[18];  /* [-] initial theta_hat (nominal base parameters); valid [theta_min, theta_max]; default 0.00762, 0.008, 0.0, 0.044, 0.00267, -0.0008, 0.0, 0.002, 0.0005, 0.002, 0.0005, 0.0, 2.0, 0.0, 2.0, 0.0, 0.0, 0.0 */
+    hg_real adapt_deadzone;  /* [m/s] dead zone on |s| for the physical parameters: their gradient is scaled by max(0, 1 - dz/|s|) (0: off; default measured for the pantograph, see README); valid [0, +Inf); default 0.03 */
+    hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); valid [0, +Inf); default 1.0 */
+    hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); valid [0, +Inf); default 0.0 */
+    hg_real adapt_contact;  /* [-] scale of the physical parameters' adaptation step while in contact (the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the f_h* estimate keeps adapting; default measured, see docs/controllers.md); valid [0, 1]; default 0.1 */
+    hg_real ref_bandwidth;  /* [rad/s] admittance: bandwidth w_r of the filtered position error e_f in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) (0: eq. 11 as the paper); valid [0, +Inf); default 0.0 */
+    hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); valid (0, +Inf); default 0.35 */
+    hg_real hand_comp[2];  /* [kg] hand-inertia compensation m_c per task axis: admittance VE, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) (0: off, the plain VE of eq. 12 or 14; default: the upper end of the declared hand-mass range); valid [0, +Inf); default 0.5, 0.5 */
+    hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); valid [0, +Inf); default 0.0 */
+    hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); valid (0, +Inf); default 0.01 */
+    hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); valid (0, +Inf); default 400.0 */
+    hg_real beta;  /* [-] impedance-VE velocity weight beta (eq. 13; not legible in the paper, chosen: damping A^-1 beta = 5 N s/m); valid [0, 1]; default 0.05 */
+    int imp_velocity;  /* [-] velocity fed back in eq. 13: 0 the filtered device velocity (the paper), 1 the filtered reference velocity xd_r (an internal model: the rendered mass no longer depends on s or on the velocity estimate's lag; default, see README); valid [0, 1]; default 1 */
+    hg_real k_wall;  /* [N/m] wall stiffness; valid [0, +Inf); default 10000.0 */
+    hg_real b_wall;  /* [N s/m] wall damping; valid [0, +Inf); default 300.0 */
+    hg_real wall_normal[2];  /* [-] unit wall normal; contact where dot(wall_normal, x) > wall_offset; valid finite, |v| = 1 within 0.001 in |v|^2; default 1.0, 0.0 */
+    hg_real wall_offset;  /* [m] wall position along the normal (0.02 m from the workspace centre); valid (-Inf, +Inf); default 0.02 */
+    hg_real tau_max[2];  /* [N m or N] actuator saturation per joint; valid (0, +Inf); default 5.0, 5.0 */
+    hg_real acc_max;  /* [m/s^2] saturation of the VE acceleration xdd_e; valid (0, +Inf); default 100.0 */
+    hg_real x_min[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; valid (-Inf, x_max); default -0.12, 0.15 */
+    hg_real x_max[2];  /* [m] workspace box (out of box: fault); declared workspace + 25 %; valid (-Inf, +Inf); default 0.12, 0.33 */
+    int ve_mode;  /* [-] admittance VE: 0 free, 1 spring-damper wall, 2 constraint wall, 3 double mass-spring-damper; valid [0, 3]; default 1 */
+    int stop_samples;  /* [-] samples to stop the tool at a constraint wall / plastic impact; valid [1, 100000]; default 10 */
+    hg_real M1;  /* [kg] double mass-spring-damper: first mass; valid (0, +Inf); default 0.5 */
+    hg_real M2;  /* [kg] double mass-spring-damper: second mass; valid (0, +Inf); default 0.5 */
+    hg_real k1;  /* [N/m] double mass: spring M1-M2; valid [0, +Inf); default 1000.0 */
+    hg_real k2;  /* [N/m] double mass: spring M2-ground; valid [0, +Inf); default 1000.0 */
+    hg_real b1;  /* [N s/m] double mass: damper M1-M2; valid [0, +Inf); default 3.0 */
+    hg_real b2;  /* [N s/m] double mass: damper M2-ground; valid [0, +Inf); default 3.0 */
+    hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; valid (0, +Inf); default 1e-06 */
+    hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method (float: 5e-8, above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy); valid (0, +Inf); default 1e-14 */
+    int newton_iter;  /* [-] maximum Newton iterations per sample; valid [1, 100]; default 8 */
+    int po_mode;  /* [-] admittance step (not _control): passivity layer at the hand port: 0 off, 1 observer (E += f_h . (x - x_prev), the work of the measured hand force on the device, capped at po_energy_max, in the state), 2 observer and controller (E < 0: a series damper, x_e += T beta f_h and this sample's xd_e + beta f_h, beta = min(-E / (T |f_h|^2), po_beta_max)); valid [0, 2]; default 0 */
+    hg_real po_energy_max;  /* [J] admittance: cap of the observed energy E, the credit the observer keeps (+Inf: uncapped; default measured, see README); NaN or negative: invalid (code 5), with po_mode 1, 2 a fault 4 at once; valid [0, +Inf]; default 0.05 */
+    hg_real po_beta_max;  /* [m/(N s)] admittance: largest conductance beta of the passivity controller, whose series damper is at least 1 / po_beta_max (default measured, see README); NaN, Inf or negative: invalid (code 5), with po_mode 2 a fault 4 at once; valid [0, +Inf); default 0.001 */
 } pantograph_params;
+
+/* Codes of pantograph_check_params and pantograph_init: the invalid field, 1 + its index in the struct. */
+enum {
+    PANTOGRAPH_PARAM_T = 1,   /* T in (0, 1] */
+    PANTOGRAPH_PARAM_KD = 2,   /* Kd in [0, +Inf) */
+    PANTOGRAPH_PARAM_LAMBDA = 3,   /* Lambda in [0, +Inf) */
+    PANTOGRAPH_PARAM_GAMMA = 4,   /* Gamma in [0, +Inf) */
+    PANTOGRAPH_PARAM_THETA_MIN = 5,   /* theta_min in (-Inf, theta_max] */
+    PANTOGRAPH_PARAM_THETA_MAX = 6,   /* theta_max in (-Inf, +Inf) */
+    PANTOGRAPH_PARAM_THETA0 = 7,   /* theta0 in [theta_min, theta_max] */
+    PANTOGRAPH_PARAM_ADAPT_DEADZONE = 8,   /* adapt_deadzone in [0, +Inf) */
+    PANTOGRAPH_PARAM_ADAPT_SIGMA = 9,   /* adapt_sigma in [0, +Inf) */
+    PANTOGRAPH_PARAM_ADAPT_E = 10,   /* adapt_e in [0, +Inf) */
+    PANTOGRAPH_PARAM_ADAPT_CONTACT = 11,   /* adapt_contact in [0, 1] */
+    PANTOGRAPH_PARAM_REF_BANDWIDTH = 12,   /* ref_bandwidth in [0, +Inf) */
+    PANTOGRAPH_PARAM_M_TOOL = 13,   /* m_tool in (0, +Inf) */
+    PANTOGRAPH_PARAM_HAND_COMP = 14,   /* hand_comp in [0, +Inf) */
+    PANTOGRAPH_PARAM_B_TOOL = 15,   /* b_tool in [0, +Inf) */
+    PANTOGRAPH_PARAM_A = 16,   /* A in (0, +Inf) */
+    PANTOGRAPH_PARAM_C = 17,   /* C in (0, +Inf) */
+    PANTOGRAPH_PARAM_BETA = 18,   /* beta in [0, 1] */
+    PANTOGRAPH_PARAM_IMP_VELOCITY = 19,   /* imp_velocity in [0, 1] */
+    PANTOGRAPH_PARAM_K_WALL = 20,   /* k_wall in [0, +Inf) */
+    PANTOGRAPH_PARAM_B_WALL = 21,   /* b_wall in [0, +Inf) */
+    PANTOGRAPH_PARAM_WALL_NORMAL = 22,   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
+    PANTOGRAPH_PARAM_WALL_OFFSET = 23,   /* wall_offset in (-Inf, +Inf) */
+    PANTOGRAPH_PARAM_TAU_MAX = 24,   /* tau_max in (0, +Inf) */
+    PANTOGRAPH_PARAM_ACC_MAX = 25,   /* acc_max in (0, +Inf) */
+    PANTOGRAPH_PARAM_X_MIN = 26,   /* x_min in (-Inf, x_max) */
+    PANTOGRAPH_PARAM_X_MAX = 27,   /* x_max in (-Inf, +Inf) */
+    PANTOGRAPH_PARAM_VE_MODE = 28,   /* ve_mode in [0, 3] */
+    PANTOGRAPH_PARAM_STOP_SAMPLES = 29,   /* stop_samples in [1, 100000] */
+    PANTOGRAPH_PARAM_M1 = 30,   /* M1 in (0, +Inf) */
+    PANTOGRAPH_PARAM_M2 = 31,   /* M2 in (0, +Inf) */
+    PANTOGRAPH_PARAM_K1 = 32,   /* k1 in [0, +Inf) */
+    PANTOGRAPH_PARAM_K2 = 33,   /* k2 in [0, +Inf) */
+    PANTOGRAPH_PARAM_B1 = 34,   /* b1 in [0, +Inf) */
+    PANTOGRAPH_PARAM_B2 = 35,   /* b2 in [0, +Inf) */
+    PANTOGRAPH_PARAM_DET_MIN = 36,   /* det_min in (0, +Inf) */
+    PANTOGRAPH_PARAM_NEWTON_TOL = 37,   /* newton_tol in (0, +Inf) */
+    PANTOGRAPH_PARAM_NEWTON_ITER = 38,   /* newton_iter in [1, 100] */
+    PANTOGRAPH_PARAM_PO_MODE = 39,   /* po_mode in [0, 2] */
+    PANTOGRAPH_PARAM_PO_ENERGY_MAX = 40,   /* po_energy_max in [0, +Inf] */
+    PANTOGRAPH_PARAM_PO_BETA_MAX = 41,   /* po_beta_max in [0, +Inf) */
+};
 
 typedef struct {
     hg_real theta_hat[18];  /* [-] adapted parameters */
@@ -117,6 +169,7 @@ typedef struct {
     int stop_left;  /* [-] samples left in the stopping phase */
     int initialized;  /* [-] 1 after the first successful step */
     int faults;  /* [-] number of faulted steps */
+    int pcheck;  /* [-] the part of the parameter check the next step runs (one part per sample) */
     hg_real po_energy;  /* [J] passivity observer: energy into the device at the hand port, the sum of f_h . (x - x_prev) capped at po_energy_max, with the controller's dissipation credited */
     hg_real po_beta;  /* [m/(N s)] passivity controller: conductance beta of the last sample (0: idle) */
     hg_real po_dissipated;  /* [J] passivity controller: energy it dissipated since init */
@@ -125,15 +178,25 @@ typedef struct {
 /* Defaults: Table 1 of the paper where it applies, the device's model elsewhere. */
 void pantograph_default_params(pantograph_params *p);
 
+/* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
+ * (PANTOGRAPH_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
+ * 15 samples (return 5). */
+int pantograph_check_params(const pantograph_params *p);
+
+/* The name of the field of a pantograph_check_params code ("" for any other value). */
+const char *pantograph_param_name(int code);
+
 /* Reset the state: theta_hat = theta0, VE and filters at rest (the tool is placed at the
- * device on the first step). */
-void pantograph_init(pantograph_state *s, const pantograph_params *p);
+ * device on the first step).  Returns pantograph_check_params(p): 0, or the code of the first invalid
+ * field (the state is reset all the same; a non-finite theta0 element starts theta_hat at 0). */
+int pantograph_init(pantograph_state *s, const pantograph_params *p);
 
 /* One controller step with the built-in virtual environment.
  * q, qd: joint positions [rad or m] and velocities; fh: measured hand force in task
  * coordinates [N] (joint torques for joint-space devices); tau: actuator torques out.
  * Returns 0 = ok, 1 = non-finite input, 2 = outside the workspace box, 3 = singular
- * Jacobian or loop closure, 4 = non-finite result.  On non-zero, tau = 0 and *s is unchanged. */
+ * Jacobian or loop closure, 4 = non-finite result, 5 = invalid parameter (pantograph_check_params
+ * names it).  On non-zero, tau = 0 and *s is unchanged but for the fault counter. */
 int pantograph_step(pantograph_state *s, const pantograph_params *p,
                       const hg_real q[PANTOGRAPH_NQ], const hg_real qd[PANTOGRAPH_NQ],
                       const hg_real fh[PANTOGRAPH_NX], hg_real tau[PANTOGRAPH_NQ]);

@@ -39,6 +39,8 @@
 #define CLOSED 0
 #define NDYAD 0   /* loops solved in closed form (circle intersection); 0: Newton from a warm start */
 #define HAS_TASK 1   /* 0: task coordinates are the joints, J = I */
+#define NPCHECK 12   /* parts of the parameter check (one per step) */
+#define NEWTON_ITER_MAX 100   /* newton_iter's upper bound: a step's time stays bounded */
 
 static const int ind_index[NQ] = { 0, 1 };
 #if CLOSED
@@ -471,9 +473,9 @@ static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
     for (int i = 0; i < ND; ++i)
         for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
 #if ND <= 3
-    return inverse_n(ND, k->phip, k->Pinv) <= det_min ? 3 : 0;
+    return !(inverse_n(ND, k->phip, k->Pinv) > det_min) ? 3 : 0;   /* a NaN det_min faults */
 #else
-    return lu_factor(ND, k->phip, k->phip_piv) <= det_min ? 3 : 0;
+    return !(lu_factor(ND, k->phip, k->phip_piv) > det_min) ? 3 : 0;
 #endif
 }
 #endif
@@ -499,15 +501,19 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         hg_real phi[ND], r[ND];
         int ok = 0;
         if (qp) for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = qp[i];
+        const int iters = newton_iter < NEWTON_ITER_MAX ? newton_iter : NEWTON_ITER_MAX;   /* bounded time */
         trig(k);   /* once; Newton updates the passive (s, c) by exact rotations */
-        for (int it = 0; it <= newton_iter; ++it) {
+        for (int it = 0; it <= iters; ++it) {
             dev_closure(k->qt, k->s, k->c, phi, phi_q);
             hg_real res = HG_R(0.0);
-            for (int i = 0; i < ND; ++i) res = HG_FABS(phi[i]) > res ? HG_FABS(phi[i]) : res;
+            for (int i = 0; i < ND; ++i) {   /* a NaN component makes res NaN: !(NaN <= res) */
+                const hg_real a = HG_FABS(phi[i]);
+                res = !(a <= res) ? a : res;
+            }
             if (!isfinite(res)) return 3;
             if (passive_factor(phi_q, det_min, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
-            if (it == newton_iter) break;
+            if (it == iters) break;
 #if ND <= 3
             for (int i = 0; i < ND; ++i) {
                 hg_real acc = HG_R(0.0);
@@ -563,7 +569,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #else
     k->detJ = HG_R(1.0);   /* J = I: no factorization, the solves below are identities */
 #endif
-    if (k->detJ <= det_min) return 3;
+    if (!(k->detJ > det_min)) return 3;   /* a NaN det_min faults too */
     return 0;
 }
 
@@ -768,11 +774,210 @@ static void wall_force(const planar2r_params *p, const hg_real *x, const hg_real
 }
 
 
-/* tau = 0 until the step succeeds; 1 if an input is not finite */
-static int check_inputs(const hg_real *q, const hg_real *qd, const hg_real *fh, hg_real *tau)
+/* ---- the parameter check: the ranges listed in planar2r.h, in NPCHECK parts ---------------------- */
+
+/* part `part` of the check of p: 0, or the code (1 + struct index) of its first invalid field */
+static int check_params_part(const planar2r_params *p, int part)
+{
+    switch (part) {
+    case 0:
+        if (!(p->T > 0.0 && p->T <= 1.0)) return 1;   /* T in (0, 1] */
+        if (!(p->Kd[0] >= 0.0 && p->Kd[0] < HG_R(INFINITY))) return 2;   /* Kd in [0, +Inf) */
+        if (!(p->Kd[1] >= 0.0 && p->Kd[1] < HG_R(INFINITY))) return 2;   /* Kd in [0, +Inf) */
+        if (!(p->Lambda[0] >= 0.0 && p->Lambda[0] < HG_R(INFINITY))) return 3;   /* Lambda in [0, +Inf) */
+        if (!(p->Lambda[1] >= 0.0 && p->Lambda[1] < HG_R(INFINITY))) return 3;   /* Lambda in [0, +Inf) */
+        if (!(p->Gamma[0] >= 0.0 && p->Gamma[0] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[1] >= 0.0 && p->Gamma[1] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[2] >= 0.0 && p->Gamma[2] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        return 0;
+    case 1:
+        if (!(p->Gamma[3] >= 0.0 && p->Gamma[3] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[4] >= 0.0 && p->Gamma[4] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[5] >= 0.0 && p->Gamma[5] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[6] >= 0.0 && p->Gamma[6] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[7] >= 0.0 && p->Gamma[7] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[8] >= 0.0 && p->Gamma[8] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[9] >= 0.0 && p->Gamma[9] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[10] >= 0.0 && p->Gamma[10] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        return 0;
+    case 2:
+        if (!(p->Gamma[11] >= 0.0 && p->Gamma[11] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->Gamma[12] >= 0.0 && p->Gamma[12] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        if (!(p->theta_min[0] > -HG_R(INFINITY) && p->theta_min[0] <= p->theta_max[0])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[1] > -HG_R(INFINITY) && p->theta_min[1] <= p->theta_max[1])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[2] > -HG_R(INFINITY) && p->theta_min[2] <= p->theta_max[2])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[3] > -HG_R(INFINITY) && p->theta_min[3] <= p->theta_max[3])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[4] > -HG_R(INFINITY) && p->theta_min[4] <= p->theta_max[4])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[5] > -HG_R(INFINITY) && p->theta_min[5] <= p->theta_max[5])) return 5;   /* theta_min in (-Inf, theta_max] */
+        return 0;
+    case 3:
+        if (!(p->theta_min[6] > -HG_R(INFINITY) && p->theta_min[6] <= p->theta_max[6])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[7] > -HG_R(INFINITY) && p->theta_min[7] <= p->theta_max[7])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[8] > -HG_R(INFINITY) && p->theta_min[8] <= p->theta_max[8])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[9] > -HG_R(INFINITY) && p->theta_min[9] <= p->theta_max[9])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[10] > -HG_R(INFINITY) && p->theta_min[10] <= p->theta_max[10])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[11] > -HG_R(INFINITY) && p->theta_min[11] <= p->theta_max[11])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_min[12] > -HG_R(INFINITY) && p->theta_min[12] <= p->theta_max[12])) return 5;   /* theta_min in (-Inf, theta_max] */
+        if (!(p->theta_max[0] > -HG_R(INFINITY) && p->theta_max[0] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        return 0;
+    case 4:
+        if (!(p->theta_max[1] > -HG_R(INFINITY) && p->theta_max[1] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[2] > -HG_R(INFINITY) && p->theta_max[2] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[3] > -HG_R(INFINITY) && p->theta_max[3] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[4] > -HG_R(INFINITY) && p->theta_max[4] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[5] > -HG_R(INFINITY) && p->theta_max[5] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[6] > -HG_R(INFINITY) && p->theta_max[6] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[7] > -HG_R(INFINITY) && p->theta_max[7] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[8] > -HG_R(INFINITY) && p->theta_max[8] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        return 0;
+    case 5:
+        if (!(p->theta_max[9] > -HG_R(INFINITY) && p->theta_max[9] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[10] > -HG_R(INFINITY) && p->theta_max[10] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[11] > -HG_R(INFINITY) && p->theta_max[11] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta_max[12] > -HG_R(INFINITY) && p->theta_max[12] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        if (!(p->theta0[0] >= p->theta_min[0] && p->theta0[0] <= p->theta_max[0])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[1] >= p->theta_min[1] && p->theta0[1] <= p->theta_max[1])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[2] >= p->theta_min[2] && p->theta0[2] <= p->theta_max[2])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[3] >= p->theta_min[3] && p->theta0[3] <= p->theta_max[3])) return 7;   /* theta0 in [theta_min, theta_max] */
+        return 0;
+    case 6:
+        if (!(p->theta0[4] >= p->theta_min[4] && p->theta0[4] <= p->theta_max[4])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[5] >= p->theta_min[5] && p->theta0[5] <= p->theta_max[5])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[6] >= p->theta_min[6] && p->theta0[6] <= p->theta_max[6])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[7] >= p->theta_min[7] && p->theta0[7] <= p->theta_max[7])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[8] >= p->theta_min[8] && p->theta0[8] <= p->theta_max[8])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[9] >= p->theta_min[9] && p->theta0[9] <= p->theta_max[9])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[10] >= p->theta_min[10] && p->theta0[10] <= p->theta_max[10])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->theta0[11] >= p->theta_min[11] && p->theta0[11] <= p->theta_max[11])) return 7;   /* theta0 in [theta_min, theta_max] */
+        return 0;
+    case 7:
+        if (!(p->theta0[12] >= p->theta_min[12] && p->theta0[12] <= p->theta_max[12])) return 7;   /* theta0 in [theta_min, theta_max] */
+        if (!(p->adapt_deadzone >= 0.0 && p->adapt_deadzone < HG_R(INFINITY))) return 8;   /* adapt_deadzone in [0, +Inf) */
+        if (!(p->adapt_sigma >= 0.0 && p->adapt_sigma < HG_R(INFINITY))) return 9;   /* adapt_sigma in [0, +Inf) */
+        if (!(p->adapt_e >= 0.0 && p->adapt_e < HG_R(INFINITY))) return 10;   /* adapt_e in [0, +Inf) */
+        if (!(p->adapt_contact >= 0.0 && p->adapt_contact <= 1.0)) return 11;   /* adapt_contact in [0, 1] */
+        if (!(p->ref_bandwidth >= 0.0 && p->ref_bandwidth < HG_R(INFINITY))) return 12;   /* ref_bandwidth in [0, +Inf) */
+        if (!(p->m_tool > 0.0 && p->m_tool < HG_R(INFINITY))) return 13;   /* m_tool in (0, +Inf) */
+        if (!(p->hand_comp[0] >= 0.0 && p->hand_comp[0] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
+        return 0;
+    case 8:
+        if (!(p->hand_comp[1] >= 0.0 && p->hand_comp[1] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
+        if (!(p->b_tool >= 0.0 && p->b_tool < HG_R(INFINITY))) return 15;   /* b_tool in [0, +Inf) */
+        if (!(p->A > 0.0 && p->A < HG_R(INFINITY))) return 16;   /* A in (0, +Inf) */
+        if (!(p->C > 0.0 && p->C < HG_R(INFINITY))) return 17;   /* C in (0, +Inf) */
+        if (!(p->beta >= 0.0 && p->beta <= 1.0)) return 18;   /* beta in [0, 1] */
+        if (!(p->imp_velocity >= 0 && p->imp_velocity <= 1)) return 19;   /* imp_velocity in [0, 1] */
+        if (!(p->k_wall >= 0.0 && p->k_wall < HG_R(INFINITY))) return 20;   /* k_wall in [0, +Inf) */
+        if (!(p->b_wall >= 0.0 && p->b_wall < HG_R(INFINITY))) return 21;   /* b_wall in [0, +Inf) */
+        return 0;
+    case 9:
+        if (!(HG_FABS(p->wall_normal[0] * p->wall_normal[0] + p->wall_normal[1] * p->wall_normal[1] - HG_R(1.0)) <= 0.001)) return 22;   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
+        if (!(p->wall_offset > -HG_R(INFINITY) && p->wall_offset < HG_R(INFINITY))) return 23;   /* wall_offset in (-Inf, +Inf) */
+        if (!(p->tau_max[0] > 0.0 && p->tau_max[0] < HG_R(INFINITY))) return 24;   /* tau_max in (0, +Inf) */
+        if (!(p->tau_max[1] > 0.0 && p->tau_max[1] < HG_R(INFINITY))) return 24;   /* tau_max in (0, +Inf) */
+        if (!(p->acc_max > 0.0 && p->acc_max < HG_R(INFINITY))) return 25;   /* acc_max in (0, +Inf) */
+        if (!(p->x_min[0] > -HG_R(INFINITY) && p->x_min[0] < p->x_max[0])) return 26;   /* x_min in (-Inf, x_max) */
+        if (!(p->x_min[1] > -HG_R(INFINITY) && p->x_min[1] < p->x_max[1])) return 26;   /* x_min in (-Inf, x_max) */
+        if (!(p->x_max[0] > -HG_R(INFINITY) && p->x_max[0] < HG_R(INFINITY))) return 27;   /* x_max in (-Inf, +Inf) */
+        return 0;
+    case 10:
+        if (!(p->x_max[1] > -HG_R(INFINITY) && p->x_max[1] < HG_R(INFINITY))) return 27;   /* x_max in (-Inf, +Inf) */
+        if (!(p->ve_mode >= 0 && p->ve_mode <= 3)) return 28;   /* ve_mode in [0, 3] */
+        if (!(p->stop_samples >= 1 && p->stop_samples <= 100000)) return 29;   /* stop_samples in [1, 100000] */
+        if (!(p->M1 > 0.0 && p->M1 < HG_R(INFINITY))) return 30;   /* M1 in (0, +Inf) */
+        if (!(p->M2 > 0.0 && p->M2 < HG_R(INFINITY))) return 31;   /* M2 in (0, +Inf) */
+        if (!(p->k1 >= 0.0 && p->k1 < HG_R(INFINITY))) return 32;   /* k1 in [0, +Inf) */
+        if (!(p->k2 >= 0.0 && p->k2 < HG_R(INFINITY))) return 33;   /* k2 in [0, +Inf) */
+        if (!(p->b1 >= 0.0 && p->b1 < HG_R(INFINITY))) return 34;   /* b1 in [0, +Inf) */
+        return 0;
+    case 11:
+        if (!(p->b2 >= 0.0 && p->b2 < HG_R(INFINITY))) return 35;   /* b2 in [0, +Inf) */
+        if (!(p->det_min > 0.0 && p->det_min < HG_R(INFINITY))) return 36;   /* det_min in (0, +Inf) */
+        if (!(p->newton_tol > 0.0 && p->newton_tol < HG_R(INFINITY))) return 37;   /* newton_tol in (0, +Inf) */
+        if (!(p->newton_iter >= 1 && p->newton_iter <= 100)) return 38;   /* newton_iter in [1, 100] */
+        if (!(p->po_mode >= 0 && p->po_mode <= 2)) return 39;   /* po_mode in [0, 2] */
+        if (!(p->po_energy_max >= 0.0 && p->po_energy_max <= HG_R(INFINITY))) return 40;   /* po_energy_max in [0, +Inf] */
+        if (!(p->po_beta_max >= 0.0 && p->po_beta_max < HG_R(INFINITY))) return 41;   /* po_beta_max in [0, +Inf) */
+        return 0;
+    default:
+        return 0;
+    }
+}
+
+int planar2r_check_params(const planar2r_params *p)
+{
+    for (int part = 0; part < NPCHECK; ++part) {
+        const int rc = check_params_part(p, part);
+        if (rc) return rc;
+    }
+    return 0;
+}
+
+const char *planar2r_param_name(int code)
+{
+    static const char *const names[] = {
+        "T",
+        "Kd",
+        "Lambda",
+        "Gamma",
+        "theta_min",
+        "theta_max",
+        "theta0",
+        "adapt_deadzone",
+        "adapt_sigma",
+        "adapt_e",
+        "adapt_contact",
+        "ref_bandwidth",
+        "m_tool",
+        "hand_comp",
+        "b_tool",
+        "A",
+        "C",
+        "beta",
+        "imp_velocity",
+        "k_wall",
+        "b_wall",
+        "wall_normal",
+        "wall_offset",
+        "tau_max",
+        "acc_max",
+        "x_min",
+        "x_max",
+        "ve_mode",
+        "stop_samples",
+        "M1",
+        "M2",
+        "k1",
+        "k2",
+        "b1",
+        "b2",
+        "det_min",
+        "newton_tol",
+        "newton_iter",
+        "po_mode",
+        "po_energy_max",
+        "po_beta_max",
+    };
+    return code >= 1 && code <= (int)(sizeof names / sizeof names[0]) ? names[code - 1] : "";
+}
+
+/* the VE fields the step moves, for the final finite check (finish_step): 0 if all are finite, else NaN */
+static hg_real ve_zero_sum(const planar2r_state *s)
+{
+    const hg_real sc[] = { s->m1x, s->m1v, s->m2x, s->m2v, s->vc, s->po_energy, s->po_beta, s->po_dissipated };
+    return zero_sum(s->xe, NX) + zero_sum(s->xde, NX) + zero_sum(s->xdde, NX) + zero_sum(s->x0, NX)
+           + zero_sum(sc, 8);
+}
+
+
+/* tau = 0 until the step succeeds; 1 if an input is not finite, 5 if this sample's part of the parameter
+ * check (s->pcheck) finds an invalid field */
+static int check_inputs(const planar2r_params *p, const planar2r_state *s, const hg_real *q,
+                        const hg_real *qd, const hg_real *fh, hg_real *tau)
 {
     for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
-    return !(zero_sum(q, NQ) + zero_sum(qd, NQ) + zero_sum(fh, NX) == HG_R(0.0));
+    if (!(zero_sum(q, NQ) + zero_sum(qd, NQ) + zero_sum(fh, NX) == HG_R(0.0))) return 1;
+    return check_params_part(p, s->pcheck) ? 5 : 0;
 }
 
 /* kinematics and workspace check (the state is only read): 0, 2 out of the box, 3 singular or no closure */
@@ -812,15 +1017,17 @@ static int begin_kinematics(const planar2r_params *p, const planar2r_state *s, c
 static int begin_step(const planar2r_params *p, const planar2r_state *s, const hg_real *q, const hg_real *qd,
                       const hg_real *fh, hg_real *tau, kin_t *k, hg_real *xd, step_out *o)
 {
-    return check_inputs(q, qd, fh, tau) ? 1 : begin_kinematics(p, s, q, qd, k, xd, o);
+    const int rc = check_inputs(p, s, q, qd, fh, tau);
+    return rc ? rc : begin_kinematics(p, s, q, qd, k, xd, o);
 }
 
-/* a faulted step: zero torque, the fault counter counts, the state is otherwise untouched */
-static int fault(planar2r_state *s, int rc, hg_real *tau)
+/* a faulted step: zero torque, the fault counter counts, the state is otherwise untouched; invalid
+ * parameters (the whole check, on this rare path only) are reported as such (5), whatever they caused */
+static int fault(const planar2r_params *p, planar2r_state *s, int rc, hg_real *tau)
 {
     for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
     s->faults += 1;
-    return rc;
+    return rc != 5 && planar2r_check_params(p) ? 5 : rc;
 }
 
 /* Saturate tau, check it and o; commit o into s on success (0).  On a fault: tau = 0, the fault counter
@@ -829,13 +1036,18 @@ static int finish_step(const planar2r_params *p, planar2r_state *restrict s, con
                        hg_real *tau)
 {
     if (rc == 0) {
+        int bad = 0;   /* tau_max is checked every sample: it is the saturation the contract promises */
         for (int i = 0; i < NQ; ++i) {
-            if (tau[i] > p->tau_max[i]) tau[i] = p->tau_max[i];
-            if (tau[i] < -p->tau_max[i]) tau[i] = -p->tau_max[i];
+            const hg_real tm = p->tau_max[i];
+            bad |= !(tm > HG_R(0.0) && tm < HG_R(INFINITY));
+            if (tau[i] > tm) tau[i] = tm;
+            if (tau[i] < -tm) tau[i] = -tm;
         }
-        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) == HG_R(0.0))) rc = 4;
+        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + ve_zero_sum(s) == HG_R(0.0))) rc = 4;
+        if (bad) rc = 5;
     }
-    if (rc) return fault(s, rc, tau);
+    if (rc) return fault(p, s, rc, tau);
+    s->pcheck = s->pcheck >= 0 && s->pcheck < NPCHECK - 1 ? s->pcheck + 1 : 0;
     for (int j = 0; j < NP; ++j) s->theta_hat[j] = o->theta_hat[j];
     for (int a = 0; a < NX; ++a) {
         s->x[a] = o->x[a]; s->s[a] = o->s[a]; s->f_ff[a] = o->f_ff[a]; s->f_fb[a] = o->f_fb[a]; s->f_e[a] = o->f_e[a];
@@ -1040,16 +1252,17 @@ int planar2r_step(planar2r_state *s, const planar2r_params *p, const hg_real q[N
     step_out o;
     ve_saved b;
     hg_real xd[NX], ef[NX];
-    if (check_inputs(q, qd, fh, tau)) return fault(s, 1, tau);
+    int rc = check_inputs(p, s, q, qd, fh, tau);
+    if (rc) return fault(p, s, rc, tau);
     ve_save(&b, s);
     /* the tool's motion does not depend on the kinematics (after the first sample): integrate it first,
      * so that its dependency chain overlaps the kinematics'; a kinematic fault restores it */
     const int moved = s->initialized;
     if (moved) ve_admittance(s, p, fh, o.f_e);
-    int rc = begin_kinematics(p, s, q, qd, &k, xd, &o);
+    rc = begin_kinematics(p, s, q, qd, &k, xd, &o);
     if (rc) {
         ve_restore(s, &b);
-        return fault(s, rc, tau);
+        return fault(p, s, rc, tau);
     }
     if (!moved) {
         for (int a = 0; a < NX; ++a) { s->xe[a] = k.x[a]; s->xde[a] = xd[a]; s->xdde[a] = HG_R(0.0); }
@@ -1060,7 +1273,7 @@ int planar2r_step(planar2r_state *s, const planar2r_params *p, const hg_real q[N
     rc = po_step(s, p, fh, k.x, &beta);
     if (rc) {
         ve_restore(s, &b);
-        return fault(s, rc, tau);
+        return fault(p, s, rc, tau);
     }
     rc = finish_step(p, s, &o, admittance_core(s, p, &k, qd, xd, ef, tau, &o), tau);
     if (rc) ve_restore(s, &b);
@@ -1079,7 +1292,7 @@ int planar2r_control(planar2r_state *s, const planar2r_params *p, const hg_real 
     hg_real xd[NX], ef[NX];
     int rc = begin_step(p, s, q, qd, fh, tau, &k, xd, &o);
     if (rc == 0 && !all_finite(ve, 3 * NX)) rc = 1;
-    if (rc) return fault(s, rc, tau);
+    if (rc) return fault(p, s, rc, tau);
     ve_save(&b, s);
     for (int a = 0; a < NX; ++a) { s->xe[a] = ve[a]; s->xde[a] = ve[NX + a]; s->xdde[a] = ve[2 * NX + a]; o.f_e[a] = s->f_e[a]; }
     rc = finish_step(p, s, &o, admittance_core(s, p, &k, qd, xd, ef, tau, &o), tau);
@@ -1088,17 +1301,19 @@ int planar2r_control(planar2r_state *s, const planar2r_params *p, const hg_real 
     return rc;
 }
 
-void planar2r_init(planar2r_state *s, const planar2r_params *p)
+int planar2r_init(planar2r_state *s, const planar2r_params *p)
 {
     planar2r_state z = {0};
     *s = z;
-    for (int i = 0; i < NP; ++i) {   /* theta_hat starts inside its bounds even if theta0 is not */
+    for (int i = 0; i < NP; ++i) {   /* theta_hat starts inside its bounds even if theta0 is not, and finite */
         hg_real th = p->theta0[i];
-        s->theta_hat[i] = th < p->theta_min[i] ? p->theta_min[i] : (th > p->theta_max[i] ? p->theta_max[i] : th);
+        th = th < p->theta_min[i] ? p->theta_min[i] : (th > p->theta_max[i] ? p->theta_max[i] : th);
+        s->theta_hat[i] = th * HG_R(0.0) == HG_R(0.0) ? th : HG_R(0.0);
     }
 #if CLOSED && !NDYAD
     for (int i = 0; i < ND; ++i) s->qp[i] = assembly[dep_index[i]];
 #endif
+    return planar2r_check_params(p);
 }
 
 void planar2r_default_params(planar2r_params *p)
