@@ -248,8 +248,9 @@ def test_fault_contract(built, centre):
 
 @pytest.mark.parametrize("controller", ["admittance", "impedance"])
 def test_late_fault_leaves_state_unchanged(built, centre, controller):
-    """A fault found after the VE has moved (here a NaN adaptation gain: theta_hat would be NaN, code 4)
-    restores the VE fields and commits nothing else: the state is byte-identical but for the counter."""
+    """A fault found after the VE has moved (here a NaN adaptation gain: theta_hat would be NaN, the final
+    finite check faults, and the faulted step reports the invalid parameter, code 5) restores the VE fields
+    and commits nothing else: the state is byte-identical but for the counter."""
     c, par = built("pantograph", controller)
     q, qd, fh = centre(par), np.array([0.2, -0.1]), np.array([0.5, 0.3])
     for _ in range(3):
@@ -257,7 +258,7 @@ def test_late_fault_leaves_state_unchanged(built, centre, controller):
     snapshot = bytes(c.state)
     c.params.Gamma[0] = np.nan
     rc, tau = c.step(q, qd, fh)
-    assert rc == 4 and np.all(tau == 0.0)
+    assert rc == 5 and np.all(tau == 0.0)
     assert c.state.faults == 1
     c.state.faults = 0
     assert bytes(c.state) == snapshot
