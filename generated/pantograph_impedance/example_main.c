@@ -23,7 +23,11 @@ int main(void)
     pantograph_state s;
     pantograph_default_params(&p);
     p.ve_mode = 1;
-    pantograph_init(&s, &p);
+    const int bad = pantograph_init(&s, &p);
+    if (bad) {
+        printf("invalid parameter %s\n", pantograph_param_name(bad));
+        return 1;
+    }
     hg_real y[2 * NQ], qp[2] = {0}, x[NX], J[NX * NQ], tau[NQ], fh[NX], x0[NX];
     for (int i = 0; i < 2 * NQ; ++i) y[i] = (hg_real)0;
     y[0] = (hg_real)2.44029588;

@@ -23,7 +23,11 @@ int main(void)
     planar2r_state s;
     planar2r_default_params(&p);
     p.ve_mode = 1;
-    planar2r_init(&s, &p);
+    const int bad = planar2r_init(&s, &p);
+    if (bad) {
+        printf("invalid parameter %s\n", planar2r_param_name(bad));
+        return 1;
+    }
     hg_real y[2 * NQ], qp[1] = {0}, x[NX], J[NX * NQ], tau[NQ], fh[NX], x0[NX];
     for (int i = 0; i < 2 * NQ; ++i) y[i] = (hg_real)0;
     y[0] = (hg_real)0.0;
