@@ -7,10 +7,12 @@ and every problem found is reported together in one :class:`DeviceError`.
 
 from __future__ import annotations
 
+import math
+
 from ..errors import DeviceError
 from .model import Device, HandModel, Joint, TaskSpace, Workspace
 from .reserved import reserved_name_problems
-from .schema import suggest
+from .schema import URDF_JOINT_TYPES, suggest
 from .values import check_inertial
 
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
@@ -65,6 +67,7 @@ def assemble(
         in ``problems``).
     """
     problems = list(problems)
+    check_limits(joints, problems)
     body_names = [b.name for b in bodies]
     seen = set()
     for b in body_names:
@@ -84,8 +87,8 @@ def assemble(
         joint_names.add(j.name)
         for role in ("parent", "child"):
             link = getattr(j, role)
-            if link not in seen:
-                problems.append(f"joint '{j.name}': {role} link '{link}' is not defined")
+            if link not in seen and link:
+                problems.append(f"joint '{j.name}': {role} link '{link}' is not defined{suggest(link, body_names)}")
         if j.child in child_of:
             problems.append(
                 f"joint '{j.name}': link '{j.child}' already has parent joint '{child_of[j.child]}' "
@@ -158,7 +161,9 @@ def assemble(
                 not lo <= hi for lo, hi in zip(hand.mass_min, hand.mass_max)):
             problems.append(f"hand.mass_min must not exceed hand.mass_max, found {list(hand.mass_min)} and "
                             f"{list(hand.mass_max)}")
-    if workspace is not None:
+    if workspace is None:
+        workspace = limits_workspace(ordered, independent)
+    else:
         names = (
             [("xyz"[a]) for a in task.axes] if (workspace.space == "task" and task is not None) else list(independent)
         )
@@ -198,15 +203,50 @@ def assemble(
 
 
 def check_joint_type(name: str, jtype: str, problems: list) -> str:
-    """Map URDF joint types; report unsupported ones."""
-    if jtype == "continuous":
-        return "revolute"
-    if jtype in ("revolute", "prismatic", "fixed"):
-        return jtype
-    problems.append(
-        f"joint '{name}': unknown joint type '{jtype}' (expected revolute, continuous, prismatic or fixed)"
-    )
+    """Map URDF joint types (:data:`~hapticgen.device.schema.URDF_JOINT_TYPES`); report unsupported ones."""
+    mapped = URDF_JOINT_TYPES.get(jtype)
+    if mapped is not None:
+        return mapped
+    if jtype in URDF_JOINT_TYPES:
+        problems.append(f"joint '{name}': joint type '{jtype}' is not supported (it has {_DOFS[jtype]}; hapticgen "
+                        "models one-DOF joints: revolute, continuous, prismatic, or fixed)")
+    else:
+        problems.append(f"joint '{name}': unknown joint type '{jtype}'{suggest(jtype, URDF_JOINT_TYPES)} "
+                        "(expected revolute, continuous, prismatic or fixed)")
     return "fixed"
 
 
-__all__ = ["assemble", "check_joint_type", "tree_order", "AXIS_NAMES", "Joint"]
+_DOFS = {"floating": "6 degrees of freedom", "planar": "3 degrees of freedom"}
+
+
+def limits_workspace(joints: list, independent: tuple) -> Workspace | None:
+    """The default workspace: the box of the independent joints' limits, if every one declares them.
+
+    A revolute joint's range is intersected with ``[-pi, pi]``.  None (the caller's default, the box
+    ``[-pi, pi]`` per coordinate) when a coordinate has no limits or an empty range.
+    """
+    by_name = {j.name: j for j in joints}
+    ranges = []
+    for q in independent:
+        j = by_name.get(q)
+        if j is None or j.limits is None:
+            return None
+        lo, hi = (float(v) for v in j.limits)
+        if j.type == "revolute":
+            lo, hi = max(lo, -math.pi), min(hi, math.pi)
+        if not lo < hi:
+            return None
+        ranges.append((q, lo, hi))
+    return Workspace(space="joint", ranges=tuple(ranges), origin="joint limits") if ranges else None
+
+
+def check_limits(joints: list, problems: list) -> None:
+    """Report joint limits with ``lower > upper``."""
+    for j in joints:
+        if j.limits is not None and len(j.limits) == 2 and not j.limits[0] <= j.limits[1]:
+            problems.append(f"joint '{j.name}' limits: expected lower <= upper, found [{j.limits[0]:g}, "
+                            f"{j.limits[1]:g}]")
+
+
+__all__ = ["assemble", "check_joint_type", "tree_order", "limits_workspace", "check_limits", "AXIS_NAMES",
+           "Joint"]

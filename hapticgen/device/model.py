@@ -208,10 +208,14 @@ class Workspace:
         ``"task"`` (box in task coordinates) or ``"joint"`` (box in the
         independent joint coordinates).
     ranges : tuple of (name, lower, upper)
+    origin : str
+        ``"declared"`` (the device file's ``workspace:``) or ``"joint limits"`` (none declared: the box of
+        the independent joints' limits, see :func:`~hapticgen.device.assemble.limits_workspace`).
     """
 
     space: str
     ranges: tuple
+    origin: str = "declared"
 
 
 @dataclass(frozen=True)

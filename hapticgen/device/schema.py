@@ -1,16 +1,20 @@
-"""The keys of every mapping of the YAML device format, and the check that reports the others.
+"""The keys of every mapping of the YAML device format and the URDF elements read, and the checks that report
+the others.
 
 Each schema maps a key to the kind of value it holds.  :func:`check_mapping` reports unknown keys
 (with the closest valid key), missing required keys and values of the wrong kind for ``NAME``,
 ``TEXT``, ``MAPPING``, ``LIST`` and ``NAMES``; numbers (``VALUE``, ``VALUES``) are checked where they
 are converted (:func:`~hapticgen.device.values.exact` and :func:`~hapticgen.device.values.real`),
-so that each problem is reported once.  The format itself is documented in ``docs/device-format.md``.
+so that each problem is reported once.  :func:`check_element` does the same for one URDF element: unknown
+attributes, missing required ones, unknown or repeated child elements (:data:`URDF`).  The formats themselves
+are documented in ``docs/device-format.md``.
 """
 
 from __future__ import annotations
 
 import difflib
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 NAME = "a name (string)"
 TEXT = "a text (string)"
@@ -39,13 +43,61 @@ TASK = {"link": NAME, "point": VALUES, "axes": LIST}
 HAND = {"mass": VALUES, "damping": VALUES, "stiffness": VALUES, "mass_min": VALUES, "mass_max": VALUES}
 PARAMETER = {"nominal": VALUE, "min": VALUE, "max": VALUE}
 
+
+@dataclass(frozen=True)
+class Element:
+    """What the URDF loader reads of one element.
+
+    Attributes
+    ----------
+    attributes : tuple of str
+        Its valid attributes (the others are reported).
+    required : tuple of str
+        The attributes it must have.
+    children : tuple of str
+        The child elements read (each at most once, but for the ``<link>`` and ``<joint>`` of ``<robot>``).
+    ignored : tuple of str
+        Child elements accepted and ignored, unchecked: they do not change the dynamics.
+    """
+
+    attributes: tuple = ()
+    required: tuple = ()
+    children: tuple = ()
+    ignored: tuple = ()
+
+
+_INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+#: The URDF elements the loader reads.  Any other child of these is reported (with the closest valid name), and
+#: so are the children of the ignored elements' parents that are neither read nor ignored.
+URDF = {
+    "robot": Element(("name", "version"), (), ("link", "joint"),
+                     ("material", "gazebo", "transmission", "ros2_control", "sensor")),
+    "link": Element(("name",), ("name",), ("inertial",), ("visual", "collision")),
+    "inertial": Element((), (), ("origin", "mass", "inertia")),
+    "origin": Element(("xyz", "rpy")),
+    "mass": Element(("value",), ("value",)),
+    "inertia": Element(_INERTIA, _INERTIA),
+    "joint": Element(("name", "type"), ("name", "type"),
+                     ("parent", "child", "origin", "axis", "limit", "dynamics"),
+                     ("calibration", "safety_controller")),
+    "parent": Element(("link",), ("link",)),
+    "child": Element(("link",), ("link",)),
+    "axis": Element(("xyz",)),
+    "limit": Element(("lower", "upper", "effort", "velocity")),
+    "dynamics": Element(("damping", "friction")),
+}
+#: URDF joint types and what the loader makes of them (``None``: refused, with the reason).
+URDF_JOINT_TYPES = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic", "fixed": "fixed",
+                    "floating": None, "planar": None}
+_XACRO = ("{http://www.ros.org/wiki/xacro}", "{http://ros.org/wiki/xacro}")
+
 _TYPES = {NAME: str, TEXT: str, MAPPING: dict, LIST: list, NAMES: list}
 
 
-def suggest(key: object, valid: Iterable) -> str:
-    """``", did you mean 'inertia'?"`` for the closest valid key, or ``""``."""
+def suggest(key: object, valid: Iterable, form: str = "'{}'") -> str:
+    """``", did you mean 'inertia'?"`` for the closest valid key, or ``""``; ``form`` quotes it (``"<{}>"``)."""
     close = difflib.get_close_matches(str(key), [str(v) for v in valid], n=1, cutoff=0.6)
-    return f", did you mean '{close[0]}'?" if close else ""
+    return f", did you mean {form.format(close[0])}?" if close else ""
 
 
 def kind_of(value: object) -> str:
@@ -122,6 +174,58 @@ def mapping_list(spec: dict, key: str, schema: dict, problems: list, required: t
     return [(i, it) for i, it in enumerate(items) if check_mapping(it, schema, f"{key}[{i}]", problems, required)]
 
 
+def _tag(tag: str) -> str:
+    """``<name>`` of an element, with its namespace as ElementTree writes it (``{uri}name``)."""
+    return f"<{tag}>"
+
+
+def check_element(elem: object, where: str, problems: list) -> None:
+    """Report what in the URDF element ``elem`` does not follow :data:`URDF` (its tag's entry).
+
+    Unknown attributes (with the closest valid one), missing required attributes, child elements that are
+    neither read nor ignored (with the closest valid one; an unexpanded xacro element is named as such)
+    and child elements read more than once.
+
+    Parameters
+    ----------
+    elem : xml.etree.ElementTree.Element
+        An element whose tag is a key of :data:`URDF`.
+    where : str
+        The element for messages (``joint 'j1' <limit>``).
+    problems : list of str
+        Problems are appended here.
+    """
+    spec = URDF[elem.tag]
+    for name in elem.attrib:
+        if name not in spec.attributes:
+            valid = ", ".join(spec.attributes) or "none"
+            problems.append(f"{where}: unknown attribute '{name}'{suggest(name, spec.attributes)} "
+                            f"(valid attributes: {valid})")
+    for name in spec.required:
+        if name not in elem.attrib:
+            problems.append(f"{where}: required attribute '{name}' is missing")
+    counts: dict = {}
+    for child in elem:
+        tag = child.tag if isinstance(child.tag, str) else ""
+        if not tag:
+            continue     # comments and processing instructions
+        if tag in spec.children:
+            counts[tag] = counts.get(tag, 0) + 1
+        elif tag.startswith(_XACRO):
+            problems.append(f"{where}: xacro element <xacro:{tag.split('}', 1)[1]}>: this is an unexpanded xacro "
+                            "file; expand it first (`xacro robot.urdf.xacro > robot.urdf`)")
+        elif tag not in spec.ignored:
+            read = ", ".join(_tag(c) for c in spec.children) or "none"
+            ignored = f"; accepted and ignored: {', '.join(_tag(c) for c in spec.ignored)}" if spec.ignored else ""
+            problems.append(f"{where}: unknown element {_tag(tag)}{suggest(tag, spec.children + spec.ignored, '<{}>')}"
+                            f" (read: {read}{ignored})")
+    if elem.tag != "robot":
+        for tag, k in counts.items():
+            if k > 1:
+                problems.append(f"{where}: {_tag(tag)} given {k} times (at most once)")
+
+
 __all__ = ["check_mapping", "check_kind", "mapping_list", "suggest", "kind_of", "TOP", "LINK", "JOINT", "DH_ROW",
-           "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST",
+           "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "URDF", "URDF_JOINT_TYPES", "Element",
+           "check_element", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST",
            "NAMES"]

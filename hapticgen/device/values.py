@@ -132,6 +132,20 @@ def real(value: object, where: str, problems: list, default: float = 0.0) -> flo
     return default
 
 
+def nonnegative(value: object, where: str, problems: list, joint: str | None = None) -> float:
+    """A finite, non-negative float (:func:`real`), e.g. a joint's damping or friction; 0 after a problem.
+
+    ``joint`` names the joint in the message when ``where`` does not (a DH row).
+    """
+    before = len(problems)
+    out = real(value, where, problems)
+    if len(problems) == before and out < 0:
+        of = f" for joint '{joint}'" if joint and f"'{joint}'" not in where else ""
+        problems.append(f"{where}: expected a non-negative number{of}, found {_shown(value)}")
+        return 0.0
+    return out
+
+
 def exact_vector(values: object, n: int, symbols: dict, where: str, problems: list) -> tuple:
     """A list of ``n`` exact expressions (see :func:`exact`)."""
     if not isinstance(values, (list, tuple)) or len(values) != n:
@@ -147,8 +161,9 @@ def _found(value: object) -> str:
     return f"{type(value).__name__} {_shown(value)}"
 
 
-def _exact_trig(angle: sp.Expr) -> tuple:
-    """(cos, sin) of a numeric angle, exact where sympy knows it."""
+def exact_trig(angle: sp.Expr) -> tuple:
+    """``(cos, sin)`` of a numeric angle: exact where sympy knows them rationally, else the rational of the
+    float (snapped to 0 and +-1 within 1e-15)."""
     c, s = sp.cos(angle), sp.sin(angle)
     if c.is_Rational and s.is_Rational:
         return c, s
@@ -166,7 +181,7 @@ def _exact_trig(angle: sp.Expr) -> tuple:
 
 def rot_axis(k: int, angle: sp.Expr) -> sp.Matrix:
     """Rotation about base axis ``k`` (0, 1, 2) by a numeric angle."""
-    c, s = _exact_trig(angle)
+    c, s = exact_trig(angle)
     if k == 0:
         return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
     if k == 1:

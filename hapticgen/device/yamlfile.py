@@ -48,6 +48,7 @@ from .values import (
     compose,
     exact,
     exact_vector,
+    nonnegative,
     real,
     rot_transform,
     rpy_matrix,
@@ -108,6 +109,13 @@ def _limits(spec: dict, where: str, problems: list):
     return lim
 
 
+def _friction(spec: dict, where: str, problems: list, joint: str) -> dict:
+    """``damping``, ``friction`` (non-negative) and ``limits`` of a joint or DH row, as Joint fields."""
+    return {"damping": nonnegative(spec.get("damping", 0.0), f"{where}.damping", problems, joint),
+            "friction": nonnegative(spec.get("friction", 0.0), f"{where}.friction", problems, joint),
+            "limits": _limits(spec, where, problems)}
+
+
 def _name(spec: dict, key: str, default: str) -> str:
     """``spec[key]`` as a string (a value of the wrong type is reported by the schema check)."""
     value = spec.get(key, default)
@@ -145,9 +153,7 @@ def _dh(rows, modified: bool, base: str, symbols: dict, problems: list):
             post = compose(compose(trans_transform((0, 0, d)), trans_transform((a, 0, 0))), rot_transform(0, alpha))
         joints.append(
             Joint(name=name, type=jtype, parent=parent, child=link, origin=pre, axis=(0, 0, 1), post=post,
-                  damping=real(row.get("damping", 0.0), f"{where}.damping", problems),
-                  friction=real(row.get("friction", 0.0), f"{where}.friction", problems),
-                  limits=_limits(row, where, problems))
+                  **_friction(row, where, problems, name))
         )
         bodies.append(Body(link, _inertial(row, where, symbols, problems)))
         parent = link
@@ -176,9 +182,7 @@ def _tree(spec: dict, symbols: dict, problems: list):
             Joint(name=name, type=jtype, parent=_name(jt, "parent", ""), child=_name(jt, "child", ""),
                   origin=transform(xyz, rpy_matrix(rpy, f"{where}.rpy", problems)),
                   axis=unit_axis(axis, f"{where}.axis", problems) if jtype != "fixed" else (0, 0, 1),
-                  damping=real(jt.get("damping", 0.0), f"{where}.damping", problems),
-                  friction=real(jt.get("friction", 0.0), f"{where}.friction", problems),
-                  limits=_limits(jt, where, problems))
+                  **_friction(jt, where, problems, name))
         )
     return bodies, joints
 

@@ -188,11 +188,13 @@ def workspace_samples(dyn: Dynamics, f: JointNumeric, rng: np.random.Generator, 
 
 
 def workspace_text(dyn: Dynamics) -> str:
-    """The declared workspace as text (or the default joint box)."""
+    """The workspace as text: the declared box, the box of the joint limits (none declared, every independent
+    joint has limits), or the default joint box ``[-pi, pi]``."""
     ws = dyn.device.workspace
     if ws is None:
         return "none declared (joint box [-pi, pi])"
-    return ws.space + " " + ", ".join(f"{nm} in [{lo:g}, {hi:g}]" for nm, lo, hi in ws.ranges)
+    box = ws.space + " " + ", ".join(f"{nm} in [{lo:g}, {hi:g}]" for nm, lo, hi in ws.ranges)
+    return f"none declared: {box} (from the joint limits)" if ws.origin == "joint limits" else box
 
 
 def _inverse_kinematics(f: JointNumeric, pts: np.ndarray) -> list:
