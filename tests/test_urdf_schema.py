@@ -89,13 +89,14 @@ def test_unknown_attributes_of_every_element_read_are_reported_together(tmp_path
 def test_missing_required_attributes_are_reported(tmp_path):
     text = robot('<link name="l1"><inertial><mass/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0"/>'
                  '</inertial></link>', '<link/>',
-                 '<joint name="j1"><parent/><child link="l1"/></joint>')
+                 '<joint name="j1"><parent/><child link="l1"/><mimic/></joint>')
     msg = error_of(tmp_path, text)
     for part in ["link 'l1' inertial <mass>: required attribute 'value' is missing",
                  "link 'l1' inertial <inertia>: required attribute 'izz' is missing",
                  "<link> number 3: required attribute 'name' is missing",
                  "joint 'j1': required attribute 'type' is missing",
-                 "joint 'j1' <parent>: required attribute 'link' is missing"]:
+                 "joint 'j1' <parent>: required attribute 'link' is missing",
+                 "joint 'j1' <mimic>: required attribute 'joint' is missing"]:
         assert part in msg, (part, msg)
 
 

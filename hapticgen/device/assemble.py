@@ -8,14 +8,20 @@ and every problem found is reported together in one :class:`DeviceError`.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+
+import sympy as sp
 
 from ..errors import DeviceError
-from .model import Device, HandModel, Joint, TaskSpace, Workspace
+from .model import Device, HandModel, Joint, Mimic, TaskSpace, Workspace
 from .reserved import reserved_name_problems
 from .schema import URDF_JOINT_TYPES, suggest
 from .values import check_inertial
 
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
+#: The largest ``|multiplier|`` of a revolute mimic joint: its sine and cosine are polynomials of this degree in
+#: those of the joint it mimics.
+MAX_MIMIC_MULTIPLIER = 12
 
 
 def tree_order(root: str, joints: list) -> list:
@@ -67,6 +73,7 @@ def assemble(
         in ``problems``).
     """
     problems = list(problems)
+    joints = resolve_mimics(list(joints), bool(loops), problems)
     check_limits(joints, problems)
     body_names = [b.name for b in bodies]
     seen = set()
@@ -127,12 +134,17 @@ def assemble(
         for q in sorted({q for q in independent if independent.count(q) > 1}):
             problems.append(f"actuated: joint '{q}' is listed {independent.count(q)} times (each actuated joint once)")
         independent = tuple(dict.fromkeys(independent))
+        mimics = {j.name: j.mimic.joint for j in ordered if j.mimic is not None}
         for q in independent:
-            if q not in movable:
+            if q in mimics:
+                problems.append(f"actuated: '{q}' is a mimic joint (it moves with '{mimics[q]}'): not an independent "
+                                "coordinate, it cannot be actuated")
+            elif q not in movable:
                 problems.append(
                     f"actuated: '{q}' is not a movable joint{suggest(q, movable)} "
                     f"(movable joints: {', '.join(movable)})"
                 )
+        independent = tuple(q for q in independent if q not in mimics)
         ncons = sum(len(lp.axes) for lp in loops)
         npassive = len(movable) - len(independent)
         if ncons != npassive:
@@ -219,6 +231,97 @@ def check_joint_type(name: str, jtype: str, problems: list) -> str:
 _DOFS = {"floating": "6 degrees of freedom", "planar": "3 degrees of freedom"}
 
 
+def _mimic_chain(j: Joint, by_name: dict, problems: list) -> tuple | None:
+    """``(master, m, o)`` with ``q_j = m q_master + o`` through a chain of mimic joints, or None (reported)."""
+    m, o, seen, cur = sp.Integer(1), sp.Integer(0), [j.name], j
+    while cur.mimic is not None:
+        name, where = cur.mimic.joint, f"joint '{cur.name}' mimic"
+        target = by_name.get(name)
+        if target is None:
+            others = [k for k in by_name if k != cur.name]
+            problems.append(f"{where}: joint '{name}' is not defined{suggest(name, others)} (joints: "
+                            f"{', '.join(others) or 'none'})")
+            return None
+        if name in seen:
+            cycle = seen[seen.index(name):]
+            start = cycle.index(min(cycle))
+            cycle = cycle[start:] + cycle[:start]
+            problems.append(f"mimic joints {' -> '.join(cycle + cycle[:1])} form a cycle: none of them has a "
+                            "coordinate of its own")
+            return None
+        if target.type == "fixed":
+            problems.append(f"{where}: joint '{name}' is fixed: only a revolute, continuous or prismatic joint can "
+                            "be mimicked")
+            return None
+        o, m = m * cur.mimic.offset + o, m * cur.mimic.multiplier
+        seen.append(name)
+        cur = target
+    return cur, m, o
+
+
+def _mimic_problem(j: Joint, master: Joint, m: sp.Expr) -> str | None:
+    """Why the coupling ``q_j = m q_master + o`` cannot be represented exactly, or None."""
+    where = f"joint '{j.name}' mimic"
+    if j.type != master.type:
+        return (f"{where}: a {j.type} joint cannot mimic the {master.type} joint '{master.name}' (the coupling "
+                "would not be a polynomial in the sines and cosines of the revolute coordinates and the prismatic "
+                "lengths, in which the derivation is exact)")
+    if j.type == "revolute" and not (m.is_Integer and abs(m) <= MAX_MIMIC_MULTIPLIER):
+        return (f"{where}: multiplier {m} (of joint '{master.name}'): a revolute joint can mimic only with an "
+                f"integer multiplier of magnitude at most {MAX_MIMIC_MULTIPLIER} (sin(m q) and cos(m q) are "
+                "polynomials in sin q and cos q, in which the derivation is exact, only for an integer m)")
+    return None
+
+
+def resolve_mimics(joints: list, has_loops: bool, problems: list) -> list:
+    """The joints with every ``<mimic>`` coupled to an independent joint, and its friction moved there.
+
+    A chain of mimics (``q3`` mimics ``q2``, which mimics ``q1``) is composed into one coupling ``q3 = m q1 +
+    o``.  By virtual work, a mimic joint's torque ``tau`` acts on its master's coordinate as ``m tau``: its
+    viscous friction adds ``m**2 d`` and its Coulomb friction ``|m| f`` to the master's (the master's
+    ``damping`` and ``friction`` are then those of the coupled coordinate).
+
+    Reported: a mimic of an unknown or fixed joint, a fixed joint with a mimic, a cycle of mimics, a
+    revolute/prismatic mix, a revolute multiplier that is not an integer of magnitude at most
+    :data:`MAX_MIMIC_MULTIPLIER`, and mimic joints in a device with loops (not supported).
+    """
+    if not any(j.mimic is not None for j in joints):
+        return list(joints)
+    by_name = {j.name: j for j in joints}
+    found: list = []
+    resolved, fold = {}, {}
+    for j in joints:
+        if j.mimic is None:
+            continue
+        if has_loops:
+            found.append(f"joint '{j.name}' mimic: mimic joints are not supported in a device with loops")
+            continue
+        if j.type == "fixed":
+            found.append(f"joint '{j.name}' mimic: a fixed joint cannot mimic (give it type revolute, continuous or "
+                         "prismatic)")
+            continue
+        chain = _mimic_chain(j, by_name, found)
+        why = _mimic_problem(j, chain[0], chain[1]) if chain is not None else None
+        if chain is None or why is not None:
+            found += [why] if why else []
+            continue
+        master, m, o = chain
+        if not (m.is_Rational and o.is_Rational) and j.type == "prismatic":
+            m, o = sp.Rational(float(m)), sp.Rational(float(o))
+        resolved[j.name] = Mimic(master.name, m, o)
+        d, f = fold.get(master.name, (0.0, 0.0))
+        fold[master.name] = (d + float(m) ** 2 * j.damping, f + abs(float(m)) * j.friction)
+    problems += list(dict.fromkeys(found))
+    out = []
+    for j in joints:
+        if j.name in resolved:
+            j = replace(j, mimic=resolved[j.name])
+        if j.name in fold and j.mimic is None:
+            j = replace(j, damping=j.damping + fold[j.name][0], friction=j.friction + fold[j.name][1])
+        out.append(j)
+    return out
+
+
 def limits_workspace(joints: list, independent: tuple) -> Workspace | None:
     """The default workspace: the box of the independent joints' limits, if every one declares them.
 
@@ -248,5 +351,5 @@ def check_limits(joints: list, problems: list) -> None:
                             f"{j.limits[1]:g}]")
 
 
-__all__ = ["assemble", "check_joint_type", "tree_order", "limits_workspace", "check_limits", "AXIS_NAMES",
-           "Joint"]
+__all__ = ["assemble", "check_joint_type", "tree_order", "resolve_mimics", "limits_workspace", "check_limits",
+           "AXIS_NAMES", "MAX_MIMIC_MULTIPLIER", "Joint"]

@@ -80,6 +80,28 @@ class Body:
 
 
 @dataclass(frozen=True)
+class Mimic:
+    """A URDF ``<mimic>`` coupling: the joint's coordinate is ``multiplier * q_joint + offset``.
+
+    After :func:`~hapticgen.device.assemble.assemble`, ``joint`` is always an independent (non-mimic)
+    movable joint: a chain of mimics is composed into one coupling.
+
+    Attributes
+    ----------
+    joint : str
+        The joint mimicked (the master).
+    multiplier : sympy.Rational
+        ``m`` in ``q = m q_joint + o``; an integer for revolute joints.
+    offset : sympy.Expr
+        ``o`` [rad or m], a number.
+    """
+
+    joint: str
+    multiplier: sp.Expr = sp.Integer(1)
+    offset: sp.Expr = sp.Integer(0)
+
+
+@dataclass(frozen=True)
 class Joint:
     """A joint connecting ``parent`` to ``child``.
 
@@ -96,6 +118,11 @@ class Joint:
         Nominal viscous (N m s/rad or N s/m) and Coulomb friction.
     limits : tuple of 2 float or None
         Position limits, if declared.
+    mimic : Mimic or None
+        For a mimic joint, its coupling to another joint: it is then no coordinate of its own (not
+        :attr:`movable`), and moves with ``q = m q_master + o``.  A mimic joint's ``damping`` and
+        ``friction`` are its own; the master's are those of the coupled coordinate (its own plus
+        ``m**2`` times the viscous and ``|m|`` times the Coulomb friction of its mimics).
     """
 
     name: str
@@ -108,11 +135,14 @@ class Joint:
     damping: float = 0.0
     friction: float = 0.0
     limits: tuple | None = None
+    # not in repr: the fingerprint of a device without mimic joints (and the generated code that prints it)
+    # stays what it was; Device.fingerprint adds the mimic couplings explicitly
+    mimic: Mimic | None = field(default=None, repr=False)
 
     @property
     def movable(self) -> bool:
-        """True unless the joint is fixed."""
-        return self.type != "fixed"
+        """True for a joint with a coordinate of its own: neither fixed nor a mimic joint."""
+        return self.type != "fixed" and self.mimic is None
 
 
 @dataclass(frozen=True)
@@ -269,6 +299,11 @@ class Device:
         return tuple(j for j in self.joints if j.movable)
 
     @property
+    def mimic_joints(self) -> tuple:
+        """The mimic joints (no coordinate of their own), in tree order."""
+        return tuple(j for j in self.joints if j.mimic is not None)
+
+    @property
     def dependent(self) -> tuple:
         """Names of the passive tree coordinates eliminated by the loops."""
         return tuple(j.name for j in self.movable_joints if j.name not in self.independent)
@@ -307,4 +342,7 @@ class Device:
         for seq in (self.bodies, self.joints, self.loops, self.parameters):
             parts += [sp.srepr(x) if isinstance(x, sp.Basic) else repr(x) for x in seq]
         parts += [repr(self.task), repr(self.hand)]
+        # only with mimic joints, so that the fingerprint of every other device stays what it was
+        parts += [f"mimic {j.name}: {sp.srepr(j.mimic.multiplier)} {j.mimic.joint} + {sp.srepr(j.mimic.offset)}"
+                  for j in self.mimic_joints]
         return hashlib.sha256("\n".join(parts).encode()).hexdigest()

@@ -25,7 +25,7 @@ LIST = "a list"
 NAMES = "a list of names"
 
 INERTIAL = {"mass": VALUE, "com": VALUES, "com_rpy": VALUES, "inertia": VALUES}
-FRICTION = {"damping": VALUE, "friction": VALUE, "limits": VALUES}
+FRICTION = {"damping": VALUE, "friction": VALUE, "limits": VALUES, "mimic": MAPPING}
 
 TOP = {
     "name": NAME, "description": TEXT, "gravity": VALUES, "parameters": MAPPING, "urdf": NAME, "dh": LIST,
@@ -42,6 +42,7 @@ LOOP_END = {"link": NAME, "point": VALUES}
 TASK = {"link": NAME, "point": VALUES, "axes": LIST}
 HAND = {"mass": VALUES, "damping": VALUES, "stiffness": VALUES, "mass_min": VALUES, "mass_max": VALUES}
 PARAMETER = {"nominal": VALUE, "min": VALUE, "max": VALUE}
+MIMIC = {"joint": NAME, "multiplier": VALUE, "offset": VALUE}
 
 
 @dataclass(frozen=True)
@@ -78,13 +79,14 @@ URDF = {
     "mass": Element(("value",), ("value",)),
     "inertia": Element(_INERTIA, _INERTIA),
     "joint": Element(("name", "type"), ("name", "type"),
-                     ("parent", "child", "origin", "axis", "limit", "dynamics"),
+                     ("parent", "child", "origin", "axis", "limit", "dynamics", "mimic"),
                      ("calibration", "safety_controller")),
     "parent": Element(("link",), ("link",)),
     "child": Element(("link",), ("link",)),
     "axis": Element(("xyz",)),
     "limit": Element(("lower", "upper", "effort", "velocity")),
     "dynamics": Element(("damping", "friction")),
+    "mimic": Element(("joint", "multiplier", "offset"), ("joint",)),
 }
 #: URDF joint types and what the loader makes of them (``None``: refused, with the reason).
 URDF_JOINT_TYPES = {"revolute": "revolute", "continuous": "revolute", "prismatic": "prismatic", "fixed": "fixed",
@@ -226,6 +228,6 @@ def check_element(elem: object, where: str, problems: list) -> None:
 
 
 __all__ = ["check_mapping", "check_kind", "mapping_list", "suggest", "kind_of", "TOP", "LINK", "JOINT", "DH_ROW",
-           "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "URDF", "URDF_JOINT_TYPES", "Element",
+           "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "MIMIC", "URDF", "URDF_JOINT_TYPES", "Element",
            "check_element", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST",
            "NAMES"]

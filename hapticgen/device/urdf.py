@@ -1,8 +1,8 @@
-"""URDF loader: revolute, continuous, prismatic and fixed joints.
+"""URDF loader: revolute, continuous, prismatic, fixed and mimic joints.
 
 Joint origins with rpy, arbitrary axes, inertials with offset and rotated
 frames and full inertia tensors, ``<dynamics damping friction>``, ``<limit
-lower upper>`` are read.  Every element
+lower upper>`` and ``<mimic joint multiplier offset>`` are read.  Every element
 read is checked against :data:`~hapticgen.device.schema.URDF` (unknown
 attributes and elements, missing required attributes, repeated elements);
 the elements that do not change the dynamics (``<visual>``, ``<collision>``,
@@ -19,7 +19,7 @@ import sympy as sp
 
 from ..errors import DeviceError
 from .assemble import assemble, check_joint_type
-from .model import Body, Device, Inertial, Joint
+from .model import Body, Device, Inertial, Joint, Mimic
 from .schema import check_element
 from .values import exact, exact_vector, nonnegative, real, rpy_matrix, transform, unit_axis
 
@@ -75,6 +75,27 @@ def _link(link, index: int, symbols: dict, problems: list) -> Body | None:
     return Body(name=name, inertial=_inertial(inert, where, symbols, problems) if inert is not None else None)
 
 
+def _number(elem, key: str, default: str, symbols: dict, where: str, problems: list) -> sp.Expr:
+    """An attribute read as an exact number (:func:`exact`) that may not use parameters."""
+    value = exact(elem.get(key, default), symbols, f"{where} {key}", problems)
+    if value.free_symbols:
+        problems.append(f"{where} {key}: expected a number (parameters cannot be used here), found {value}")
+        return sp.Integer(0)
+    return value
+
+
+def _mimic(j, where: str, symbols: dict, problems: list) -> Mimic | None:
+    """The joint's ``<mimic joint multiplier offset>``, or None (checked further by :func:`assemble`)."""
+    mi = j.find("mimic")
+    if mi is None:
+        return None
+    check_element(mi, f"{where} <mimic>", problems)
+    if not mi.get("joint"):
+        return None
+    return Mimic(joint=mi.get("joint"), multiplier=_number(mi, "multiplier", "1", symbols, f"{where} mimic", problems),
+                 offset=_number(mi, "offset", "0", symbols, f"{where} mimic", problems))
+
+
 def _limits(j, where: str, problems: list) -> tuple | None:
     """``(lower, upper)`` of ``<limit>`` (a missing one is 0, as in URDF), or None without either."""
     lim = j.find("limit")
@@ -117,7 +138,8 @@ def _joint(j, index: int, symbols: dict, problems: list) -> Joint:
         friction = nonnegative(dyn.get("friction", 0.0), f"{where} dynamics friction", problems)
     return Joint(name=name, type=jtype, parent=parent, child=child, origin=_origin(j, where, symbols, problems),
                  axis=unit_axis(axis, f"{where} axis", problems) if jtype != "fixed" else (0, 0, 1),
-                 damping=damping, friction=friction, limits=_limits(j, where, problems))
+                 damping=damping, friction=friction, limits=_limits(j, where, problems),
+                 mimic=_mimic(j, where, symbols, problems))
 
 
 def parse_urdf(text: str, source: str, symbols: dict | None = None, problems: list | None = None) -> dict:

@@ -24,6 +24,7 @@ from .model import (
     Inertial,
     Joint,
     LoopClosure,
+    Mimic,
     Parameter,
     TaskSpace,
     Workspace,
@@ -35,6 +36,7 @@ from .schema import (
     LINK,
     LOOP,
     LOOP_END,
+    MIMIC,
     PARAMETER,
     TASK,
     TOP,
@@ -109,6 +111,22 @@ def _limits(spec: dict, where: str, problems: list):
     return lim
 
 
+def _mimic(spec: dict, where: str, symbols: dict, problems: list) -> Mimic | None:
+    """A joint's ``mimic: {joint, multiplier, offset}`` (checked further by :func:`assemble`)."""
+    if "mimic" not in spec or not check_mapping(spec["mimic"], MIMIC, f"{where}.mimic", problems, ("joint",)):
+        return None
+    mi = spec["mimic"]
+    values = []
+    for key, default in (("multiplier", 1), ("offset", 0)):
+        v = exact(mi.get(key, default), symbols, f"{where}.mimic.{key}", problems)
+        if v.free_symbols:
+            problems.append(f"{where}.mimic.{key}: expected a number (parameters cannot be used here), found {v}")
+        values.append(v)
+    if not isinstance(mi.get("joint"), str) or not mi["joint"] or any(v.free_symbols for v in values):
+        return None
+    return Mimic(joint=mi["joint"], multiplier=values[0], offset=values[1])
+
+
 def _friction(spec: dict, where: str, problems: list, joint: str) -> dict:
     """``damping``, ``friction`` (non-negative) and ``limits`` of a joint or DH row, as Joint fields."""
     return {"damping": nonnegative(spec.get("damping", 0.0), f"{where}.damping", problems, joint),
@@ -153,7 +171,7 @@ def _dh(rows, modified: bool, base: str, symbols: dict, problems: list):
             post = compose(compose(trans_transform((0, 0, d)), trans_transform((a, 0, 0))), rot_transform(0, alpha))
         joints.append(
             Joint(name=name, type=jtype, parent=parent, child=link, origin=pre, axis=(0, 0, 1), post=post,
-                  **_friction(row, where, problems, name))
+                  **_friction(row, where, problems, name), mimic=_mimic(row, where, symbols, problems))
         )
         bodies.append(Body(link, _inertial(row, where, symbols, problems)))
         parent = link
@@ -182,7 +200,7 @@ def _tree(spec: dict, symbols: dict, problems: list):
             Joint(name=name, type=jtype, parent=_name(jt, "parent", ""), child=_name(jt, "child", ""),
                   origin=transform(xyz, rpy_matrix(rpy, f"{where}.rpy", problems)),
                   axis=unit_axis(axis, f"{where}.axis", problems) if jtype != "fixed" else (0, 0, 1),
-                  **_friction(jt, where, problems, name))
+                  **_friction(jt, where, problems, name), mimic=_mimic(jt, where, symbols, problems))
         )
     return bodies, joints
 

@@ -11,6 +11,13 @@ one joint's local rotation and the polynomials stay small:
 with ``R_rel, p_rel`` the pose of B in its parent, ``a`` the joint axis and
 ``r`` the vector from the axis to B's origin.
 
+A mimic joint (URDF ``<mimic>``, :class:`~hapticgen.device.model.Mimic`) has no coordinate of its own:
+its motion is that of ``q = m q_master + o`` written in the master's ring generators (for a revolute
+joint, ``sin(m q + o)`` and ``cos(m q + o)`` by the angle-addition formulas, ``m`` an integer; for a
+prismatic joint ``m q + o``), and its Jacobian column is added, times ``m``, to the master's.  Every
+quantity derived from the kinematics (M, C, G, the task map, the regressor) is then that of the coupled
+system.
+
 :func:`planar_dyads` recognizes loops that have a closed-form solution (planar loops closed by
 two passive revolute joints, such as the pantograph's): the generated code then solves them by a
 circle intersection instead of Newton's method.
@@ -22,12 +29,13 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..device.model import Device
+from ..device.model import Device, Joint
+from ..device.values import exact_trig
 from .symbolic import TrigRing
 
 
 def coordinate_symbols(device: Device) -> dict:
-    """Joint name -> coordinate symbol, for every movable joint."""
+    """Joint name -> coordinate symbol, for every movable joint (not the mimic joints: they have none)."""
     return {j.name: sp.Symbol(j.name, real=True) for j in device.movable_joints}
 
 
@@ -88,20 +96,58 @@ def _const_transform(ring, tr) -> tuple:
     return R, [ring.const(x) for x in tr.p]
 
 
+def mimic_trig(ring: TrigRing, j: Joint, qs: dict) -> tuple:
+    """``(sin, cos)`` of the revolute mimic joint ``j``'s angle ``m q + o`` as ring elements.
+
+    Parameters
+    ----------
+    ring : TrigRing
+    j : Joint
+        A revolute joint with a resolved :class:`~hapticgen.device.model.Mimic` (``m`` an integer).
+    qs : dict
+        Joint name -> coordinate symbol (:func:`coordinate_symbols`).
+
+    Returns
+    -------
+    tuple of 2 ring elements
+        Polynomials in the master's ``sin q`` and ``cos q`` (angle addition; the offset's sine and cosine exact
+        where sympy knows them rationally, see :func:`~hapticgen.device.values.exact_trig`).
+    """
+    q, m = qs[j.mimic.joint], int(j.mimic.multiplier)
+    s1, c1 = ring.s(q), ring.c(q)
+    s, c = ring.zero, ring.one                  # sin and cos of k q, k = 0 .. |m|
+    for _ in range(abs(m)):
+        s, c = ring.reduce(s * c1 + c * s1), ring.reduce(c * c1 - s * s1)
+    if m < 0:
+        s = -s
+    co, so = (ring.const(v) for v in exact_trig(j.mimic.offset))
+    return ring.reduce(s * co + c * so), ring.reduce(c * co - s * so)
+
+
+def _column(j, qs: dict, col: dict) -> tuple:
+    """``(k, w)``: the joint's velocity is ``w qd_k`` (a movable joint: its own column, w = 1; a mimic joint:
+    its master's, w = m); ``(None, 0)`` for a fixed joint."""
+    if j.mimic is not None:
+        return col[qs[j.mimic.joint]], j.mimic.multiplier
+    return (col[qs[j.name]], 1) if j.movable else (None, 0)
+
+
 def _joint_motion(ring, j, qs: dict) -> tuple:
     """The joint's own motion ``(R_m, p_m)``: Rodrigues' rotation about its axis, a slide along it, or none."""
     one, zero = ring.one, ring.zero
     u = [ring.const(a) for a in j.axis]
     eye = [[one if a == b else zero for b in range(3)] for a in range(3)]
     if j.type == "revolute":
-        q = qs[j.name]
-        s, c = ring.s(q), ring.c(q)
+        s, c = mimic_trig(ring, j, qs) if j.mimic is not None else (ring.s(qs[j.name]), ring.c(qs[j.name]))
         K = [[zero, -u[2], u[1]], [u[2], zero, -u[0]], [-u[1], u[0], zero]]
         Rm = [[(one if a == b else zero) * c + (one - c) * u[a] * u[b] + s * K[a][b] for b in range(3)]
               for a in range(3)]
         return Rm, [zero, zero, zero]
     if j.type == "prismatic":
-        d = ring.gen(qs[j.name])
+        if j.mimic is not None:
+            d = ring.gen(qs[j.mimic.joint]) * ring.const(j.mimic.multiplier) + ring.const(j.mimic.offset)
+        else:
+            d = ring.gen(qs[j.name])
         return eye, [u[a] * d for a in range(3)]
     return eye, [zero, zero, zero]
 
@@ -110,7 +156,8 @@ def _add_child(ring, j, qs: dict, col: dict, R: dict, p: dict, Jw: dict, Jv: dic
     """Pose ``R, p`` and body Jacobians ``Jw, Jv`` (in the child's frame) of joint ``j``'s child, in place.
 
     The parent's Jacobian columns are carried into the child frame (``v + w x r``), and a movable
-    joint adds its own column: the axis (revolute: ``w = a``, ``v = a x r``; prismatic: ``v = a``).
+    joint adds its own column: the axis (revolute: ``w = a``, ``v = a x r``; prismatic: ``v = a``);
+    a mimic joint adds ``m`` times that to its master's column.
     """
     red, zero = ring.reduce, ring.zero
     n = len(col)
@@ -138,9 +185,9 @@ def _add_child(ring, j, qs: dict, col: dict, R: dict, p: dict, Jw: dict, Jv: dic
         for a in range(3):
             w_new[a][k] = red(wl[a])
             v_new[a][k] = red(vl[a])
-    if j.movable:
-        k = col[qs[j.name]]
-        a_par = _matvec(R0, u)
+    k, weight = _column(j, qs, col)
+    if k is not None and weight != 0:
+        a_par = _matvec(R0, [x * ring.const(weight) for x in u])
         if j.type == "revolute":
             wl = _matTvec(Rrel, a_par)
             vl = _matTvec(Rrel, _cross(a_par, r_axis))
