@@ -277,8 +277,8 @@ def _fuzz_source(ctx) -> str:
     ptr = ", ".join(f"p.{n}" if ln else f"&p.{n}" for n, ln in reals)
     lens = ", ".join(str(ln or 1) for _, ln in reals)
     iptr = ", ".join(f"&p.{n}" for n in ints)
-    state_checks = "\n".join(f"            for (int i = 0; i < {ln}; ++i) if (!isfinite(s.{n}[i])) return 7;" if ln
-                             else f"            if (!isfinite(s.{n})) return 7;" for n, ln in sreal)
+    state_checks = "\n".join(f"            for (int i = 0; i < {ln}; ++i) if (!isfinite(s.{n}[i])) STATE_FAIL({n});"
+                             if ln else f"            if (!isfinite(s.{n})) STATE_FAIL({n});" for n, ln in sreal)
     start = "\n".join(f"        q[{i}] = {v!r} + 0.05 * (rnd() - 0.5);" for i, v in enumerate(ctx["start"]))
     return f"""
 #include <stdio.h>
@@ -286,6 +286,7 @@ def _fuzz_source(ctx) -> str:
 #include <string.h>
 #include <math.h>
 #include "{prefix}.h"
+#define STATE_FAIL(f) do {{ printf("step %d returned 0 with a non-finite state." #f "\\n", k); return 7; }} while (0)
 static uint64_t st = 88172645463325252ull;
 static double rnd(void) {{
     st ^= st << 13; st ^= st >> 7; st ^= st << 17;
@@ -302,8 +303,8 @@ static double special(double d) {{
     return d * (0.5 + rnd());
 }}
 int main(void) {{
-    {prefix}_params p, d; {prefix}_state s;
-    {prefix}_default_params(&d); p = d;
+    {prefix}_params p, d, last; {prefix}_state s;
+    {prefix}_default_params(&d); p = d; last = p;
     if ({prefix}_init(&s, &p) != 0) return 2;
     double *reals[] = {{ {ptr} }};
     const int lens[] = {{ {lens} }};
@@ -340,8 +341,10 @@ int main(void) {{
                 for (int i = 0; i < {P}_NP; ++i)
                     if (!(s.theta_hat[i] >= p.theta_min[i] && s.theta_hat[i] <= p.theta_max[i])) ++stale;
         }}
-        if (!valid) {{ if (++invalid_steps > NPARTS) return 9; }} else invalid_steps = 0;
-        if (rc == 5) invalid_steps = 0;
+        /* an invalid struct left unchanged is refused within NPARTS steps */
+        if (memcmp(&p, &last, sizeof p) != 0 || valid || rc == 5) invalid_steps = 0;
+        else if (++invalid_steps > NPARTS) return 9;
+        last = p;
     }}
     printf("ok %d refused %d stale %d\\n", ok, refused, stale);
     return ok > 0 && refused > 0 ? 0 : 6;
@@ -366,6 +369,7 @@ def test_sanitizers_random_params_fuzz(tmp_path, built):
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "runtime error" not in run.stderr and "AddressSanitizer" not in run.stderr
+    print(run.stdout)
 
 
 def test_ctypes_bindings_see_the_new_entry_points(built):

@@ -1030,8 +1030,9 @@ static int fault(const planar2r_params *p, planar2r_state *s, int rc, hg_real *t
     return rc != 5 && planar2r_check_params(p) ? 5 : rc;
 }
 
-/* Saturate tau, check it and o; commit o into s on success (0).  On a fault: tau = 0, the fault counter
- * counts, nothing of o is committed, and the caller restores the VE fields it saved. */
+/* Saturate tau; check tau, o (theta_hat and the logged signals: an infinite torque would pass the saturation,
+ * its terms f_ff, f_fb do not) and the VE fields finite; commit o into s on success (0).  On a fault: tau = 0,
+ * the fault counter counts, nothing of o is committed, and the caller restores the VE fields it saved. */
 static int finish_step(const planar2r_params *p, planar2r_state *restrict s, const step_out *restrict o, int rc,
                        hg_real *tau)
 {
@@ -1043,7 +1044,9 @@ static int finish_step(const planar2r_params *p, planar2r_state *restrict s, con
             if (tau[i] > tm) tau[i] = tm;
             if (tau[i] < -tm) tau[i] = -tm;
         }
-        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + ve_zero_sum(s) == HG_R(0.0))) rc = 4;
+        const hg_real logged = zero_sum(o->s, NX) + zero_sum(o->f_ff, NX) + zero_sum(o->f_fb, NX)
+                               + zero_sum(o->f_e, NX);
+        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + logged + ve_zero_sum(s) == HG_R(0.0))) rc = 4;
         if (bad) rc = 5;
     }
     if (rc) return fault(p, s, rc, tau);
