@@ -230,3 +230,22 @@ def test_a_mimic_joint_in_a_closed_chain_is_refused(tmp_path):
     p = tmp_path / "panto.yaml"
     p.write_text(panto.replace(old, "axis: [0, 0, 1], damping: 0.0005, mimic: {joint: q1}}", 1))
     assert "mimic: mimic joints are not supported in a device with loops" in error_of(p)
+
+
+def test_the_generated_controller_of_a_mimic_device_matches_the_symbolic_regressor(derived_mimic):
+    """generate + compile for the mimic arm (the recursive regressor of newton_euler.py puts the mimic's axis,
+    times its multiplier, on the master's column); the compiled regressor equals the symbolic one."""
+    from hapticgen.build import build
+    from hapticgen.pipeline import generate
+
+    dyn = derived_mimic("revolute m=-2 o=0.2")
+    files, ctx, par = generate(dyn)
+    c = build(files, ctx)
+    Y = par.numeric().Y
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q, qd, qdr, qddr = rng.uniform(-1.5, 1.5, 2), rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
+        rc, Yc = c.regressor(q, qd, qdr, qddr)
+        assert rc == 0
+        np.testing.assert_allclose(Yc, Y(q, qd, qdr, qddr), rtol=1e-10, atol=1e-10)
+    assert c.check_params() == 0

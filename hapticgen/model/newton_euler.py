@@ -48,6 +48,7 @@ from collections.abc import Sequence
 import sympy as sp
 
 from .dynamics import INERTIAL_NAMES, Dynamics
+from .kinematics import coordinate_symbols, mimic_trig
 
 
 def _cross(a, b):
@@ -131,7 +132,10 @@ def _forward_pass(dyn, qd, qdr, qddr, geometry, gravity: bool = True):
         u = [_num(x, geometry) for x in j.axis]
         if j.type == "revolute":
             q = sp.Symbol(j.name, real=True)
-            s, c = ring.sin[q], ring.cos[q]
+            if j.mimic is None:
+                s, c = ring.sin[q], ring.cos[q]
+            else:   # a mimic joint: sin and cos of m q_master + o in the master's ring symbols
+                s, c = (ring.to_sympy(x, trig=False) for x in mimic_trig(ring, j, coordinate_symbols(dev)))
             K = [[zero, -u[2], u[1]], [u[2], zero, -u[0]], [-u[1], u[0], zero]]
             Rm = [[(1 if a == b else 0) * c + (1 - c) * u[a] * u[b] + s * K[a][b] for b in range(3)]
                   for a in range(3)]
@@ -139,7 +143,9 @@ def _forward_pass(dyn, qd, qdr, qddr, geometry, gravity: bool = True):
             pm = [zero] * 3
         else:
             Rm = [[sp.Integer(1 if a == b else 0) for b in range(3)] for a in range(3)]
-            pm = [u[a] * sp.Symbol(j.name, real=True) for a in range(3)] if j.type == "prismatic" else [zero] * 3
+            d = sp.Symbol(j.name, real=True) if j.mimic is None else \
+                j.mimic.multiplier * sp.Symbol(j.mimic.joint, real=True) + j.mimic.offset
+            pm = [u[a] * d for a in range(3)] if j.type == "prismatic" else [zero] * 3
         Rrel = _mm(_mm(R0, Rm), R1)
         Rrel = [[sp.expand(x) for x in row] for row in Rrel]
         r = [sp.expand(x) for x in _add(p0, _mv(R0, _add(pm, _mv(Rm, p1))))]
@@ -147,12 +153,13 @@ def _forward_pass(dyn, qd, qdr, qddr, geometry, gravity: bool = True):
         vp, vrp, arp = (_transform_motion(E, r, m_) for m_ in (v[j.parent], vr[j.parent], ar[j.parent]))
         # the ancestors' joint axes carried into this body's frame, then this joint's own axis
         axes[j.child] = [(k, _transform_motion(E, r, a_)) for k, a_ in axes[j.parent]]
-        if j.movable:
-            k = col_of[j.name]
+        if j.movable or (j.mimic is not None and j.mimic.multiplier != 0):
+            # a mimic joint moves with m qd_master: m times its axis on the master's column
+            k, w = (col_of[j.name], 1) if j.movable else (col_of[j.mimic.joint], j.mimic.multiplier)
             if j.type == "revolute":
-                Sk = [sp.expand(x) for x in _mtv(R1, u) + _mtv(R1, _cross(u, p1))]
+                Sk = [sp.expand(w * x) for x in _mtv(R1, u) + _mtv(R1, _cross(u, p1))]
             else:
-                Sk = [zero] * 3 + [sp.expand(x) for x in _mtv(R1, u)]
+                Sk = [zero] * 3 + [sp.expand(w * x) for x in _mtv(R1, u)]
             axes[j.child].append((k, Sk))
             v[j.child] = _add(vp, _scale(qd[k], Sk))
             vr[j.child] = _add(vrp, _scale(qdr[k], Sk))
@@ -207,7 +214,7 @@ def tree_regressor(dyn: Dynamics, columns: Sequence[sp.Symbol], qd: Sequence[sp.
         phi = [sp.Integer(1) if i == pidx else zero for i in range(10)]
         f = _body_force(phi, v[body], vr[body], ar[body])
         for k, axis in axes[body]:
-            out[k][cidx] = sum((axis[a] * f[a] for a in range(6) if axis[a] != 0), zero)
+            out[k][cidx] += sum((axis[a] * f[a] for a in range(6) if axis[a] != 0), zero)
     return out
 
 
