@@ -30,26 +30,58 @@ class BuildError(HapticgenError, RuntimeError):
 def write_files(files: dict, out_dir: str) -> list:
     """Write ``files`` (name -> text) into ``out_dir`` atomically.
 
-    Everything is written into a temporary sibling directory first and moved
-    into place only when all files are written, so on any error ``out_dir``
-    is left as it was.
+    Everything is written into a temporary sibling directory first; then each file that already exists
+    in ``out_dir`` is moved aside into that directory and the new one moved into place (``os.replace``,
+    atomic per file).  If a move fails part way (a full or read-only disk), the files already moved are
+    taken back and the old ones restored, so on any error ``out_dir`` is left as it was.
+
+    Returns
+    -------
+    list of str
+        The paths written, in the order of ``files``.
     """
     out_dir = os.path.abspath(out_dir)
     parent = os.path.dirname(out_dir) or "."
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(prefix=".hapticgen-", dir=parent)
+    created_dir = not os.path.isdir(out_dir)
+    moved: list = []   # (target, backup or None) in the order they were replaced
     try:
         for name, text in files.items():
             with open(os.path.join(tmp, name), "w", encoding="utf-8", newline="\n") as fh:
                 fh.write(text)
         os.makedirs(out_dir, exist_ok=True)
-        written = []
-        for name in files:
-            os.replace(os.path.join(tmp, name), os.path.join(out_dir, name))
-            written.append(os.path.join(out_dir, name))
-        return written
+        for k, name in enumerate(files):
+            target = os.path.join(out_dir, name)
+            backup = None
+            if os.path.lexists(target):
+                backup = os.path.join(tmp, f".old-{k}")
+                os.replace(target, backup)
+            moved.append((target, backup))
+            os.replace(os.path.join(tmp, name), target)
+        return [t for t, _ in moved]
+    except BaseException:
+        _roll_back(moved, out_dir if created_dir else None)
+        raise
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _roll_back(moved: list, created_dir: str | None) -> None:
+    """Undo the moves of :func:`write_files`: new files removed, old ones put back, a new directory removed."""
+    for target, backup in reversed(moved):
+        try:
+            if os.path.lexists(target) and (backup is None or os.path.lexists(backup)):
+                os.remove(target)
+            if backup is not None and os.path.lexists(backup):
+                os.replace(backup, target)
+        except OSError:
+            pass
+    if created_dir is not None:
+        try:
+            os.rmdir(created_dir)
+        except OSError:
+            pass
 
 
 def compiler() -> str:

@@ -23,3 +23,46 @@ def test_write_files_is_atomic(tmp_path):
     with pytest.raises(TypeError):
         write_files({"a.txt": "two", "b.txt": 3}, str(out))  # the second file cannot be written
     assert (out / "a.txt").read_text() == "one" and not (out / "b.txt").exists()
+
+
+def test_write_files_rolls_back_a_failure_between_moves(tmp_path, monkeypatch):
+    """A failure while the files are moved into place (a full disk on the third file) restores the old files and
+    removes the new ones: out_dir is left as it was, and nothing is left beside it."""
+    import os
+
+    out = tmp_path / "out"
+    write_files({"a.txt": "old a", "b.txt": "old b"}, str(out))
+    real_replace = os.replace
+    calls = {"n": 0}
+
+    def failing_replace(src, dst):
+        if os.path.basename(str(dst)) == "c.txt":
+            raise OSError(28, "No space left on device")
+        calls["n"] += 1
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    with pytest.raises(OSError, match="No space"):
+        write_files({"a.txt": "new a", "b.txt": "new b", "c.txt": "new c"}, str(out))
+    monkeypatch.setattr(os, "replace", real_replace)
+    assert calls["n"] >= 4   # a and b were replaced before c failed
+    assert sorted(p.name for p in out.iterdir()) == ["a.txt", "b.txt"]
+    assert (out / "a.txt").read_text() == "old a" and (out / "b.txt").read_text() == "old b"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_write_files_into_a_new_directory_leaves_nothing_on_failure(tmp_path, monkeypatch):
+    import os
+
+    real_replace = os.replace
+
+    def failing_replace(src, dst):
+        if os.path.basename(str(dst)) == "b.txt":
+            raise OSError(30, "Read-only file system")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    with pytest.raises(OSError):
+        write_files({"a.txt": "a", "b.txt": "b"}, str(tmp_path / "new"))
+    monkeypatch.setattr(os, "replace", real_replace)
+    assert list(tmp_path.iterdir()) == []
