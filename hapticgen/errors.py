@@ -36,6 +36,32 @@ class DerivationError(HapticgenError, ArithmeticError):
     """The symbolic derivation cannot proceed (e.g. a singular loop closure)."""
 
 
+class DerivationLimitError(DerivationError, ValueError):
+    """A device is larger than the derivation's documented size limit (:class:`hapticgen.progress.DerivationLimits`).
+
+    Raised before the expensive work starts (the number of movable joints), or between stages (the terms of
+    the mass matrix); nothing is derived further and nothing is cached.
+
+    Parameters
+    ----------
+    source : str
+        The device's name and file (or built-in name).
+    found : str
+        What was found, e.g. ``"30 movable joints"``.
+    limit : str
+        The limit exceeded, e.g. ``"at most 9 movable joints (DerivationLimits.max_joints)"``.
+    estimate : str
+        The estimated time and memory of the whole derivation, as text.
+    option : str
+        How to raise the limit (the command-line option and the Python argument).
+    """
+
+    def __init__(self, source: str, found: str, limit: str, estimate: str, option: str) -> None:
+        self.source, self.found, self.limit, self.estimate, self.option = str(source), found, limit, estimate, option
+        super().__init__(f"{self.source}: {found}, more than the derivation's size limit of {limit}. {estimate} "
+                         f"Nothing was derived or cached; {option}.")
+
+
 class SingularWorkspaceError(HapticgenError, ValueError):
     """The declared (or default) workspace holds configurations where M, J or Phi_p is singular.
 

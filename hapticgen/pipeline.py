@@ -2,11 +2,13 @@
 
 ``derive`` is the only place that reads and writes the derivation cache (:mod:`hapticgen.cache`);
 ``generate`` runs device -> dynamics -> parameterization -> template context -> rendered files, with
-no other disk I/O.
+no other disk I/O.  Both check the derivation's size limits (:class:`~hapticgen.progress.DerivationLimits`)
+before the work starts and report long runs (:class:`~hapticgen.progress.Progress`).
 """
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 from . import cache as _cache
@@ -18,6 +20,7 @@ from .errors import SingularWorkspaceError
 from .identification.parameterization import parameterize
 from .identification.verify import format_property_iii, property_iii_residual
 from .model.dynamics import Dynamics, derive_dynamics
+from .progress import GENERATE, DerivationLimits, Progress, reporter
 
 if TYPE_CHECKING:
     import os
@@ -26,31 +29,46 @@ if TYPE_CHECKING:
     from .device.model import Device
 
 
-def derive(device: Device | str | os.PathLike, progress: Callable[[str, float], None] | None = None,
-           cache: bool = True) -> Dynamics:
+def derive(device: Device | str | os.PathLike, progress: Callable[[str, float], None] | bool | None = None,
+           cache: bool = True, limits: DerivationLimits | None = None) -> Dynamics:
     """Derive the exact dynamics of a device, through the on-disk cache.
 
     Parameters
     ----------
     device : Device or str or os.PathLike
         A device, or anything :func:`hapticgen.load_device` accepts.
-    progress : callable, optional
-        ``progress(stage: str, seconds: float)`` called after each stage.
+    progress : callable or bool, optional
+        ``progress(stage: str, seconds: float)`` called after each stage.  Default (``None``): a
+        :class:`~hapticgen.progress.Progress` that prints the stages and an estimate of the time left to
+        stderr when the run is long (over :data:`~hapticgen.progress.PROGRESS_AFTER` s); ``False``: nothing.
     cache : bool
         Read and write the on-disk cache (see :mod:`hapticgen.cache`).
+    limits : DerivationLimits, optional
+        The size limits (default ``DerivationLimits()``): the movable joints are checked before anything
+        else (the cache too), the mass matrix's terms once the tree's inertia is derived.
 
     Returns
     -------
     Dynamics
+
+    Raises
+    ------
+    DerivationLimitError
+        If the device exceeds ``limits``; nothing is derived further or cached.
     """
     device = load_device(device)
+    limits = DerivationLimits() if limits is None else limits
+    limits.check_device(device)
+    progress = reporter(progress)
+    if isinstance(progress, Progress):
+        progress.begin(device, ("derive",))
     if cache:
         hit = _cache.load_dynamics(device)
         if hit is not None:
             if progress:
                 progress("loaded from cache", 0.0)
             return hit
-    dyn = derive_dynamics(device, progress)
+    dyn = derive_dynamics(device, progress, limits)
     if cache:
         _cache.store_dynamics(dyn)
     return dyn
@@ -86,7 +104,9 @@ def property_iii_sections(dyn: Dynamics) -> tuple:
 
 def generate(device: Dynamics | Device | str | os.PathLike, controller: str = "admittance", model: str = "full",
              scalar: str = "double", prefix: str | None = None, closed_form: bool = True,
-             options: ControllerOptions | None = None, notes: Sequence[str] = (), **par_kwargs) -> tuple:
+             options: ControllerOptions | None = None, notes: Sequence[str] = (),
+             limits: DerivationLimits | None = None, progress: Callable[[str, float], None] | bool | None = None,
+             **par_kwargs) -> tuple:
     """Device (or Dynamics) -> generated files.
 
     Parameters
@@ -100,6 +120,10 @@ def generate(device: Dynamics | Device | str | os.PathLike, controller: str = "a
         The parameter model (:data:`hapticgen.control.options.MODELS`).
     notes : sequence of str
         Lines printed in the header's top comment (e.g. the certificate's choice of ``m_tool``).
+    limits : DerivationLimits, optional
+        The size limits of the derivation (:func:`derive`), when ``device`` is not yet derived.
+    progress : callable or bool, optional
+        As in :func:`derive`; the stages of the derivation, the parameterization and the code generation.
     **par_kwargs
         Passed to :func:`hapticgen.identification.parameterization.parameterize`.
 
@@ -113,8 +137,22 @@ def generate(device: Dynamics | Device | str | os.PathLike, controller: str = "a
     """
     if model not in MODELS:
         raise ValueError(f"model must be one of {', '.join(MODELS)}, found {model!r}")
-    dyn = device if isinstance(device, Dynamics) else derive(device)
-    par = parameterize(dyn, model=model, **par_kwargs)
+    progress = reporter(progress)
+    if isinstance(device, Dynamics):
+        dyn = device
+    else:
+        device = load_device(device)
+        (DerivationLimits() if limits is None else limits).check_device(device)
+        if isinstance(progress, Progress):
+            progress.begin(device, GENERATE)
+        dyn = derive(device, progress=progress or False, limits=limits)
+    if isinstance(progress, Progress):
+        progress.begin(dyn.device, GENERATE[1:])
+    par = parameterize(dyn, model=model, progress=progress, **par_kwargs)
+    t0 = time.perf_counter()
     ctx = context(dyn, par, controller, scalar, prefix, closed_form, options)
     ctx["notes"] = [str(n) for n in notes]
-    return render(ctx), ctx, par
+    files = render(ctx)
+    if progress:
+        progress("codegen (CSE)", time.perf_counter() - t0)
+    return files, ctx, par

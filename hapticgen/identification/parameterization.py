@@ -16,10 +16,12 @@ verification (:mod:`.verify`).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 
 from ..model.dynamics import INERTIAL_NAMES, Dynamics
+from ..timing import StageTimer
 from .bounds import base_parameters, rendered_mass_bounds, with_scaled_gamma
 from .columns import HAND_BOUNDS, LUMPED_GAMMA, MODELS, Column, physical_columns
 from .independent import independent_columns, sample_states, stack
@@ -56,7 +58,8 @@ def _check_arguments(dyn: Dynamics, space, hand, model: str, hand_mass_max) -> t
 def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = None, friction: bool = True,
                  coulomb: bool = False, model: str = "full", uncertainty: float = 0.2, seed: int = 0,
                  base: bool = True, hand_mass_max: float | None = None,
-                 gamma_mass: float = LUMPED_GAMMA[0], gamma_damping: float = LUMPED_GAMMA[1]) -> Parameterization:
+                 gamma_mass: float = LUMPED_GAMMA[0], gamma_damping: float = LUMPED_GAMMA[1],
+                 progress: Callable[[str, float], None] | None = None) -> Parameterization:
     """Build the linear parameterization of a derived device.
 
     Parameters
@@ -93,14 +96,18 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
         ``Gamma_k = gamma_mass / (N mu_k^2)``, ``N`` the number of such parameters, so that the
         rendered mass they adapt together moves as fast as the lumped mass does; friction
         parameters likewise with ``Y_k(q, 0, e_a, 0)`` and ``gamma_damping``.
+    progress : callable, optional
+        ``progress(stage: str, seconds: float)`` called after each stage (:class:`hapticgen.progress.Progress`).
 
     Returns
     -------
     Parameterization
     """
     space, hand, hand_mass_max = _check_arguments(dyn, space, hand, model, hand_mass_max)
+    tick = StageTimer(progress).tick
     rng = np.random.default_rng(seed)
     cols = physical_columns(dyn, space, model, hand, friction, coulomb, uncertainty, hand_mass_max)
+    tick("physical columns")
     P = len(cols)
     shell = Parameterization(dyn=dyn, space=space, model=model, columns=tuple(cols), base=tuple(range(P)),
                              beta={}, theta=(), theta_nominal=np.zeros(0), theta_min=np.zeros(0),
@@ -120,10 +127,13 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
                if dyn.ring.parameters else nominal_values)
     exogenous = [j for j, c in enumerate(cols) if c.kind == "exogenous"]
     keep, zero, dependent, rank = independent_columns(W_at(generic), base, first=exogenous)
+    tick("independent columns")
     lift_cache: dict = {}   # products of hand tables with powers of det(Phi_p), shared by the exact checks
     W_nom = W_at(nominal_values) if dependent else None
     beta, exact_cols, numeric_cols, how_beta = regroup(dyn, cols, keep, dependent, W_nom, nominal_values, lift_cache)
+    tick("regrouping")
     b = base_parameters(dyn, cols, keep, dependent, beta)
+    tick("base parameters")
     par = Parameterization(
         dyn=dyn, space=space, model=model, columns=tuple(cols), base=tuple(keep), beta=beta, theta=b["theta"],
         theta_nominal=b["nominal"], theta_min=b["lower"], theta_max=b["upper"], gamma=b["gamma"],
@@ -135,5 +145,9 @@ def parameterize(dyn: Dynamics, space: str | None = None, hand: bool | None = No
     )
     if model != "lumped":   # the lumped model keeps the paper's mass and damping gains (Table 1, Fig. 7)
         par = with_scaled_gamma(par, gamma_mass, gamma_damping)
+    tick("adaptation gains")
     par = dataclasses.replace(par, mass_bounds=rendered_mass_bounds(par))
-    return dataclasses.replace(par, verification=verify_grouping(par, rng, lift_cache))
+    tick("rendered mass bounds")
+    par = dataclasses.replace(par, verification=verify_grouping(par, rng, lift_cache))
+    tick("grouping check")
+    return par

@@ -41,10 +41,11 @@ import sympy as sp
 
 from ..device.model import Device, Inertial
 from ..errors import DerivationError
+from ..progress import DerivationLimits
 from ..timing import StageTimer
 from .kinematics import Kinematics, derive_kinematics
 from .spaces import JointSpace, TaskSpaceDynamics
-from .symbolic import TrigRing, det_adj, mat_mul, mat_T
+from .symbolic import TrigRing, count_terms, det_adj, mat_is_zero, mat_mul, mat_T
 
 INERTIAL_NAMES = ("m", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ")
 
@@ -191,12 +192,6 @@ def _body_mass_terms(ring: TrigRing, Jw, Jv):
     return out
 
 
-def _is_zero(x) -> bool:
-    if isinstance(x, list):
-        return all(_is_zero(y) for y in x)
-    return x == 0
-
-
 @dataclass(frozen=True)
 class Dynamics:
     r"""Exact dynamics of a device in its independent (joint) coordinates.
@@ -299,7 +294,7 @@ def _tree_terms(device: Device, kin: Kinematics) -> tuple:
         for sym, val, name in zip(syms, vals, INERTIAL_NAMES):
             Mk = mass_terms[name]
             Gk = [red(ring.diff(pot[name], q)) for q in kin.tree] if name in pot else [ring.zero] * ntree
-            if _is_zero(Mk) and _is_zero(Gk):
+            if mat_is_zero(Mk) and all(x == 0 for x in Gk):
                 continue  # this parameter does not enter the dynamics at all
             theta.append(sym)
             nominal[sym] = float(val)
@@ -325,7 +320,8 @@ def _task_jacobian(kin: Kinematics, reducer: _Reducer) -> tuple:
     return x, J, dJ
 
 
-def derive_dynamics(device: Device, progress: Callable[[str, float], None] | None = None) -> Dynamics:
+def derive_dynamics(device: Device, progress: Callable[[str, float], None] | None = None,
+                    limits: DerivationLimits | None = None) -> Dynamics:
     """Derive the exact dynamics of a loaded device (no cache: see :func:`hapticgen.pipeline.derive`).
 
     Parameters
@@ -333,6 +329,9 @@ def derive_dynamics(device: Device, progress: Callable[[str, float], None] | Non
     device : Device
     progress : callable, optional
         ``progress(stage: str, seconds: float)`` called after each stage.
+    limits : DerivationLimits, optional
+        The mass matrix's terms are checked against them once the tree's inertia is derived (before ``dM/dq``):
+        :class:`~hapticgen.errors.DerivationLimitError` above (default: no check).
 
     Returns
     -------
@@ -347,6 +346,8 @@ def derive_dynamics(device: Device, progress: Callable[[str, float], None] | Non
     ntree = len(kin.tree)
     theta, nominal, Mtree, Gtree = _tree_terms(device, kin)
     tick("tree inertia and gravity")
+    if limits is not None:
+        limits.check_terms(device, count_terms(list(Mtree.values())))
 
     reducer = _Reducer(kin)
     tick("loop closure")
@@ -361,6 +362,7 @@ def derive_dynamics(device: Device, progress: Callable[[str, float], None] | Non
         theta.append(sym)
         nominal[sym] = float(j.damping)
         Ftree[sym] = reducer.congruence(E)
+    tick("reduced M")
     n = len(kin.independent)
     dM = []
     for k in range(n):
@@ -368,7 +370,7 @@ def derive_dynamics(device: Device, progress: Callable[[str, float], None] | Non
         for sym, Mk in Mind.items():
             terms[sym], power = reducer.D_matrix(Mk, pM, k)
         dM.append(Quantity(terms, power))
-    tick("reduced M and dM/dq")
+    tick("dM/dq")
 
     x, J, dJ = _task_jacobian(kin, reducer)
     tick("task Jacobian")

@@ -179,6 +179,13 @@ def mat_is_zero(A: list) -> bool:
     return all(x == 0 for row in A for x in row)
 
 
+def count_terms(x: list | PolyElement) -> int:
+    """Terms of a ring element, or in all of a nested list of them (the size the derivation's cost follows)."""
+    if isinstance(x, list):
+        return sum(count_terms(y) for y in x)
+    return len(x) if isinstance(x, PolyElement) else int(x != 0)
+
+
 def det_adj(ring: TrigRing, A: list) -> tuple[PolyElement, list]:
     """Determinant and adjugate of a small square matrix (Laplace / cofactors).
 
