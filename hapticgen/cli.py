@@ -15,15 +15,6 @@ from . import cli_args as ca
 from .control.options import CONTROLLERS, MODELS, SCALARS, SIMULATED_MODELS
 
 
-def _progress_printer(stream=sys.stderr):
-    start = time.perf_counter()
-
-    def progress(stage: str, seconds: float) -> None:
-        print(f"  [{time.perf_counter() - start:6.2f} s] {stage} ({seconds:.2f} s)", file=stream, flush=True)
-
-    return progress
-
-
 def cmd_devices(args: argparse.Namespace) -> int:
     """``hapticgen devices``: the built-in library, one line each."""
     from .device import builtin_devices
@@ -40,11 +31,11 @@ def cmd_verify(args: argparse.Namespace) -> int:
     from .properties import verify
 
     t0 = time.perf_counter()
-    progress = None if args.quiet else _progress_printer()
+    progress = ca.progress_printer(args, ca.VERIFY, after=0.0)
     dev = load_device(args.device)
     if progress:
         print(f"verifying {dev.name} ({dev.source})", file=sys.stderr)
-    dyn = derive(dev, progress=progress, cache=not args.no_cache)
+    dyn = derive(dev, progress=progress, cache=not args.no_cache, limits=ca.limits(args))
     t_derive = time.perf_counter() - t0
     report = verify(dyn, samples=args.samples, seed=args.seed, progress=progress)
     t3 = time.perf_counter()
@@ -65,12 +56,13 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     options = options_for(args.controller, **parse_assignments(args.set, args.controller))
-    dyn = derive(args.device)
+    dyn = derive(args.device, progress=(progress := ca.progress_printer(args, ca.GENERATE)), limits=ca.limits(args))
     options, notes, report, ok = _certify_for_generate(args, dyn, options)
     if not ok:
         return 1
     files, ctx, par = generate(dyn, controller=args.controller, model=args.model, scalar=args.scalar,
-                               prefix=args.prefix, closed_form=not args.newton_loops, options=options, notes=notes)
+                               prefix=args.prefix, closed_form=not args.newton_loops, options=options, notes=notes,
+                               progress=progress)
     if report:
         files["CERTIFICATE.txt"] = "\n".join(report) + "\n"
     if args.example:
@@ -160,8 +152,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise ValueError(f"unknown scenario {args.scenario!r}: expected one of {', '.join(ex.SCENARIOS)}")
     sc = ex.SCENARIOS[args.scenario]
     t0 = time.perf_counter()
-    progress = None if args.quiet else _progress_printer()
-    sim = ex.simulator(args.device, sc.controller, args.model)
+    progress = ca.progress_printer(args, (), after=0.0)
+    sim = ex.simulator(args.device, sc.controller, args.model, **ca.derivation(args))
     t1 = time.perf_counter()
     if progress:
         progress(f"generated and compiled the {sc.controller} controller and the simulator", t1 - t0)
@@ -206,7 +198,7 @@ def cmd_zwidth(args: argparse.Namespace) -> int:
 
     scenario = {"coupler": "coupler", "admittance": "wall", "impedance": "impedance"}[args.controller]
     t0 = time.perf_counter()
-    sim = ex.simulator(args.device, args.controller, args.model)
+    sim = ex.simulator(args.device, args.controller, args.model, **ca.derivation(args))
     c = sim.controller
     c.default_params()
     b_hi = args.b_max if args.b_max is not None else 3.0 * max(float(c.params.b_wall), 10.0)
@@ -247,8 +239,8 @@ def cmd_certify(args: argparse.Namespace) -> int:
     from .sim import plots
     from .sim.certificate import certify
 
-    sim = ex.simulator(args.device, args.controller, args.model)
-    dyn = derive(args.device)
+    sim = ex.simulator(args.device, args.controller, args.model, **ca.derivation(args))
+    dyn = derive(args.device, limits=ca.limits(args))
     cert = certify(sim, dyn, n_points=args.points, hand_masses=args.hand_mass, n_hands=args.hands,
                    delays=tuple(range(args.delay[0], args.delay[1] + 1)), stiffnesses=tuple(args.k), b_wall=args.b_wall,
                    confirm=args.confirm, jobs=args.jobs or None, scheduler=args.scheduler)
@@ -366,6 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", type=ca.atomic_output_dir, default="generated")
     r.set_defaults(func=cmd_regenerate)
+    ca.add_limit_options(sub)
     for command in sub.choices.values():   # --debug after the subcommand too
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return p

@@ -10,7 +10,9 @@ The documented limits (docs/simulation.md):
 
 - ``simulate --duration``: :data:`DURATION_MIN` to :data:`DURATION_MAX` seconds;
 - ``zwidth --n``: 2 to :data:`ZWIDTH_N_MAX` grid points per axis;
-- ``verify --samples``: at least 1.
+- ``verify --samples``: at least 1;
+- ``--max-joints``, ``--max-terms`` (the commands that derive a device): integers >= 1, the derivation's size
+  limits (:class:`hapticgen.progress.DerivationLimits`, docs/derivation.md#size-limits).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import argparse
 import math
 import os
 from collections.abc import Callable, Sequence
+
+from .progress import DEFAULT_MAX_JOINTS, GENERATE, TERMS_MARGIN, VERIFY, DerivationLimits, Progress
 
 #: Printed by :func:`hapticgen.cli.main` under an unexpected error (one that is not a usage or an input error).
 BUG_HINT = ("hapticgen: this is a bug, not a problem with your input: run the command again with --debug for the "
@@ -108,6 +112,93 @@ nonnegative = bounded(float, 0.0)
 nonnegative_int = bounded(int, 0)
 #: Strictly positive quantities (``--plant-mass-scale``, ``--k-min``).
 positive = bounded(float, 0.0, lo_open=True)
+#: ``--max-joints``, ``--max-terms``.
+max_joints = bounded(int, 1, why="movable joints, the derivation's size limit: docs/derivation.md#size-limits")
+max_terms = bounded(int, 1, why="terms of the mass matrix, the derivation's size limit: docs/derivation.md#size-limits")
+
+#: The subcommands that derive a device, and so take ``--max-joints`` and ``--max-terms``.
+DERIVING = ("verify", "generate", "simulate", "zwidth", "certify")
+
+
+def add_limit_options(sub: argparse._SubParsersAction) -> None:
+    """Add ``--max-joints`` and ``--max-terms`` to the subcommands of :data:`DERIVING`.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommands.
+    """
+    for name in DERIVING:
+        p = sub.choices[name]
+        p.add_argument("--max-joints", type=max_joints, metavar="N",
+                       help=f"derive devices of at most N movable joints (default {DEFAULT_MAX_JOINTS}; larger ones "
+                            "stop at once with the estimated time: docs/derivation.md#size-limits)")
+        p.add_argument("--max-terms", type=max_terms, metavar="N",
+                       help=f"stop when the mass matrix has more than N terms (default {TERMS_MARGIN:g} x that of a "
+                            "spatial chain of --max-joints joints)")
+
+
+def limits(args: argparse.Namespace) -> DerivationLimits:
+    """The :class:`~hapticgen.progress.DerivationLimits` of ``--max-joints`` and ``--max-terms`` (defaults if absent).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    DerivationLimits
+    """
+    joints = getattr(args, "max_joints", None)
+    return DerivationLimits(max_joints=DEFAULT_MAX_JOINTS if joints is None else joints,
+                            max_terms=getattr(args, "max_terms", None))
+
+
+def derivation(args: argparse.Namespace) -> dict:
+    """Keyword arguments for :func:`hapticgen.sim.experiments.simulator` (hence :func:`hapticgen.pipeline.generate`).
+
+    ``limits`` where ``--max-joints`` or ``--max-terms`` is given, ``progress=False`` with ``--quiet``; empty
+    otherwise, so that the default run is unchanged.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    dict
+    """
+    out: dict = {}
+    if getattr(args, "max_joints", None) is not None or getattr(args, "max_terms", None) is not None:
+        out["limits"] = limits(args)
+    if getattr(args, "quiet", False):
+        out["progress"] = False
+    return out
+
+
+def progress_printer(args: argparse.Namespace, groups: Sequence[str], after: float | None = None) -> Progress | bool:
+    """The progress reporter of a command: a :class:`~hapticgen.progress.Progress` on stderr, ``False`` with ``-q``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments (``quiet``, where the command has ``-q``).
+    groups : sequence of str
+        The stages the command runs (:data:`hapticgen.progress.VERIFY`, :data:`~hapticgen.progress.GENERATE`, or
+        none for the command's own stages only).
+    after : float, optional
+        Print from this many seconds of estimated or elapsed time (default
+        :data:`hapticgen.progress.PROGRESS_AFTER`; 0: every stage).
+
+    Returns
+    -------
+    Progress or bool
+    """
+    if getattr(args, "quiet", False):
+        return False
+    return Progress(groups=groups) if after is None else Progress(groups=groups, after=after)
 
 
 def value_range(cast: type = float, lo: float = 0.0, unit: str = "") -> Callable[[str], tuple]:
@@ -294,4 +385,5 @@ def save_figure(fig: object, path: str, dpi: int) -> None:
 
 __all__ = ["BUG_HINT", "check_combinations", "parse", "save_figure", "DURATION_MIN", "DURATION_MAX", "ZWIDTH_N_MAX",
            "bounded", "duration", "hand_mass", "grid_points", "samples", "count", "nonnegative", "nonnegative_int",
-           "positive", "value_range", "prefix", "output_dir", "atomic_output_dir"]
+           "positive", "value_range", "prefix", "output_dir", "atomic_output_dir", "max_joints", "max_terms",
+           "DERIVING", "add_limit_options", "limits", "derivation", "progress_printer", "GENERATE", "VERIFY"]
