@@ -36,7 +36,8 @@ def _prelude(real, macros):
     f = "f" if real == "float" else ""
     lines = ["#include <math.h>", f"typedef {real} hg_real;", "#define HG_R(x) ((hg_real)(x))"]
     lines += [f"#define HG_{m.upper()} {m}{f}" for m in ("fabs", "sin", "cos", "sqrt", "atan2", "exp")]
-    lines += [f"#define {k} {v}" for k, v in {"NEWTON_ITER_MAX": 100, **macros}.items()]
+    fixed = {"NEWTON_ITER_MAX": 100, "HG_DET_J_REF": "HG_R(1.0)", "HG_DET_PHI_REF": "HG_R(1.0)"}
+    lines += [f"#define {k} {v}" for k, v in {**fixed, **macros}.items()]
     return "\n".join(lines) + "\n"
 
 

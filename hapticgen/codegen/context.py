@@ -21,7 +21,7 @@ from ..control.options import (
     state_fields,
 )
 from ..control.validity import NEWTON_ITER_MAX, RANGES
-from ..model.workspace import start_configuration, task_box
+from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
 from .params_check import check_parts, param_codes
@@ -211,6 +211,7 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         **_params_context(params_fields(dyn, par, options or controller, scalar, task_box(dyn, f, start_q)),
                           prefix, lit),
         "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads), lit),
+        **dict(zip(("det_j_ref", "det_phi_ref"), (repr(v) for v in determinant_scales(dyn, f)))),
         "newton_tol": c_exponent_literal(NEWTON_TOL[scalar]),
         "newton_iter_cold": NEWTON_ITER_COLD,
         "fingerprint": fingerprint,

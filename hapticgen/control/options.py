@@ -135,7 +135,9 @@ class ControllerOptions:
     k2: float = _option(1000.0, "N/m", "double mass: spring M2-ground")
     b1: float = _option(3.0, "N s/m", "double mass: damper M1-M2")
     b2: float = _option(3.0, "N s/m", "double mass: damper M2-ground")
-    det_min: float = _option(1e-6, "-", "|det J| (and |det Phi_p|) below which the step faults")
+    det_min: float = _option(1e-6, "-", "singularity threshold, relative: the step faults (3) where |det J| <= "
+                             "det_min HG_DET_J_REF or |det Phi_p| <= det_min HG_DET_PHI_REF, the medians of both over "
+                             "the declared workspace (in the source), so one value fits any device's size")
     newton_tol: float | None = _option(None, "m", "loop-closure residual accepted by Newton's method (float: 5e-8, "
                                        "above the ~3e-8 rounding floor of the pantograph's closure and below the "
                                        "1e-5 torque accuracy)")

@@ -213,6 +213,23 @@ def _inverse_kinematics(f: JointNumeric, pts: np.ndarray) -> list:
     return out
 
 
+def determinant_scales(dyn: Dynamics, f: JointNumeric, samples: int = 100) -> tuple[float, float]:
+    """``(|det J|, |det Phi_p|)`` typical of the declared workspace: their medians over its samples.
+
+    The generated step's singularity test is relative to these (``|det J| <= det_min * scale``), so that one
+    dimensionless ``det_min`` fits a device in metres and radians whatever its size: a delta's ``|det Phi_p|``
+    is about 1e-11, a pantograph's about 1e-2.  1 where the device has no task Jacobian or no loop.
+    """
+    qs = workspace_samples(dyn, f, np.random.default_rng(0), samples, check=False)
+    dj = [abs(float(np.linalg.det(f.J(q)))) for q in qs] if dyn.J is not None else []
+    dp = [abs(float(f.delta(q))) for q in qs] if dyn.kinematics.dependent else []
+
+    def med(v):
+        v = [x for x in v if np.isfinite(x) and x > 0]
+        return float(f"{np.median(v):.6g}") if v else 1.0
+    return med(dj), med(dp)
+
+
 def task_box(dyn: Dynamics, f: JointNumeric, q0: np.ndarray) -> tuple[list, list, list]:
     """``(x_min, x_max, centre)`` of the declared workspace in task coordinates (FK of samples for joint boxes).
 

@@ -8,8 +8,9 @@
  *                                      (NDYAD) or by Newton's method from the warm start qp, iterated until
  *                                      max |Phi| <= tol, at most min(iter, NEWTON_ITER_MAX) updates; qp (may be NULL: start from the
  *                                      assembly configuration) receives the solved passive angles; returns
- *                                      0, or 3 (no closure, a non-finite residual, |det Phi_p| <= det_min or
- *                                      |det J| <= det_min, or det_min NaN);
+ *                                      0, or 3 (no closure, a non-finite residual, |det Phi_p| <=
+ *                                      det_min HG_DET_PHI_REF or |det J| <= det_min HG_DET_J_REF, or det_min
+ *                                      NaN): det_min is relative to the device's typical determinants;
  *   j_solve(k, b), j_solve_T(k, b)     b <- J^-1 b and b <- J^-T b with what kin_eval computed (identities if
  *                                      !HAS_TASK);
  *   tree_vel(k, v, t)                  t = S v (a copy for serial chains, S = I);
@@ -17,7 +18,8 @@
  *                                      (d Phi_q / dt) v_t for the dependent ones; returns 0.
  *
  * The including file defines: <math.h> (isfinite); hg_real; HG_R(x), HG_FABS, HG_ATAN2; the integer macros NT,
- * NQ, NX, ND, ND1, CLOSED, NDYAD, HAS_TASK, NEWTON_ITER_MAX; static const hg_real assembly[NT] (the assembly configuration) and
+ * NQ, NX, ND, ND1, CLOSED, NDYAD, HAS_TASK, NEWTON_ITER_MAX; the reals HG_DET_J_REF, HG_DET_PHI_REF (the scales of
+ * |det J| and |det Phi_p| that det_min is relative to); static const hg_real assembly[NT] (the assembly configuration) and
  * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), is_revolute[NT]; the runtime files before this
  * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h); and the generated device functions
  * dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or dev_closure_q (if NDYAD).
@@ -59,7 +61,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         if (dyad_solve(k)) return 3;
         for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = HG_R(0.0);   /* the angles only for qp (atan2 below) */
         dev_closure_q(k->qt, k->s, k->c, phi_q);
-        if (passive_factor(phi_q, det_min, k)) return 3;
+        if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;
 #else
         hg_real phi[ND], r[ND];
         int ok = 0;
@@ -74,7 +76,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
                 res = !(a <= res) ? a : res;
             }
             if (!isfinite(res)) return 3;
-            if (passive_factor(phi_q, det_min, k)) return 3;
+            if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == iters) break;
 #if ND <= 3
@@ -122,7 +124,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #elif HAS_TASK
     for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
     k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
-    if (k->detJ > det_min)
+    if (k->detJ > det_min * HG_DET_J_REF)
         for (int j = 0; j < NX; ++j) {
             hg_real e[NX];
             for (int i = 0; i < NX; ++i) e[i] = i == j ? HG_R(1.0) : HG_R(0.0);
@@ -132,7 +134,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #else
     k->detJ = HG_R(1.0);   /* J = I: no factorization, the solves below are identities */
 #endif
-    if (!(k->detJ > det_min)) return 3;   /* a NaN det_min faults too */
+    if (!(k->detJ > det_min * HG_DET_J_REF)) return 3;   /* a NaN det_min faults too */
     return 0;
 }
 
