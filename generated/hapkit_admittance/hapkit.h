@@ -90,7 +90,7 @@ typedef struct {
     hg_real k2;  /* [N/m] double mass: spring M2-ground; valid [0, +Inf); default 1000.0 */
     hg_real b1;  /* [N s/m] double mass: damper M1-M2; valid [0, +Inf); default 3.0 */
     hg_real b2;  /* [N s/m] double mass: damper M2-ground; valid [0, +Inf); default 3.0 */
-    hg_real det_min;  /* [-] |det J| (and |det Phi_p|) below which the step faults; valid (0, +Inf); default 1e-06 */
+    hg_real det_min;  /* [-] singularity threshold, relative: the step faults (3) where |det J| <= det_min HG_DET_J_REF or |det Phi_p| <= det_min HG_DET_PHI_REF, the medians of both over the declared workspace (in the source), so one value fits any device's size; valid (0, +Inf); default 1e-06 */
     hg_real newton_tol;  /* [m] loop-closure residual accepted by Newton's method (float: 5e-8, above the ~3e-8 rounding floor of the pantograph's closure and below the 1e-5 torque accuracy); valid (0, +Inf); default 1e-14 */
     int newton_iter;  /* [-] maximum Newton iterations per sample; valid [1, 100]; default 8 */
     int po_mode;  /* [-] admittance step (not _control): passivity layer at the hand port: 0 off, 1 observer (E += f_h . (x - x_prev), the work of the measured hand force on the device, capped at po_energy_max, in the state), 2 observer and controller (E < 0: a series damper, x_e += T beta f_h and this sample's xd_e + beta f_h, beta = min(-E / (T |f_h|^2), po_beta_max)); valid [0, 2]; default 0 */

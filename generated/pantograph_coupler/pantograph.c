@@ -41,6 +41,10 @@
 #define HAS_TASK 1   /* 0: task coordinates are the joints, J = I */
 #define NPCHECK 15   /* parts of the parameter check (one per step) */
 #define NEWTON_ITER_MAX 100   /* newton_iter's upper bound: a step's time stays bounded */
+/* the scales the singularity test is relative to (|det| <= det_min * scale faults): the medians of |det J| and
+ * |det Phi_p| over the declared workspace (1 where the device has no task Jacobian or no loop) */
+#define HG_DET_J_REF HG_R(0.0214476)
+#define HG_DET_PHI_REF HG_R(0.0392201)
 
 static const int ind_index[NQ] = { 0, 2 };
 #if CLOSED
@@ -704,7 +708,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         if (dyad_solve(k)) return 3;
         for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = HG_R(0.0);   /* the angles only for qp (atan2 below) */
         dev_closure_q(k->qt, k->s, k->c, phi_q);
-        if (passive_factor(phi_q, det_min, k)) return 3;
+        if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;
 #else
         hg_real phi[ND], r[ND];
         int ok = 0;
@@ -719,7 +723,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
                 res = !(a <= res) ? a : res;
             }
             if (!isfinite(res)) return 3;
-            if (passive_factor(phi_q, det_min, k)) return 3;
+            if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == iters) break;
 #if ND <= 3
@@ -767,7 +771,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #elif HAS_TASK
     for (int i = 0; i < NX * NQ; ++i) k->Jlu[i] = k->J[i];
     k->detJ = lu_factor(NX, k->Jlu, k->Jpiv);
-    if (k->detJ > det_min)
+    if (k->detJ > det_min * HG_DET_J_REF)
         for (int j = 0; j < NX; ++j) {
             hg_real e[NX];
             for (int i = 0; i < NX; ++i) e[i] = i == j ? HG_R(1.0) : HG_R(0.0);
@@ -777,7 +781,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
 #else
     k->detJ = HG_R(1.0);   /* J = I: no factorization, the solves below are identities */
 #endif
-    if (!(k->detJ > det_min)) return 3;   /* a NaN det_min faults too */
+    if (!(k->detJ > det_min * HG_DET_J_REF)) return 3;   /* a NaN det_min faults too */
     return 0;
 }
 
