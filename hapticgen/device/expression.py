@@ -15,7 +15,10 @@ this grammar is accepted (precedence and associativity are Python's, with
 ``NUMBER`` is a decimal literal (``3``, ``0.25``, ``.5``, ``1e-6``, ``2.5E+3``),
 taken exactly (``0.1`` is 1/10, as ``sympy.Rational`` reads it); ``NAME`` is
 ``pi`` or a declared parameter; ``FUNCTION`` is one of :data:`FUNCTIONS`.
-The limits below keep every accepted text cheap to build and to evaluate.
+The limits below keep every accepted text cheap to build and to evaluate, and
+every number it computes (a literal, a product, a quotient, a power, a function's
+result) within :data:`MAX_POWER_BITS` bits, so that it can always be printed in a
+message (Python refuses ``str`` of an integer of more than 4300 digits).
 """
 
 from __future__ import annotations
@@ -34,8 +37,11 @@ MAX_DEPTH = 20
 MAX_LITERAL_EXPONENT = 300
 #: Largest absolute value of the exponent of ``**`` / ``^``, which must be a rational number.
 MAX_EXPONENT = 100
-#: Largest power of a number, in bits of its numerator or denominator (``2**2048``).
+#: Largest power of a number, in bits of its numerator or denominator (``2**2048``, about 3e616); no other
+#: number the expression computes (a product of literals, a quotient...) may be larger either.
 MAX_POWER_BITS = 2048
+#: Longest rendering of a found value in a message, in characters.
+_SHOWN = 80
 
 #: The functions a device value may call, with their number of arguments: roots and trigonometry for
 #: geometry (points on a circle, lengths from coordinates, angles from dimensions); nothing else.
@@ -68,6 +74,12 @@ class UndeclaredNames(ExpressionError):
     def __init__(self, names: list[str]) -> None:
         self.names = names
         super().__init__(f"undeclared name(s) {', '.join(names)}")
+
+
+def _shown(expr: sp.Expr) -> str:
+    """``expr`` as text for a message, shortened."""
+    text = str(expr)
+    return text if len(text) <= _SHOWN else text[:_SHOWN] + "..."
 
 
 def _tokens(text: str) -> list:
@@ -123,13 +135,21 @@ class _Parser:
         finally:
             self.depth -= 1
 
+    def sized(self, value: sp.Expr, pos: int) -> sp.Expr:
+        """``value``, unless it holds a number of more than :data:`MAX_POWER_BITS` bits."""
+        for r in value.atoms(sp.Rational):
+            if max(abs(r.p).bit_length(), r.q.bit_length()) > MAX_POWER_BITS:
+                raise ExpressionError(f"the value at position {pos} holds a number of more than {MAX_POWER_BITS} "
+                                      "bits (beyond 1e616)")
+        return value
+
     def expr(self) -> sp.Expr:
         out = self.term()
         while self.peek() in ("+", "-"):
-            op = self.take()[1]
+            _, op, pos = self.take()
             self.count()
             rhs = self.term()
-            out = out + rhs if op == "+" else out - rhs
+            out = self.sized(out + rhs if op == "+" else out - rhs, pos)
         return out
 
     def term(self) -> sp.Expr:
@@ -140,7 +160,7 @@ class _Parser:
             rhs = self.unary()
             if op == "/" and rhs == 0:
                 raise ExpressionError(f"division by zero at position {pos}")
-            out = out * rhs if op == "*" else out / rhs
+            out = self.sized(out * rhs if op == "*" else out / rhs, pos)
         return out
 
     def unary(self) -> sp.Expr:
@@ -159,7 +179,7 @@ class _Parser:
         self.count()
         exp = self.nest(self.unary)
         if not exp.is_Rational:
-            raise ExpressionError(f"the exponent at position {pos} must be a rational number, found {exp}")
+            raise ExpressionError(f"the exponent at position {pos} must be a rational number, found {_shown(exp)}")
         if abs(exp) > MAX_EXPONENT:
             raise ExpressionError(f"the exponent at position {pos} is {exp}; at most {MAX_EXPONENT} in magnitude")
         if base == 0 and exp < 0:
@@ -169,7 +189,7 @@ class _Parser:
             bits = max(max(abs(r.p).bit_length(), r.q.bit_length()) for r in numbers) * abs(exp)
             if bits > MAX_POWER_BITS:
                 raise ExpressionError(f"the power at position {pos} has more than {MAX_POWER_BITS} bits")
-        return base**exp
+        return self.sized(base**exp, pos)
 
     def atom(self) -> sp.Expr:
         kind, text, pos = self.take()
@@ -213,7 +233,7 @@ class _Parser:
         self.take(")")
         if len(args) != nargs:
             raise ExpressionError(f"{name} takes {nargs} argument(s), found {len(args)}")
-        return func(*args)
+        return self.sized(func(*args), pos)
 
 
 def parse_expression(text: str, symbols: dict) -> sp.Expr:
@@ -252,14 +272,18 @@ def parse_expression(text: str, symbols: dict) -> sp.Expr:
     if parser.undeclared:
         raise UndeclaredNames(sorted(parser.undeclared))
     if expr.has(sp.zoo, sp.oo, sp.nan, sp.I):
-        raise ExpressionError(f"not a finite real number ({expr})")
+        raise ExpressionError(f"not a finite real number ({_shown(expr)})")
     if not expr.free_symbols:
         try:
             value = complex(expr) if not expr.is_Rational else complex(float(expr))
-        except (TypeError, OverflowError):
+        except OverflowError:
+            value = complex(float("inf"))
+        except TypeError:
             value = complex(float("nan"))
+        if abs(value.real) == float("inf") and value.imag == 0:
+            raise ExpressionError(f"beyond the range of a double (about 1.8e308): {_shown(expr)}")
         if value.imag != 0 or not abs(value.real) < float("inf"):
-            raise ExpressionError(f"not a finite real number ({expr})")
+            raise ExpressionError(f"not a finite real number ({_shown(expr)})")
     return expr
 
 
