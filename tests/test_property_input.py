@@ -26,7 +26,8 @@ as many (about 2 minutes).  Runs are reproducible
 Loader bugs found by these tests that live in files owned elsewhere are listed in :data:`KNOWN_BUGS`: each has
 a minimal reproducer, run below as a strict ``xfail`` (it starts failing, and must be removed from the list,
 the day the bug is fixed), and a signature (exception type and innermost frame) with which the property tests
-accept it meanwhile, so that they keep looking for other bugs.
+accept it meanwhile, so that they keep looking for other bugs.  A fixed bug moves to :data:`FIXED_BUGS`, where
+its reproducer is a regression test of the DeviceError's message.
 """
 
 from __future__ import annotations
@@ -197,12 +198,6 @@ KNOWN_BUGS = [
              "`!!timestamp 2001-99-99`: the ValueError escapes without the file",
              {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: hapkit\nrevision: 2001-02-30")},
              (ValueError,), "yaml/constructor.py"),
-    KnownBug("huge-int-message",
-             "values.exact formats an integer beyond 1e300 with f'{value:.3g}', which converts it to a float: "
-             "an integer literal of 309 digits or more (`mass: 1000...0`) raises OverflowError instead of the "
-             "message",
-             {"device.yaml": _HAPKIT.replace(b"mass: 0.08", b"mass: 1" + b"0" * 400)},
-             (OverflowError,), "hapticgen/device/values.py:exact"),
     KnownBug("yaml-constructor-other-errors",
              "as yaml-constructor-value-error: `!!bool abc` raises KeyError, `!!timestamp abc` AttributeError, "
              "`!!int ''` and `!!float _` IndexError in PyYAML's SafeConstructor, outside yaml.YAMLError",
@@ -232,11 +227,6 @@ KNOWN_BUGS = [
              "for a name with NUL; only OSError is caught",
              {"device.yaml": b'name: arm\nurdf: "arm\\0.urdf"\n'},
              (ValueError,), "hapticgen/device/yamlfile.py:parse_yaml"),
-    KnownBug("unhashable-axis",
-             "yamlfile._axes tests `a not in AXIS_NAMES` for each entry of task.axes / loops[i].axes: a list or "
-             "mapping entry raises TypeError: unhashable type",
-             {"device.yaml": _HAPKIT.replace(b"axes: [x]", b"axes: [[x]]")},
-             (TypeError,), "hapticgen/device/yamlfile.py:_axes"),
     KnownBug("complex-at-nominal",
              "an expression that is not real at the parameters' nominal values (`sqrt(a - 1)`, `1/(a - 0.15)` with "
              "a = 0.15) is accepted by values.exact; for a closed chain check_loops_close then fails in "
@@ -262,17 +252,65 @@ KNOWN_BUGS = [
              "yamlfile.parse_yaml opens whatever `urdf:` names and reads it to the end: a FIFO blocks forever, "
              "`/dev/zero` or `/dev/urandom` exhausts the memory (no regular-file check, no size bound)",
              {"device.yaml": b"name: arm\nurdf: pipe.urdf\n"}, setup=_make_fifo, limit=0.5),
-    KnownBug("billion-laughs",
-             "a 500-byte YAML file with nested aliases (9**7 strings) costs 1.7 s and 9**8 about 7 s: schema.kind_of "
-             "and values._shown build the full repr() of a found value before shortening it (9**9: minutes and "
-             "gigabytes); use a bounded repr (reprlib) or refuse aliases",
-             {"device.yaml": _laughs(7)}, limit=0.5),
 ]
 
 
 def known_bug(exc: BaseException) -> KnownBug | None:
     """The entry of :data:`KNOWN_BUGS` that ``exc`` is, or ``None``."""
     return next((bug for bug in KNOWN_BUGS if bug.matches(exc)), None)
+
+
+@dataclasses.dataclass(frozen=True)
+class FixedBug:
+    """A loader bug these tests found, fixed since: its reproducer, now a regression test.
+
+    Attributes
+    ----------
+    name : str
+        Short identifier (the test id).
+    reason : str
+        What went wrong, and where, before the fix.
+    files : dict
+        The reproducer: file name -> bytes, written into an empty directory; ``device.yaml`` (or
+        ``device.urdf``) is loaded.
+    message : tuple of str
+        Fragments of the DeviceError's message (the element or key, what was expected and found).
+    setup : callable, optional
+        Called with the directory after the files are written (e.g. to create a FIFO).
+    limit : float
+        Time limit of the load, in seconds.
+    slow : bool
+        The reproducer takes a second or more: it runs in the ``slow`` set only.
+    """
+
+    name: str
+    reason: str
+    files: dict
+    message: tuple
+    setup: Callable | None = None
+    limit: float = SOFT_LIMIT
+    slow: bool = False
+
+
+FIXED_BUGS = [
+    FixedBug("huge-int-message",
+             "values.exact formats an integer beyond 1e300 with f'{value:.3g}', which converts it to a float: "
+             "an integer literal of 309 digits or more (`mass: 1000...0`) raises OverflowError instead of the "
+             "message",
+             {"device.yaml": _HAPKIT.replace(b"mass: 0.08", b"mass: 1" + b"0" * 400)},
+             message=('links.paddle.mass: expected a number of magnitude at most 1e300, found 1.000e+400',)),
+    FixedBug("unhashable-axis",
+             "yamlfile._axes tests `a not in AXIS_NAMES` for each entry of task.axes / loops[i].axes: a list or "
+             "mapping entry raises TypeError: unhashable type",
+             {"device.yaml": _HAPKIT.replace(b"axes: [x]", b"axes: [[x]]")},
+             message=("task.axes: unknown axis list ['x'] (expected x, y or z)",)),
+    FixedBug("billion-laughs",
+             "a 500-byte YAML file with nested aliases (9**7 strings) costs 1.7 s and 9**8 about 7 s: schema.kind_of "
+             "and values._shown build the full repr() of a found value before shortening it (9**9: minutes and "
+             "gigabytes); use a bounded repr (reprlib) or refuse aliases",
+             {"device.yaml": _laughs(7)}, limit=0.5,
+             message=('name: expected a name (string), found list [[[[...], [...]',)),
+]
 
 
 # --- the property ---------------------------------------------------------------------------------------------
@@ -1123,6 +1161,21 @@ def test_each_known_bug_signature_matches_its_reproducer(tmp_path):
             assert known_bug(exc) is bug, (bug.name, type(exc).__name__, innermost_frame(exc))
             continue
         # loaded: fixed as well
+
+
+@pytest.mark.parametrize("bug", [pytest.param(b, id=b.name, marks=[pytest.mark.slow] * b.slow) for b in FIXED_BUGS])
+def test_fixed_loader_bug(tmp_path, bug):
+    """Each fixed bug's reproducer gives a DeviceError naming the file, the element or key and what was found."""
+    for name, data in bug.files.items():
+        (tmp_path / name).write_bytes(data)
+    if bug.setup is not None:
+        bug.setup(tmp_path)
+    load = tmp_path / ("device.urdf" if "device.urdf" in bug.files else "device.yaml")
+    assert check_load(load, tolerate=False, limit=bug.limit) == "DeviceError"
+    with pytest.raises(DeviceError) as exc:
+        load_device(str(load))
+    missing = [m for m in bug.message if m not in str(exc.value)]
+    assert not missing, f"{missing} not in the message: {exc.value}"
 
 
 HANDLED = [  # hostile inputs the loader handles (they must keep giving a DeviceError or a load)

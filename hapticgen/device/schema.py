@@ -13,6 +13,8 @@ are documented in ``docs/device-format.md``.
 from __future__ import annotations
 
 import difflib
+import math
+import reprlib
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -102,12 +104,52 @@ def suggest(key: object, valid: Iterable, form: str = "'{}'") -> str:
     return f", did you mean {form.format(close[0])}?" if close else ""
 
 
+def int_text(value: int) -> str:
+    """An integer for a message: in full up to 30 digits, else as ``1.234e+400`` (never ``str`` of a huge int,
+    which Python refuses beyond 4300 digits, nor a float, which overflows beyond 1e308)."""
+    if abs(value) < 10**30:
+        return str(value)
+    sign = "-" if value < 0 else ""
+    if value.bit_length() < 14000:          # about 4200 digits: str() is allowed
+        digits = str(abs(value))
+        return f"{sign}{digits[0]}.{digits[1:4]}e+{len(digits) - 1}"
+    return f"{sign}about 1e+{math.floor(math.log10(abs(value)))}"
+
+
+class _BoundedRepr(reprlib.Repr):
+    """``reprlib`` with safe integers: a found value is shown without building its whole ``repr`` (a YAML
+    alias can make a small file hold a list of millions of values)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.maxlevel, self.maxlist, self.maxdict, self.maxstring, self.maxother = 3, 8, 6, 60, 60
+
+    def repr_int(self, x: int, level: int) -> str:
+        return int_text(x)
+
+
+_REPR = _BoundedRepr()
+
+
+def shown(value: object, limit: int = 200) -> str:
+    """The ``repr`` of a found value for a message, at most about ``limit`` characters.
+
+    Built without the value's whole ``repr``: a long string is cut first, a list or mapping is shown by
+    :mod:`reprlib` (a few entries and levels), a huge integer as ``1.234e+400``.
+    """
+    if isinstance(value, str):
+        text = repr(value[:limit])
+        return text if len(value) <= limit and len(text) <= limit else \
+            text[:limit] + f"... ({len(value)} characters)"
+    if isinstance(value, int) and not isinstance(value, bool):
+        return int_text(value)
+    text = _REPR.repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def kind_of(value: object) -> str:
-    """A short description of a found value for messages: its type and (shortened) repr."""
-    text = repr(value)
-    if len(text) > 60:
-        text = text[:60] + "..."
-    return f"{type(value).__name__} {text}"
+    """A short description of a found value for messages: its type and (shortened) repr (:func:`shown`)."""
+    return f"{type(value).__name__} {shown(value, 60)}"
 
 
 def check_mapping(value: object, schema: dict, where: str, problems: list, required: tuple = ()) -> bool:
@@ -227,7 +269,6 @@ def check_element(elem: object, where: str, problems: list) -> None:
                 problems.append(f"{where}: {_tag(tag)} given {k} times (at most once)")
 
 
-__all__ = ["check_mapping", "check_kind", "mapping_list", "suggest", "kind_of", "TOP", "LINK", "JOINT", "DH_ROW",
-           "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "MIMIC", "URDF", "URDF_JOINT_TYPES", "Element",
-           "check_element", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST",
-           "NAMES"]
+__all__ = ["check_mapping", "check_kind", "mapping_list", "suggest", "kind_of", "shown", "int_text", "TOP", "LINK",
+           "JOINT", "DH_ROW", "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "MIMIC", "URDF", "URDF_JOINT_TYPES",
+           "Element", "check_element", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST", "NAMES"]

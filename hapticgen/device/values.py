@@ -10,6 +10,8 @@ import sympy as sp
 
 from .expression import NONFINITE, ExpressionError, UndeclaredNames, parse_expression
 from .model import Inertial, Transform
+from .schema import int_text
+from .schema import shown as _shown
 
 _SNAP = 1e-15
 _MAX_INT = 10**300
@@ -51,7 +53,7 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
         return sp.Integer(0)
     if isinstance(value, int):
         if abs(value) > _MAX_INT:
-            problems.append(f"{where}: expected a number of magnitude at most 1e300, found {value:.3g}")
+            problems.append(f"{where}: expected a number of magnitude at most 1e300, found {int_text(value)}")
             return sp.Integer(0)
         return sp.Integer(value)
     if isinstance(value, float):
@@ -61,7 +63,7 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
         return sp.Rational(repr(value))
     if isinstance(value, str):
         if _reject_nonfinite_text(value.strip()):
-            problems.append(f"{where}: expected a finite number, found {value!r}")
+            problems.append(f"{where}: expected a finite number, found {_shown(value)}")
             return sp.Integer(0)
         try:
             return parse_expression(value, symbols)
@@ -75,12 +77,6 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
         return sp.Integer(0)
     problems.append(f"{where}: expected a number, found {type(value).__name__} {_shown(value)}")
     return sp.Integer(0)
-
-
-def _shown(value: object, limit: int = 200) -> str:
-    """``repr`` of a found value, shortened for a message."""
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
 
 
 def real(value: object, where: str, problems: list, default: float = 0.0) -> float:
@@ -109,13 +105,13 @@ def real(value: object, where: str, problems: list, default: float = 0.0) -> flo
             out = math.inf
         if math.isfinite(out):
             return out
-        problems.append(f"{where}: expected a finite number, found {value!r}")
+        problems.append(f"{where}: expected a finite number, found {_shown(value)}")
         return default
     if isinstance(value, str) and _LITERAL.fullmatch(value.strip()):
         out = float(value)
         if math.isfinite(out):
             return out
-        problems.append(f"{where}: expected a finite number, found {value!r}")
+        problems.append(f"{where}: expected a finite number, found {_shown(value)}")
         return default
     if isinstance(value, str) and not _reject_nonfinite_text(value.strip()):
         mine: list = []

@@ -43,6 +43,7 @@ from .schema import (
     check_mapping,
     kind_of,
     mapping_list,
+    shown,
     suggest,
 )
 from .urdf import parse_urdf
@@ -71,8 +72,9 @@ def _axes(value, where: str, problems: list) -> tuple:
         return ()
     out = []
     for a in value:
-        if a not in AXIS_NAMES:
-            problems.append(f"{where}: unknown axis {a!r} (expected x, y or z)")
+        if not isinstance(a, str) or a not in AXIS_NAMES:
+            found = shown(a, 60) if isinstance(a, str) else kind_of(a)
+            problems.append(f"{where}: unknown axis {found} (expected x, y or z)")
         else:
             out.append(AXIS_NAMES[a])
     return tuple(out)
