@@ -7,6 +7,7 @@ reported at every level of the YAML format, all problems of a file in one Device
 
 from __future__ import annotations
 
+import os
 import pathlib
 
 import pytest
@@ -328,3 +329,104 @@ def test_builtin_devices_read_the_literal_values(name):
     if "hand" in spec:
         assert dev.hand.mass == tuple(spec["hand"]["mass"]) and dev.hand.damping == tuple(spec["hand"]["damping"])
     assert {r[0]: tuple(r[1:]) for r in dev.workspace.ranges} == {k: tuple(v) for k, v in spec["workspace"].items()}
+
+
+# --- the files themselves: regular files of bounded size, UTF-8, YAML of plain data (issue 16, point 9) --------
+
+@pytest.mark.parametrize("old,new,parts", [
+    ("name: hapkit", "name: !!int abc", ["cannot read 'abc' as an integer (tag '!!int')", "line 1, column 7"]),
+    ("name: hapkit", "name: !!float abc", ["cannot read 'abc' as a floating-point number (tag '!!float')"]),
+    ("name: hapkit", "name: !!int ''", ["cannot read '' as an integer"]),
+    ("name: hapkit", "name: !!float _", ["cannot read '_' as a floating-point number"]),
+    ("name: hapkit", "name: !!bool abc", ["cannot read 'abc' as a boolean"]),
+    ("name: hapkit", "name: !!timestamp 2001-99-99", ["the tag '!!timestamp' is not accepted"]),
+    ("name: hapkit", "name: !!timestamp abc", ["the tag '!!timestamp' is not accepted"]),
+    ("name: hapkit", "name: !!binary aGVsbG8=", ["the tag '!!binary' is not accepted"]),
+    ("name: hapkit", "name: !!set {a: null}", ["the tag '!!set' is not accepted"]),
+    ("name: hapkit", "name: !!omap [a: 1]", ["the tag '!!omap' is not accepted"]),
+    ("name: hapkit", "name: !!python/name:os.system", ["the tag '!!python/name:os.system' is not accepted"]),
+    ("name: hapkit", "name: !mine x", ["the tag '!mine' is not accepted"]),
+    ("mass: 0.08", "mass: " + "1" * 5000, ["an integer of more than 4300 digits", "line 8, column 26"]),
+    ("name: hapkit", "name: &n [*n]", ["a recursive alias"]),
+    ("name: hapkit", "name: " + "[" * 51 + "]" * 51, ["lists and mappings nested more than 50 deep"]),
+    ("name: hapkit", "a: &a " + "[" * 30 + "x" + "]" * 30 + "\nname: " + "[" * 30 + "*a" + "]" * 30,
+     ["nested more than 50 deep (through aliases)"]),
+    ("name: hapkit", "a: &a [" + ", ".join(["x"] * 400) + "]\nb: &b [" + ", ".join(["*a"] * 400) + "]\nname: *b",
+     ["more than 100000 values (each alias counted as the values it stands for)"]),
+])
+def test_yaml_that_is_not_plain_data_is_refused(tmp_path, old, new, parts):
+    p = tmp_path / "device.yaml"
+    p.write_text(builtin_text("hapkit").replace(old, new, 1))
+    msg = error_of(p)
+    assert "not valid YAML" in msg and all(part in msg for part in parts), msg
+
+
+def test_plain_yaml_reads_as_before(tmp_path):
+    """Dates stay strings, merge keys and aliases work, 50 levels of nesting are read; the built-in files give
+    what ``yaml.safe_load`` gives."""
+    from hapticgen.device.reading import load_yaml_data
+    for p in sorted(DEVICES.glob("*.yaml")):
+        assert load_yaml_data(p.read_text(), str(p)) == yaml.safe_load(p.read_text())
+    assert load_yaml_data("d: 2001-02-30\ne: =\n", "f") == {"d": "2001-02-30", "e": "="}
+    assert load_yaml_data("a: &a {x: 1, y: 2}\nb: {<<: *a, y: 3}\nc: [*a, *a]\n", "f") == {
+        "a": {"x": 1, "y": 2}, "b": {"x": 1, "y": 3}, "c": [{"x": 1, "y": 2}] * 2}
+    nested: list = []
+    for _ in range(49):
+        nested = [nested]
+    assert load_yaml_data("[" * 50 + "]" * 50, "f") == nested
+    p = tmp_path / "date.yaml"
+    p.write_text(builtin_text("hapkit").replace("name: hapkit", "name: 2024-05-01"))
+    assert hapticgen.load_device(p).name == "2024-05-01"
+
+
+def test_files_that_are_not_utf8_text_are_refused(tmp_path):
+    text = builtin_text("hapkit")
+    p = tmp_path / "latin1.yaml"
+    p.write_bytes(text.replace("Illustrative values.", "Valeurs \u00e9t\u00e9.").encode("latin-1"))
+    assert "cannot read the file: not UTF-8 text (byte 0xe9 at offset" in error_of(p)
+    p = tmp_path / "utf16.yaml"
+    p.write_bytes(text.encode("utf-16"))
+    assert "UTF-16 text (it starts with a UTF-16 byte order mark), not UTF-8" in error_of(p)
+    p = tmp_path / "bom.yaml"
+    p.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert hapticgen.load_device(p).name == "hapkit"
+    (tmp_path / "arm.urdf").write_bytes(_urdf().replace('"r"', '"r\u00e9"').encode("latin-1"))
+    p = tmp_path / "arm.yaml"
+    p.write_text("name: arm\nurdf: arm.urdf\n")
+    msg = error_of(p)
+    assert f"urdf: cannot read '{tmp_path / 'arm.urdf'}': not UTF-8 text (byte 0xe9 at offset 14, line 1)" in msg
+    assert "cannot read the file: not UTF-8 text (byte 0xe9 at offset 14, line 1)" in error_of(tmp_path / "arm.urdf")
+
+
+def test_only_regular_files_of_bounded_size_are_read(tmp_path):
+    from hapticgen.device.reading import MAX_FILE_BYTES
+    big = tmp_path / "big.urdf"
+    with open(big, "wb") as fh:
+        fh.truncate(MAX_FILE_BYTES + 1)        # sparse: nothing is written
+    assert f"cannot read the file: larger than the limit of {MAX_FILE_BYTES} bytes" in error_of(big)
+    cases = {"big.urdf": "larger than the limit of 10485760 bytes (10 MiB) for a device file: 10485761 bytes",
+             ".": "not a regular file (a directory)", "missing.urdf": "No such file or directory"}
+    if os.path.exists("/dev/zero"):
+        cases["/dev/zero"] = "not a regular file (a character device)"
+    if hasattr(os, "mkfifo"):
+        os.mkfifo(tmp_path / "pipe.urdf")
+        cases["pipe.urdf"] = "not a regular file (a FIFO (named pipe))"
+    p = tmp_path / "arm.yaml"
+    for name, reason in cases.items():
+        p.write_text(f"name: arm\nurdf: {name}\n")
+        assert f"urdf: cannot read '{os.path.join(tmp_path, name)}': {reason}" in error_of(p)
+    if hasattr(os, "mkfifo"):             # named on the command line: refused as well, without blocking
+        os.mkfifo(tmp_path / "pipe.yaml")
+        assert "cannot read the file: not a regular file (a FIFO (named pipe))" in error_of(tmp_path / "pipe.yaml")
+
+
+def test_found_values_are_shown_without_their_whole_repr():
+    """A value of 9**8 strings (what nested YAML aliases within the size limit could not reach, but the
+    loader's messages must not depend on that) and integers beyond 4300 digits are shown in a few characters."""
+    from hapticgen.device.schema import kind_of, shown
+    laughs: list = ["x"] * 9
+    for _ in range(7):
+        laughs = [laughs] * 9
+    assert kind_of(laughs).startswith("list [[[[...], [...],") and len(kind_of(laughs)) < 80
+    assert len(shown(laughs)) < 250 and len(shown("y" * 10**6)) < 250
+    assert shown(10**400) == "1.000e+400" and shown(-(10**5000)) == "-about 1e+5000"

@@ -191,42 +191,6 @@ _HAPKIT = BUILTIN["hapkit"].encode()
 _PANTOGRAPH = BUILTIN["pantograph"].encode()
 
 KNOWN_BUGS = [
-    KnownBug("yaml-constructor-value-error",
-             "yamlfile.parse_yaml catches only yaml.YAMLError around yaml.safe_load, but PyYAML's SafeConstructor "
-             "raises ValueError for a date that does not exist (a plain `2001-02-30`, no tag needed), an integer "
-             "literal of more than 4300 digits (Python's int/str limit) and `!!int abc`, `!!float abc`, "
-             "`!!timestamp 2001-99-99`: the ValueError escapes without the file",
-             {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: hapkit\nrevision: 2001-02-30")},
-             (ValueError,), "yaml/constructor.py"),
-    KnownBug("yaml-constructor-other-errors",
-             "as yaml-constructor-value-error: `!!bool abc` raises KeyError, `!!timestamp abc` AttributeError, "
-             "`!!int ''` and `!!float _` IndexError in PyYAML's SafeConstructor, outside yaml.YAMLError",
-             {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: !!bool abc")},
-             (KeyError, AttributeError, IndexError), "yaml/constructor.py"),
-    KnownBug("yaml-recursion",
-             "yaml.safe_load raises RecursionError on deeply nested flow collections (about 500 `[`); "
-             "parse_yaml does not catch it",
-             {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: " + b"[" * 600 + b"]" * 600)},
-             (RecursionError,), "yaml/"),
-    KnownBug("undecodable-yaml",
-             "yamlfile.load_yaml opens the file as UTF-8 without handling UnicodeDecodeError: a latin-1 or "
-             "binary file gives a traceback without the file name (issue 16, point 9)",
-             {"device.yaml": _HAPKIT.replace(b"Illustrative values.", b"Valeurs illustratives \xe9t\xe9.")},
-             (UnicodeDecodeError,), "hapticgen/device/yamlfile.py:load_yaml"),
-    KnownBug("undecodable-wrapped-urdf",
-             "yamlfile.parse_yaml reads the wrapped URDF as UTF-8 and catches only OSError: a latin-1 URDF "
-             "gives UnicodeDecodeError",
-             {"device.yaml": b"name: arm\nurdf: arm.urdf\n", "arm.urdf": _URDF_1R.replace(b'"r"', b'"r\xe9"')},
-             (UnicodeDecodeError,), "hapticgen/device/yamlfile.py:parse_yaml"),
-    KnownBug("undecodable-urdf",
-             "urdf.load_urdf opens the file as UTF-8 without handling UnicodeDecodeError",
-             {"device.urdf": _URDF_1R.replace(b'"r"', b'"r\xe9"')},
-             (UnicodeDecodeError,), "hapticgen/device/urdf.py:load_urdf"),
-    KnownBug("urdf-path-null-byte",
-             "yamlfile.parse_yaml passes the `urdf:` text to open(), which raises ValueError('embedded null byte') "
-             "for a name with NUL; only OSError is caught",
-             {"device.yaml": b'name: arm\nurdf: "arm\\0.urdf"\n'},
-             (ValueError,), "hapticgen/device/yamlfile.py:parse_yaml"),
     KnownBug("complex-at-nominal",
              "an expression that is not real at the parameters' nominal values (`sqrt(a - 1)`, `1/(a - 0.15)` with "
              "a = 0.15) is accepted by values.exact; for a closed chain check_loops_close then fails in "
@@ -248,10 +212,6 @@ KNOWN_BUGS = [
              "file takes seconds",
              {"device.yaml": _fixed_chain(1000)}, (RecursionError,), "hapticgen/device/assemble.py:visit",
              limit=60.0, slow=True),
-    KnownBug("urdf-fifo-blocks",
-             "yamlfile.parse_yaml opens whatever `urdf:` names and reads it to the end: a FIFO blocks forever, "
-             "`/dev/zero` or `/dev/urandom` exhausts the memory (no regular-file check, no size bound)",
-             {"device.yaml": b"name: arm\nurdf: pipe.urdf\n"}, setup=_make_fifo, limit=0.5),
 ]
 
 
@@ -298,7 +258,7 @@ FIXED_BUGS = [
              "an integer literal of 309 digits or more (`mass: 1000...0`) raises OverflowError instead of the "
              "message",
              {"device.yaml": _HAPKIT.replace(b"mass: 0.08", b"mass: 1" + b"0" * 400)},
-             message=('links.paddle.mass: expected a number of magnitude at most 1e300, found 1.000e+400',)),
+             message=("links.paddle.mass: expected a number of magnitude at most 1e300, found 1.000e+400",)),
     FixedBug("unhashable-axis",
              "yamlfile._axes tests `a not in AXIS_NAMES` for each entry of task.axes / loops[i].axes: a list or "
              "mapping entry raises TypeError: unhashable type",
@@ -309,7 +269,50 @@ FIXED_BUGS = [
              "and values._shown build the full repr() of a found value before shortening it (9**9: minutes and "
              "gigabytes); use a bounded repr (reprlib) or refuse aliases",
              {"device.yaml": _laughs(7)}, limit=0.5,
-             message=('name: expected a name (string), found list [[[[...], [...]',)),
+             message=("not valid YAML: more than 100000 values (each alias counted as the values it stands for)",
+                      "line 6, column 5")),
+    FixedBug("yaml-constructor-value-error",
+             "yamlfile.parse_yaml catches only yaml.YAMLError around yaml.safe_load, but PyYAML's SafeConstructor "
+             "raises ValueError for a date that does not exist (a plain `2001-02-30`, no tag needed), an integer "
+             "literal of more than 4300 digits (Python's int/str limit) and `!!int abc`, `!!float abc`, "
+             "`!!timestamp 2001-99-99`: the ValueError escapes without the file",
+             {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: hapkit\nrevision: 2001-02-30")},
+             message=("unknown top-level key 'revision'",)),
+    FixedBug("yaml-constructor-other-errors",
+             "as yaml-constructor-value-error: `!!bool abc` raises KeyError, `!!timestamp abc` AttributeError, "
+             "`!!int ''` and `!!float _` IndexError in PyYAML's SafeConstructor, outside yaml.YAMLError",
+             {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: !!bool abc")},
+             message=("not valid YAML: cannot read 'abc' as a boolean (true or false) (tag '!!bool')",
+                      "line 1, column 7")),
+    FixedBug("yaml-recursion",
+             "yaml.safe_load raises RecursionError on deeply nested flow collections (about 500 `[`); "
+             "parse_yaml does not catch it",
+             {"device.yaml": _HAPKIT.replace(b"name: hapkit", b"name: " + b"[" * 600 + b"]" * 600)},
+             message=("not valid YAML: lists and mappings nested more than 50 deep", "line 1, column 56")),
+    FixedBug("undecodable-yaml",
+             "yamlfile.load_yaml opens the file as UTF-8 without handling UnicodeDecodeError: a latin-1 or "
+             "binary file gives a traceback without the file name (issue 16, point 9)",
+             {"device.yaml": _HAPKIT.replace(b"Illustrative values.", b"Valeurs illustratives \xe9t\xe9.")},
+             message=("cannot read the file: not UTF-8 text (byte 0xe9 at offset 175, line 4)",)),
+    FixedBug("undecodable-wrapped-urdf",
+             "yamlfile.parse_yaml reads the wrapped URDF as UTF-8 and catches only OSError: a latin-1 URDF "
+             "gives UnicodeDecodeError",
+             {"device.yaml": b"name: arm\nurdf: arm.urdf\n", "arm.urdf": _URDF_1R.replace(b'"r"', b'"r\xe9"')},
+             message=("urdf: cannot read '", "arm.urdf': not UTF-8 text (byte 0xe9 at offset 14, line 1)")),
+    FixedBug("undecodable-urdf",
+             "urdf.load_urdf opens the file as UTF-8 without handling UnicodeDecodeError",
+             {"device.urdf": _URDF_1R.replace(b'"r"', b'"r\xe9"')},
+             message=("cannot read the file: not UTF-8 text (byte 0xe9 at offset 14, line 1)",)),
+    FixedBug("urdf-path-null-byte",
+             "yamlfile.parse_yaml passes the `urdf:` text to open(), which raises ValueError('embedded null byte') "
+             "for a name with NUL; only OSError is caught",
+             {"device.yaml": b'name: arm\nurdf: "arm\\0.urdf"\n'},
+             message=("urdf: cannot read '", "arm\\x00.urdf': the file name contains a NUL character")),
+    FixedBug("urdf-fifo-blocks",
+             "yamlfile.parse_yaml opens whatever `urdf:` names and reads it to the end: a FIFO blocks forever, "
+             "`/dev/zero` or `/dev/urandom` exhausts the memory (no regular-file check, no size bound)",
+             {"device.yaml": b"name: arm\nurdf: pipe.urdf\n"}, setup=_make_fifo, limit=0.5,
+             message=("urdf: cannot read '", "pipe.urdf': not a regular file (a FIFO (named pipe))")),
 ]
 
 
@@ -1166,6 +1169,8 @@ def test_each_known_bug_signature_matches_its_reproducer(tmp_path):
 @pytest.mark.parametrize("bug", [pytest.param(b, id=b.name, marks=[pytest.mark.slow] * b.slow) for b in FIXED_BUGS])
 def test_fixed_loader_bug(tmp_path, bug):
     """Each fixed bug's reproducer gives a DeviceError naming the file, the element or key and what was found."""
+    if bug.setup is _make_fifo and not hasattr(os, "mkfifo"):
+        pytest.skip("no FIFOs on this platform")
     for name, data in bug.files.items():
         (tmp_path / name).write_bytes(data)
     if bug.setup is not None:

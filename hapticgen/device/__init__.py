@@ -52,8 +52,9 @@ def load_device(spec: str | os.PathLike | Device) -> Device:
     if isinstance(spec, Device):
         return spec
     text = os.fspath(spec)
-    if os.path.isfile(text):
-        lower = text.lower()
+    lower = text.lower()
+    # a device file that exists but is no regular file (a FIFO, a directory) is refused by the loaders
+    if os.path.isfile(text) or (lower.endswith((".urdf", ".xml", ".yaml", ".yml")) and os.path.exists(text)):
         if lower.endswith(".urdf") or lower.endswith(".xml"):
             dev = load_urdf(text)
         elif lower.endswith((".yaml", ".yml")):

@@ -20,6 +20,7 @@ import sympy as sp
 from ..errors import DeviceError
 from .assemble import assemble, check_joint_type
 from .model import Body, Device, Inertial, Joint, Mimic
+from .reading import UnreadableFile, read_text
 from .schema import check_element
 from .values import exact, exact_vector, nonnegative, real, rpy_matrix, transform, unit_axis
 
@@ -181,11 +182,26 @@ def parse_urdf(text: str, source: str, symbols: dict | None = None, problems: li
 
 
 def load_urdf(path: str | os.PathLike, text: str | None = None) -> Device:
-    """Load a URDF file as a :class:`~hapticgen.device.model.Device`."""
+    """Load a URDF file as a :class:`~hapticgen.device.model.Device`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (read by :func:`~hapticgen.device.reading.read_text` unless ``text`` is given).
+    text : str, optional
+        Its text, already read.
+
+    Raises
+    ------
+    DeviceError
+        Naming the file and every problem found, or why the file cannot be read.
+    """
     source = str(path)
     if text is None:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
+        try:
+            text = read_text(path)
+        except UnreadableFile as exc:
+            raise DeviceError(source, [f"cannot read the file: {exc}"]) from None
     problems: list = []
     parts = parse_urdf(text, source, problems=problems)
     return assemble(source=source, problems=problems, **parts)

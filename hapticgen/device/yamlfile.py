@@ -11,8 +11,6 @@ from __future__ import annotations
 import os
 import re
 
-import yaml
-
 from ..errors import DeviceError
 from .assemble import AXIS_NAMES, assemble, check_joint_type
 from .expression import FUNCTIONS, NONFINITE
@@ -29,6 +27,7 @@ from .model import (
     TaskSpace,
     Workspace,
 )
+from .reading import UnreadableFile, load_yaml_data, read_text
 from .schema import (
     DH_ROW,
     HAND,
@@ -64,6 +63,11 @@ TOP_KEYS = set(TOP)
 #: A parameter name the expression parser can refer to: an identifier that is not ``pi``, a function or
 #: a spelling of infinity.
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _quoted(path: str) -> str:
+    """A path in a message: ``'arm.urdf'``, or its ``repr`` if it holds control characters (a NUL)."""
+    return f"'{path}'" if path.isprintable() else shown(path, 200)
 
 
 def _axes(value, where: str, problems: list) -> tuple:
@@ -308,10 +312,7 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
     DeviceError
         Naming ``source`` and every problem found.
     """
-    try:
-        spec = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise DeviceError(source, [f"not valid YAML: {exc}"]) from None
+    spec = load_yaml_data(text, source)
     if not isinstance(spec, dict):
         raise DeviceError(source, [f"expected a mapping at the top level, found {type(spec).__name__}"])
     problems: list = []
@@ -328,10 +329,10 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
         upath = os.path.join(base_dir, spec["urdf"])
         found: list = []
         try:
-            with open(upath, encoding="utf-8") as fh:
-                parts = parse_urdf(fh.read(), upath, symbols, found)
-        except OSError as exc:
-            raise DeviceError(source, [f"urdf: cannot read '{upath}': {exc.strerror}"]) from None
+            utext = read_text(upath)
+        except UnreadableFile as exc:
+            raise DeviceError(source, [f"urdf: cannot read {_quoted(upath)}: {exc}"]) from None
+        parts = parse_urdf(utext, upath, symbols, found)
         problems += [f"{upath}: {p}" for p in found]
         bodies, joints = parts["bodies"], parts["joints"]
     elif "dh" in spec or "mdh" in spec:
@@ -373,7 +374,15 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
 
 
 def load_yaml(path: str | os.PathLike) -> Device:
-    """Load a hapticgen YAML device file."""
-    with open(path, encoding="utf-8") as fh:
-        text = fh.read()
+    """Load a hapticgen YAML device file (read by :func:`~hapticgen.device.reading.read_text`).
+
+    Raises
+    ------
+    DeviceError
+        Naming ``path`` and every problem found, or why the file cannot be read.
+    """
+    try:
+        text = read_text(path)
+    except UnreadableFile as exc:
+        raise DeviceError(str(path), [f"cannot read the file: {exc}"]) from None
     return parse_yaml(text, str(path), os.path.dirname(os.path.abspath(path)))
