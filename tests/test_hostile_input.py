@@ -430,3 +430,33 @@ def test_found_values_are_shown_without_their_whole_repr():
     assert kind_of(laughs).startswith("list [[[[...], [...],") and len(kind_of(laughs)) < 80
     assert len(shown(laughs)) < 250 and len(shown("y" * 10**6)) < 250
     assert shown(10**400) == "1.000e+400" and shown(-(10**5000)) == "-about 1e+5000"
+
+
+# --- every value at the parameters' nominal values (finite and real) ----------------------------------------
+
+@pytest.mark.parametrize("old,new,key,why", [
+    ("xyz: [a, 0, 0]", 'xyz: ["sqrt(a - 1)", 0, 0]', "joint 'q2'.xyz[0]", "not real"),
+    ("xyz: [a, 0, 0]", 'xyz: ["1/(a - 0.15)", 0, 0]', "joint 'q2'.xyz[0]", "a division by zero"),
+    ("xyz: [a, 0, 0]", 'xyz: ["a*1e300*1e300", 0, 0]', "joint 'q2'.xyz[0]", "beyond the range of a double"),
+    ("point: [b, 0, 0]}, b:", 'point: ["sqrt(-b)", 0, 0]}, b:', "loops[0].a.point[0]", "not real"),
+    ("mass: 0.20,", 'mass: "a*1e300*1e300",', "links.prox_left.mass", "beyond the range of a double"),
+])
+def test_values_are_finite_and_real_at_the_nominal_parameters(tmp_path, old, new, key, why):
+    text = builtin_text("pantograph")
+    assert old in text
+    p = tmp_path / "device.yaml"
+    p.write_text(text.replace(old, new, 1))
+    msg = error_of(p)
+    assert f"{key}: expected a finite real number at the parameters' nominal values (" in msg and why in msg, msg
+    assert "1 problem(s)" in msg
+
+
+def test_a_wrapped_urdf_is_checked_at_the_nominal_parameters(tmp_path):
+    (tmp_path / "arm.urdf").write_text(_urdf(mass="sqrt(m - 1)", xyz="0 0 l*1e300*1e300"))
+    p = tmp_path / "arm.yaml"
+    p.write_text("name: arm\nurdf: arm.urdf\nparameters: {m: 0.5, l: 0.1}\n")
+    msg = error_of(p)
+    assert "link 'l1' inertial origin xyz[2]: expected a finite real number at the parameters' nominal values " \
+           "(l = 0.1), found 'l*1e300*1e300', which is 1.00000000000000e+599 there" in msg
+    assert "link 'l1' inertial mass: expected a finite real number at the parameters' nominal values (m = 0.5), " \
+           "found 'sqrt(m - 1)'" in msg and str(tmp_path / "arm.urdf") in msg

@@ -191,21 +191,6 @@ _HAPKIT = BUILTIN["hapkit"].encode()
 _PANTOGRAPH = BUILTIN["pantograph"].encode()
 
 KNOWN_BUGS = [
-    KnownBug("complex-at-nominal",
-             "an expression that is not real at the parameters' nominal values (`sqrt(a - 1)`, `1/(a - 0.15)` with "
-             "a = 0.15) is accepted by values.exact; for a closed chain check_loops_close then fails in "
-             "numeric._T / TreeFK._vec with TypeError: Cannot convert complex to float (an open chain loads "
-             "with the complex geometry); the loader should evaluate every expression at the nominal values "
-             "(and report where it is not finite and real)",
-             {"device.yaml": _PANTOGRAPH.replace(b"xyz: [a, 0, 0]", b'xyz: ["sqrt(a - 1)", 0, 0]', 1)},
-             (TypeError,), "hapticgen/device/numeric.py"),
-    KnownBug("overflow-at-nominal",
-             "as complex-at-nominal, for a value beyond the range of a double at the nominal values: "
-             "`xyz: [\"a*1e300*1e300\", 0, 0]` in the pantograph makes check_loops_close's Newton iteration "
-             "(numeric.solve_passive) fail with numpy.linalg.LinAlgError: SVD did not converge (an open chain, or a "
-             "mass `a*1e300*1e300`, loads with the value)",
-             {"device.yaml": _PANTOGRAPH.replace(b"xyz: [a, 0, 0]", b'xyz: ["a*1e300*1e300", 0, 0]', 1)},
-             (ValueError,), "hapticgen/device/numeric.py:solve_passive"),
     KnownBug("long-chain-recursion",
              "assemble.tree_order visits the tree recursively: a chain of about 1000 joints (URDF or YAML) raises "
              "RecursionError instead of a DeviceError (or a load); loading also costs 3 to 6 ms per joint, so such a "
@@ -313,6 +298,23 @@ FIXED_BUGS = [
              "`/dev/zero` or `/dev/urandom` exhausts the memory (no regular-file check, no size bound)",
              {"device.yaml": b"name: arm\nurdf: pipe.urdf\n"}, setup=_make_fifo, limit=0.5,
              message=("urdf: cannot read '", "pipe.urdf': not a regular file (a FIFO (named pipe))")),
+    FixedBug("complex-at-nominal",
+             "an expression that is not real at the parameters' nominal values (`sqrt(a - 1)`, `1/(a - 0.15)` with "
+             "a = 0.15) is accepted by values.exact; for a closed chain check_loops_close then fails in "
+             "numeric._T / TreeFK._vec with TypeError: Cannot convert complex to float (an open chain loads "
+             "with the complex geometry); the loader should evaluate every expression at the nominal values "
+             "(and report where it is not finite and real)",
+             {"device.yaml": _PANTOGRAPH.replace(b"xyz: [a, 0, 0]", b'xyz: ["sqrt(a - 1)", 0, 0]', 1)},
+             message=("joint 'q2'.xyz[0]: expected a finite real number at the parameters' nominal values (a = 0.15), "
+                      "found 'sqrt(a - 1)', which is 0.921954445729289*I there (not real)",)),
+    FixedBug("overflow-at-nominal",
+             "as complex-at-nominal, for a value beyond the range of a double at the nominal values: "
+             "`xyz: [\"a*1e300*1e300\", 0, 0]` in the pantograph makes check_loops_close's Newton iteration "
+             "(numeric.solve_passive) fail with numpy.linalg.LinAlgError: SVD did not converge (an open chain, or a "
+             "mass `a*1e300*1e300`, loads with the value)",
+             {"device.yaml": _PANTOGRAPH.replace(b"xyz: [a, 0, 0]", b'xyz: ["a*1e300*1e300", 0, 0]', 1)},
+             message=("joint 'q2'.xyz[0]: expected a finite real number at the parameters' nominal values (a = 0.15), "
+                      "found 'a*1e300*1e300', which is 1.50000000000000e+599 there (beyond the range of a double",)),
 ]
 
 

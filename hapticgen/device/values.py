@@ -9,7 +9,7 @@ import numpy as np
 import sympy as sp
 
 from .expression import NONFINITE, ExpressionError, UndeclaredNames, parse_expression
-from .model import Inertial, Transform
+from .model import Inertial, Parameter, Transform
 from .schema import int_text
 from .schema import shown as _shown
 
@@ -22,6 +22,73 @@ _LITERAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d{1,3})?")
 def _reject_nonfinite_text(text: str) -> bool:
     """``nan``, ``-inf``, ``.inf``, ``oo``... (any case, any sign)."""
     return text.lstrip("+-").lstrip(".").lower() in NONFINITE
+
+
+class Symbols(dict):
+    """The declared parameters' names mapped to their sympy symbols, with the parameters' nominal values.
+
+    :func:`exact` given a ``Symbols`` evaluates every expression that uses a parameter at the nominal values
+    and reports one that is not a finite real number there (``sqrt(a - 1)`` with ``a = 0.15``).
+
+    Parameters
+    ----------
+    parameters : iterable of Parameter
+        The declared parameters.
+    """
+
+    def __init__(self, parameters: tuple[Parameter, ...] | list[Parameter] = ()) -> None:
+        super().__init__((p.name, p.symbol) for p in parameters)
+        #: Symbol -> nominal value (a float).
+        self.nominal = {p.symbol: p.nominal for p in parameters}
+
+
+def _text(expr: object, limit: int = 80) -> str:
+    """``str`` of an expression for a message, shortened."""
+    text = str(expr)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def nominal_problem(expr: sp.Expr, nominal: dict, where: str, text: object) -> str | None:
+    """Why ``expr`` is not a finite real number at the parameters' ``nominal`` values, or None.
+
+    Evaluated as the numeric stages do (the nominal floats substituted), so that what passes here is a finite
+    double there.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A value read from the device file.
+    nominal : dict
+        Parameter symbol -> nominal value.
+    where : str
+        Element description for the message.
+    text : object
+        The value as written in the file (shown in the message).
+
+    Returns
+    -------
+    str or None
+        The message, naming ``where``, the parameters' values, the text and its value there.
+    """
+    names = sorted((s for s in expr.free_symbols if s in nominal), key=str)
+    if not names:
+        return None
+    at = sp.sympify(expr).subs({s: nominal[s] for s in names})
+    try:
+        value = complex(at)
+    except (TypeError, ValueError, OverflowError, ZeroDivisionError):
+        value = complex(math.nan, math.nan)
+    if value.imag == 0 and math.isfinite(value.real):
+        return None
+    if at.has(sp.zoo) or math.isnan(value.real):
+        why = "a division by zero" if at.has(sp.zoo) else "not a number"
+    elif math.isfinite(value.real) and math.isfinite(value.imag):
+        why = "not real"
+    else:
+        why = "beyond the range of a double (about 1.8e308)"
+    values = ", ".join(f"{s} = {nominal[s]:g}" for s in names)
+    return (f"{where}: expected a finite real number at the parameters' nominal values ({values}), found "
+            f"{_shown(text, 80)}, which is {_text(at, 40)} there ({why})")
 
 
 def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
@@ -37,7 +104,8 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
         evaluated as Python) and may use ``pi``, the declared parameter
         names and a few functions.
     symbols : dict
-        Declared parameter names to sympy symbols.
+        Declared parameter names to sympy symbols; a :class:`Symbols` also has their nominal values, at which
+        an expression using parameters must be a finite real number (:func:`nominal_problem`).
     where : str
         Element description for error messages.
     problems : list of str
@@ -66,7 +134,7 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
             problems.append(f"{where}: expected a finite number, found {_shown(value)}")
             return sp.Integer(0)
         try:
-            return parse_expression(value, symbols)
+            expr = parse_expression(value, symbols)
         except UndeclaredNames as exc:
             problems.append(
                 f"{where}: {value!r} uses undeclared name(s) {', '.join(exc.names)}; "
@@ -74,6 +142,11 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
             )
         except ExpressionError as exc:
             problems.append(f"{where}: cannot read {_shown(value)} as a number or expression: {exc}")
+        else:
+            why = nominal_problem(expr, symbols.nominal, where, value) if isinstance(symbols, Symbols) else None
+            if why is None:
+                return expr
+            problems.append(why)
         return sp.Integer(0)
     problems.append(f"{where}: expected a number, found {type(value).__name__} {_shown(value)}")
     return sp.Integer(0)
@@ -219,24 +292,29 @@ def check_inertial(inertial: Inertial, where: str, problems: list, nominal: dict
     the triangle inequality of its principal moments (at nominal values)."""
     try:
         m = float(inertial.mass.subs(nominal))
-    except TypeError:
-        problems.append(f"{where}: mass {inertial.mass} does not evaluate to a number")
+    except (TypeError, OverflowError):
+        m = math.nan
+    if not math.isfinite(m):
+        problems.append(f"{where}: mass {_text(inertial.mass)} does not evaluate to a finite number")
         return
     if not m > 0:
         problems.append(f"{where}: mass must be positive, found {m:g}")
     try:
-        ixx, ixy, ixz, iyy, iyz, izz = (float(v.subs(nominal) if isinstance(v, sp.Basic) else v)
-                                        for v in inertial.inertia)
-    except TypeError:
-        problems.append(f"{where}: inertia does not evaluate to numbers")
+        moments = [float(v.subs(nominal) if isinstance(v, sp.Basic) else v) for v in inertial.inertia]
+    except (TypeError, OverflowError):
+        moments = [math.nan]
+    if not all(math.isfinite(v) for v in moments):
+        problems.append(f"{where}: inertia does not evaluate to finite numbers")
         return
+    ixx, ixy, ixz, iyy, iyz, izz = moments
     J = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     ev = np.linalg.eigvalsh(J)
     scale = max(1e-12, float(np.max(np.abs(ev))))
     tol = 1e-9 * scale
     if ev[0] < -tol:
         problems.append(
-            f"{where}: inertia tensor must be positive semi-definite, principal moments {ev.round(12).tolist()}"
+            f"{where}: inertia tensor must be positive semi-definite, principal moments "
+            f"{[float(f'{v:.12g}') for v in ev]}"
         )
     else:
         a, b, c = ev

@@ -47,6 +47,7 @@ from .schema import (
 )
 from .urdf import parse_urdf
 from .values import (
+    Symbols,
     compose,
     exact,
     exact_vector,
@@ -318,7 +319,7 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
     problems: list = []
     check_mapping(spec, TOP, "", problems)
     params = _parameters(spec.get("parameters"), problems)
-    symbols = {p.name: p.symbol for p in params}
+    symbols = Symbols(params)      # with the nominal values, at which every expression is checked
 
     sources = [k for k in ("urdf", "dh", "mdh", "joints") if k in spec]
     if len(sources) != 1:
