@@ -460,3 +460,20 @@ def test_a_wrapped_urdf_is_checked_at_the_nominal_parameters(tmp_path):
            "(l = 0.1), found 'l*1e300*1e300', which is 1.00000000000000e+599 there" in msg
     assert "link 'l1' inertial mass: expected a finite real number at the parameters' nominal values (m = 0.5), " \
            "found 'sqrt(m - 1)'" in msg and str(tmp_path / "arm.urdf") in msg
+
+
+def test_tree_order_is_iterative_and_linear():
+    """A chain far deeper than Python's recursion limit is ordered (it raised RecursionError at about 1000 joints),
+    in linear time; subtrees stay contiguous, children in declaration order."""
+    import time
+
+    from hapticgen.device.assemble import tree_order
+    from hapticgen.device.model import Joint
+    n = 20000
+    chain = [Joint(f"j{i}", "revolute", f"l{i - 1}", f"l{i}") for i in range(1, n + 1)]
+    start = time.perf_counter()
+    assert tree_order("l0", chain[::-1]) == chain
+    assert time.perf_counter() - start < 1.0
+    tree = [Joint("a", "fixed", "base", "A"), Joint("b", "fixed", "base", "B"), Joint("a1", "fixed", "A", "A1"),
+            Joint("b1", "fixed", "B", "B1"), Joint("a2", "fixed", "A", "A2"), Joint("x", "fixed", "X", "Y")]
+    assert [j.name for j in tree_order("base", tree)] == ["a", "a1", "a2", "b", "b1"]

@@ -190,14 +190,7 @@ _URDF_1R = (b'<robot name="r"><link name="base"/><link name="l1"><inertial><mass
 _HAPKIT = BUILTIN["hapkit"].encode()
 _PANTOGRAPH = BUILTIN["pantograph"].encode()
 
-KNOWN_BUGS = [
-    KnownBug("long-chain-recursion",
-             "assemble.tree_order visits the tree recursively: a chain of about 1000 joints (URDF or YAML) raises "
-             "RecursionError instead of a DeviceError (or a load); loading also costs 3 to 6 ms per joint, so such a "
-             "file takes seconds",
-             {"device.yaml": _fixed_chain(1000)}, (RecursionError,), "hapticgen/device/assemble.py:visit",
-             limit=60.0, slow=True),
-]
+KNOWN_BUGS: list = []      # none open: every bug found so far is fixed (FIXED_BUGS)
 
 
 def known_bug(exc: BaseException) -> KnownBug | None:
@@ -315,6 +308,13 @@ FIXED_BUGS = [
              {"device.yaml": _PANTOGRAPH.replace(b"xyz: [a, 0, 0]", b'xyz: ["a*1e300*1e300", 0, 0]', 1)},
              message=("joint 'q2'.xyz[0]: expected a finite real number at the parameters' nominal values (a = 0.15), "
                       "found 'a*1e300*1e300', which is 1.50000000000000e+599 there (beyond the range of a double",)),
+    FixedBug("long-chain-recursion",
+             "assemble.tree_order visits the tree recursively: a chain of about 1000 joints (URDF or YAML) raises "
+             "RecursionError instead of a DeviceError (or a load); loading also costs 3 to 6 ms per joint, so such a "
+             "file takes seconds",
+             {"device.yaml": _fixed_chain(1000)},
+             limit=60.0, slow=True,
+             message=("the device has no movable joint",)),
 ]
 
 

@@ -28,22 +28,22 @@ def tree_order(root: str, joints: list) -> list:
     """Joints in depth-first order from the root, children in declaration order.
 
     Every parent is reached before its children and each subtree is
-    contiguous (the order Pinocchio and URDF parsers use).
+    contiguous (the order Pinocchio and URDF parsers use).  Iterative (an
+    explicit stack), so that a chain of any length is ordered in linear time.
     """
     children: dict = {}
     for j in joints:
         children.setdefault(j.parent, []).append(j)
     order, seen = [], set()
-
-    def visit(body):
-        for j in children.get(body, []):
-            if j.name in seen:
-                continue
+    stack = [iter(children.get(root, ()))]
+    while stack:
+        j = next(stack[-1], None)
+        if j is None:
+            stack.pop()
+        elif j.name not in seen:
             seen.add(j.name)
             order.append(j)
-            visit(j.child)
-
-    visit(root)
+            stack.append(iter(children.get(j.child, ())))
     return order
 
 
