@@ -180,6 +180,23 @@ def test_a_long_estimate_is_announced_before_the_work():
                                                    "estimated") and "MB" in lines[0]
 
 
+def test_a_run_that_turns_out_long_is_reported_from_then_on():
+    lines = []
+    p = Progress(sink=lines.append, after=0.05)
+
+    class Dev:
+        name = source = "one"
+        movable_joints = (None,)
+
+    p.begin(Dev(), ("derive",))   # estimated at a few milliseconds: quiet
+    assert not lines
+    time.sleep(0.06)
+    p("kinematics", 0.06)
+    assert len(lines) == 2 and "longer than 0.05 s" in lines[0] and "] kinematics (0.06 s)" in lines[1]
+    p("tree inertia and gravity", 0.0)
+    assert len(lines) == 3
+
+
 def test_format_duration():
     assert [format_duration(s) for s in (0.25, 12, 90, 900, 7200, 5 * 86400, 3e9 * 86400 * 365.25)] == \
         ["0.2 s", "12 s", "1.5 min", "15 min", "2.0 h", "5 days", "10^9 years"]
