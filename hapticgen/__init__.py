@@ -53,11 +53,11 @@ def builtin_devices() -> dict:
 
 
 def derive(device: Device | str | os.PathLike, progress: Callable[[str, float], None] | None = None,
-           cache: bool = True) -> Dynamics:
-    """Derive exact dynamics (see :func:`hapticgen.pipeline.derive`)."""
+           cache: bool = True, **kwargs) -> Dynamics:
+    """Derive exact dynamics (see :func:`hapticgen.pipeline.derive`; ``limits=`` and the rest are passed on)."""
     from .pipeline import derive as _derive
 
-    return _derive(device, progress=progress, cache=cache)
+    return _derive(device, progress=progress, cache=cache, **kwargs)
 
 
 def verify(dyn: Dynamics, **kwargs) -> PropertyReport:

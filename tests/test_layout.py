@@ -9,10 +9,10 @@ import pathlib
 PKG = pathlib.Path(__file__).resolve().parent.parent / "hapticgen"
 
 #: The pipeline's stages in data-flow order; a stage may import only from stages before it (and from
-#: the shared leaves ``errors``, ``_version``, ``timing``).
+#: the shared leaves ``errors``, ``_version``, ``timing``, ``progress``).
 STAGES = ["device", "model", "properties", "identification", "control", "codegen", "build", "cache", "pipeline",
           "builtins", "sim", "cli"]
-LEAVES = {"errors", "_version", "timing"}
+LEAVES = {"errors", "_version", "timing", "progress"}
 
 MODULE_LINES = 400
 FUNCTION_LINES = 80
