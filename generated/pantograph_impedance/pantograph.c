@@ -1098,7 +1098,7 @@ static int check_params_part(const pantograph_params *p, int part)
         if (!(p->m_tool > 0.0 && p->m_tool < HG_R(INFINITY))) return 13;   /* m_tool in (0, +Inf) */
         if (!(p->hand_comp[0] >= 0.0 && p->hand_comp[0] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
         if (!(p->hand_comp[1] >= 0.0 && p->hand_comp[1] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
-        if (!(p->b_tool >= 0.0 && p->b_tool < HG_R(INFINITY))) return 15;   /* b_tool in [0, +Inf) */
+        if (!(p->b_tool > -HG_R(INFINITY) && p->b_tool < HG_R(INFINITY))) return 15;   /* b_tool in (-Inf, +Inf) */
         if (!(p->A > 0.0 && p->A < HG_R(INFINITY))) return 16;   /* A in (0, +Inf) */
         if (!(p->C > 0.0 && p->C < HG_R(INFINITY))) return 17;   /* C in (0, +Inf) */
         return 0;

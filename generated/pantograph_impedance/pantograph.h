@@ -70,7 +70,7 @@ typedef struct {
     hg_real ref_bandwidth;  /* [rad/s] admittance: bandwidth w_r of the filtered position error e_f in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) (0: eq. 11 as the paper); valid [0, +Inf); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); valid (0, +Inf); default 0.35 */
     hg_real hand_comp[2];  /* [kg] hand-inertia compensation m_c per task axis: admittance VE, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) (0: off, the plain VE of eq. 12 or 14; default: the upper end of the declared hand-mass range); valid [0, +Inf); default 0.5, 0.5 */
-    hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); valid [0, +Inf); default 0.0 */
+    hg_real b_tool;  /* [N s/m] virtual tool damping (admittance VE); valid (-Inf, +Inf); default 0.0 */
     hg_real A;  /* [m/(N s)] impedance-VE reference gain A (eq. 13); valid (0, +Inf); default 0.01 */
     hg_real C;  /* [rad/s] first-order filter bandwidth C (eqs. 14-15); valid (0, +Inf); default 400.0 */
     hg_real beta;  /* [-] impedance-VE velocity weight beta (eq. 13; not legible in the paper, chosen: damping A^-1 beta = 5 N s/m); valid [0, 1]; default 0.05 */
@@ -115,7 +115,7 @@ enum {
     PANTOGRAPH_PARAM_REF_BANDWIDTH = 12,   /* ref_bandwidth in [0, +Inf) */
     PANTOGRAPH_PARAM_M_TOOL = 13,   /* m_tool in (0, +Inf) */
     PANTOGRAPH_PARAM_HAND_COMP = 14,   /* hand_comp in [0, +Inf) */
-    PANTOGRAPH_PARAM_B_TOOL = 15,   /* b_tool in [0, +Inf) */
+    PANTOGRAPH_PARAM_B_TOOL = 15,   /* b_tool in (-Inf, +Inf) */
     PANTOGRAPH_PARAM_A = 16,   /* A in (0, +Inf) */
     PANTOGRAPH_PARAM_C = 17,   /* C in (0, +Inf) */
     PANTOGRAPH_PARAM_BETA = 18,   /* beta in [0, 1] */

@@ -866,7 +866,7 @@ static int check_params_part(const planar2r_params *p, int part)
         return 0;
     case 8:
         if (!(p->hand_comp[1] >= 0.0 && p->hand_comp[1] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
-        if (!(p->b_tool >= 0.0 && p->b_tool < HG_R(INFINITY))) return 15;   /* b_tool in [0, +Inf) */
+        if (!(p->b_tool > -HG_R(INFINITY) && p->b_tool < HG_R(INFINITY))) return 15;   /* b_tool in (-Inf, +Inf) */
         if (!(p->A > 0.0 && p->A < HG_R(INFINITY))) return 16;   /* A in (0, +Inf) */
         if (!(p->C > 0.0 && p->C < HG_R(INFINITY))) return 17;   /* C in (0, +Inf) */
         if (!(p->beta >= 0.0 && p->beta <= 1.0)) return 18;   /* beta in [0, 1] */
