@@ -18,7 +18,7 @@ from ..control.validity import RANGES, UNIT_TOLERANCE
 __all__ = ["PART_SIZE", "check_parts", "param_codes"]
 
 #: Conditions per part: the work one step adds (about one comparison pair each).
-PART_SIZE = 8
+PART_SIZE = 4
 
 
 def _bound(v, ref_index: str, lit: Callable[[float], str], is_int: bool) -> str:
