@@ -39,7 +39,7 @@
 #define CLOSED 1
 #define NDYAD 1   /* loops solved in closed form (circle intersection); 0: Newton from a warm start */
 #define HAS_TASK 1   /* 0: task coordinates are the joints, J = I */
-#define NPCHECK 15   /* parts of the parameter check (one per step) */
+#define NPCHECK 29   /* parts of the parameter check (one per step) */
 #define NEWTON_ITER_MAX 100   /* newton_iter's upper bound: a step's time stays bounded */
 /* the scales the singularity test is relative to (|det| <= det_min * scale faults): the medians of |det J| and
  * |det Phi_p| over the declared workspace (1 where the device has no task Jacobian or no loop) */
@@ -997,142 +997,170 @@ static int check_params_part(const pantograph_params *p, int part)
         if (!(p->Kd[0] >= 0.0 && p->Kd[0] < HG_R(INFINITY))) return 2;   /* Kd in [0, +Inf) */
         if (!(p->Kd[1] >= 0.0 && p->Kd[1] < HG_R(INFINITY))) return 2;   /* Kd in [0, +Inf) */
         if (!(p->Lambda[0] >= 0.0 && p->Lambda[0] < HG_R(INFINITY))) return 3;   /* Lambda in [0, +Inf) */
+        return 0;
+    case 1:
         if (!(p->Lambda[1] >= 0.0 && p->Lambda[1] < HG_R(INFINITY))) return 3;   /* Lambda in [0, +Inf) */
         if (!(p->Gamma[0] >= 0.0 && p->Gamma[0] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[1] >= 0.0 && p->Gamma[1] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[2] >= 0.0 && p->Gamma[2] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         return 0;
-    case 1:
+    case 2:
         if (!(p->Gamma[3] >= 0.0 && p->Gamma[3] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[4] >= 0.0 && p->Gamma[4] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[5] >= 0.0 && p->Gamma[5] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[6] >= 0.0 && p->Gamma[6] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        return 0;
+    case 3:
         if (!(p->Gamma[7] >= 0.0 && p->Gamma[7] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[8] >= 0.0 && p->Gamma[8] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[9] >= 0.0 && p->Gamma[9] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[10] >= 0.0 && p->Gamma[10] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         return 0;
-    case 2:
+    case 4:
         if (!(p->Gamma[11] >= 0.0 && p->Gamma[11] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[12] >= 0.0 && p->Gamma[12] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[13] >= 0.0 && p->Gamma[13] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[14] >= 0.0 && p->Gamma[14] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
+        return 0;
+    case 5:
         if (!(p->Gamma[15] >= 0.0 && p->Gamma[15] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[16] >= 0.0 && p->Gamma[16] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->Gamma[17] >= 0.0 && p->Gamma[17] < HG_R(INFINITY))) return 4;   /* Gamma in [0, +Inf) */
         if (!(p->theta_min[0] > -HG_R(INFINITY) && p->theta_min[0] <= p->theta_max[0])) return 5;   /* theta_min in (-Inf, theta_max] */
         return 0;
-    case 3:
+    case 6:
         if (!(p->theta_min[1] > -HG_R(INFINITY) && p->theta_min[1] <= p->theta_max[1])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[2] > -HG_R(INFINITY) && p->theta_min[2] <= p->theta_max[2])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[3] > -HG_R(INFINITY) && p->theta_min[3] <= p->theta_max[3])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[4] > -HG_R(INFINITY) && p->theta_min[4] <= p->theta_max[4])) return 5;   /* theta_min in (-Inf, theta_max] */
+        return 0;
+    case 7:
         if (!(p->theta_min[5] > -HG_R(INFINITY) && p->theta_min[5] <= p->theta_max[5])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[6] > -HG_R(INFINITY) && p->theta_min[6] <= p->theta_max[6])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[7] > -HG_R(INFINITY) && p->theta_min[7] <= p->theta_max[7])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[8] > -HG_R(INFINITY) && p->theta_min[8] <= p->theta_max[8])) return 5;   /* theta_min in (-Inf, theta_max] */
         return 0;
-    case 4:
+    case 8:
         if (!(p->theta_min[9] > -HG_R(INFINITY) && p->theta_min[9] <= p->theta_max[9])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[10] > -HG_R(INFINITY) && p->theta_min[10] <= p->theta_max[10])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[11] > -HG_R(INFINITY) && p->theta_min[11] <= p->theta_max[11])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[12] > -HG_R(INFINITY) && p->theta_min[12] <= p->theta_max[12])) return 5;   /* theta_min in (-Inf, theta_max] */
+        return 0;
+    case 9:
         if (!(p->theta_min[13] > -HG_R(INFINITY) && p->theta_min[13] <= p->theta_max[13])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[14] > -HG_R(INFINITY) && p->theta_min[14] <= p->theta_max[14])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[15] > -HG_R(INFINITY) && p->theta_min[15] <= p->theta_max[15])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_min[16] > -HG_R(INFINITY) && p->theta_min[16] <= p->theta_max[16])) return 5;   /* theta_min in (-Inf, theta_max] */
         return 0;
-    case 5:
+    case 10:
         if (!(p->theta_min[17] > -HG_R(INFINITY) && p->theta_min[17] <= p->theta_max[17])) return 5;   /* theta_min in (-Inf, theta_max] */
         if (!(p->theta_max[0] > -HG_R(INFINITY) && p->theta_max[0] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[1] > -HG_R(INFINITY) && p->theta_max[1] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[2] > -HG_R(INFINITY) && p->theta_max[2] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        return 0;
+    case 11:
         if (!(p->theta_max[3] > -HG_R(INFINITY) && p->theta_max[3] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[4] > -HG_R(INFINITY) && p->theta_max[4] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[5] > -HG_R(INFINITY) && p->theta_max[5] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[6] > -HG_R(INFINITY) && p->theta_max[6] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         return 0;
-    case 6:
+    case 12:
         if (!(p->theta_max[7] > -HG_R(INFINITY) && p->theta_max[7] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[8] > -HG_R(INFINITY) && p->theta_max[8] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[9] > -HG_R(INFINITY) && p->theta_max[9] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[10] > -HG_R(INFINITY) && p->theta_max[10] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
+        return 0;
+    case 13:
         if (!(p->theta_max[11] > -HG_R(INFINITY) && p->theta_max[11] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[12] > -HG_R(INFINITY) && p->theta_max[12] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[13] > -HG_R(INFINITY) && p->theta_max[13] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[14] > -HG_R(INFINITY) && p->theta_max[14] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         return 0;
-    case 7:
+    case 14:
         if (!(p->theta_max[15] > -HG_R(INFINITY) && p->theta_max[15] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[16] > -HG_R(INFINITY) && p->theta_max[16] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta_max[17] > -HG_R(INFINITY) && p->theta_max[17] < HG_R(INFINITY))) return 6;   /* theta_max in (-Inf, +Inf) */
         if (!(p->theta0[0] >= p->theta_min[0] && p->theta0[0] <= p->theta_max[0])) return 7;   /* theta0 in [theta_min, theta_max] */
+        return 0;
+    case 15:
         if (!(p->theta0[1] >= p->theta_min[1] && p->theta0[1] <= p->theta_max[1])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[2] >= p->theta_min[2] && p->theta0[2] <= p->theta_max[2])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[3] >= p->theta_min[3] && p->theta0[3] <= p->theta_max[3])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[4] >= p->theta_min[4] && p->theta0[4] <= p->theta_max[4])) return 7;   /* theta0 in [theta_min, theta_max] */
         return 0;
-    case 8:
+    case 16:
         if (!(p->theta0[5] >= p->theta_min[5] && p->theta0[5] <= p->theta_max[5])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[6] >= p->theta_min[6] && p->theta0[6] <= p->theta_max[6])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[7] >= p->theta_min[7] && p->theta0[7] <= p->theta_max[7])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[8] >= p->theta_min[8] && p->theta0[8] <= p->theta_max[8])) return 7;   /* theta0 in [theta_min, theta_max] */
+        return 0;
+    case 17:
         if (!(p->theta0[9] >= p->theta_min[9] && p->theta0[9] <= p->theta_max[9])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[10] >= p->theta_min[10] && p->theta0[10] <= p->theta_max[10])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[11] >= p->theta_min[11] && p->theta0[11] <= p->theta_max[11])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[12] >= p->theta_min[12] && p->theta0[12] <= p->theta_max[12])) return 7;   /* theta0 in [theta_min, theta_max] */
         return 0;
-    case 9:
+    case 18:
         if (!(p->theta0[13] >= p->theta_min[13] && p->theta0[13] <= p->theta_max[13])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[14] >= p->theta_min[14] && p->theta0[14] <= p->theta_max[14])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[15] >= p->theta_min[15] && p->theta0[15] <= p->theta_max[15])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->theta0[16] >= p->theta_min[16] && p->theta0[16] <= p->theta_max[16])) return 7;   /* theta0 in [theta_min, theta_max] */
+        return 0;
+    case 19:
         if (!(p->theta0[17] >= p->theta_min[17] && p->theta0[17] <= p->theta_max[17])) return 7;   /* theta0 in [theta_min, theta_max] */
         if (!(p->adapt_deadzone >= 0.0 && p->adapt_deadzone < HG_R(INFINITY))) return 8;   /* adapt_deadzone in [0, +Inf) */
         if (!(p->adapt_sigma >= 0.0 && p->adapt_sigma < HG_R(INFINITY))) return 9;   /* adapt_sigma in [0, +Inf) */
         if (!(p->adapt_e >= 0.0 && p->adapt_e < HG_R(INFINITY))) return 10;   /* adapt_e in [0, +Inf) */
         return 0;
-    case 10:
+    case 20:
         if (!(p->adapt_contact >= 0.0 && p->adapt_contact <= 1.0)) return 11;   /* adapt_contact in [0, 1] */
         if (!(p->ref_bandwidth >= 0.0 && p->ref_bandwidth < HG_R(INFINITY))) return 12;   /* ref_bandwidth in [0, +Inf) */
         if (!(p->m_tool > 0.0 && p->m_tool < HG_R(INFINITY))) return 13;   /* m_tool in (0, +Inf) */
         if (!(p->hand_comp[0] >= 0.0 && p->hand_comp[0] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
+        return 0;
+    case 21:
         if (!(p->hand_comp[1] >= 0.0 && p->hand_comp[1] < HG_R(INFINITY))) return 14;   /* hand_comp in [0, +Inf) */
         if (!(p->b_tool > -HG_R(INFINITY) && p->b_tool < HG_R(INFINITY))) return 15;   /* b_tool in (-Inf, +Inf) */
         if (!(p->A > 0.0 && p->A < HG_R(INFINITY))) return 16;   /* A in (0, +Inf) */
         if (!(p->C > 0.0 && p->C < HG_R(INFINITY))) return 17;   /* C in (0, +Inf) */
         return 0;
-    case 11:
+    case 22:
         if (!(p->beta >= 0.0 && p->beta <= 1.0)) return 18;   /* beta in [0, 1] */
         if (!(p->imp_velocity >= 0 && p->imp_velocity <= 1)) return 19;   /* imp_velocity in [0, 1] */
         if (!(p->k_wall >= 0.0 && p->k_wall < HG_R(INFINITY))) return 20;   /* k_wall in [0, +Inf) */
         if (!(p->b_wall >= 0.0 && p->b_wall < HG_R(INFINITY))) return 21;   /* b_wall in [0, +Inf) */
+        return 0;
+    case 23:
         if (!(HG_FABS(p->wall_normal[0] * p->wall_normal[0] + p->wall_normal[1] * p->wall_normal[1] - HG_R(1.0)) <= 0.001)) return 22;   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
         if (!(p->wall_offset > -HG_R(INFINITY) && p->wall_offset < HG_R(INFINITY))) return 23;   /* wall_offset in (-Inf, +Inf) */
         if (!(p->tau_max[0] > 0.0 && p->tau_max[0] < HG_R(INFINITY))) return 24;   /* tau_max in (0, +Inf) */
         if (!(p->tau_max[1] > 0.0 && p->tau_max[1] < HG_R(INFINITY))) return 24;   /* tau_max in (0, +Inf) */
         return 0;
-    case 12:
+    case 24:
         if (!(p->acc_max > 0.0 && p->acc_max < HG_R(INFINITY))) return 25;   /* acc_max in (0, +Inf) */
         if (!(p->x_min[0] > -HG_R(INFINITY) && p->x_min[0] < p->x_max[0])) return 26;   /* x_min in (-Inf, x_max) */
         if (!(p->x_min[1] > -HG_R(INFINITY) && p->x_min[1] < p->x_max[1])) return 26;   /* x_min in (-Inf, x_max) */
         if (!(p->x_max[0] > -HG_R(INFINITY) && p->x_max[0] < HG_R(INFINITY))) return 27;   /* x_max in (-Inf, +Inf) */
+        return 0;
+    case 25:
         if (!(p->x_max[1] > -HG_R(INFINITY) && p->x_max[1] < HG_R(INFINITY))) return 27;   /* x_max in (-Inf, +Inf) */
         if (!(p->ve_mode >= 0 && p->ve_mode <= 3)) return 28;   /* ve_mode in [0, 3] */
         if (!(p->stop_samples >= 1 && p->stop_samples <= 100000)) return 29;   /* stop_samples in [1, 100000] */
         if (!(p->M1 > 0.0 && p->M1 < HG_R(INFINITY))) return 30;   /* M1 in (0, +Inf) */
         return 0;
-    case 13:
+    case 26:
         if (!(p->M2 > 0.0 && p->M2 < HG_R(INFINITY))) return 31;   /* M2 in (0, +Inf) */
         if (!(p->k1 >= 0.0 && p->k1 < HG_R(INFINITY))) return 32;   /* k1 in [0, +Inf) */
         if (!(p->k2 >= 0.0 && p->k2 < HG_R(INFINITY))) return 33;   /* k2 in [0, +Inf) */
         if (!(p->b1 >= 0.0 && p->b1 < HG_R(INFINITY))) return 34;   /* b1 in [0, +Inf) */
+        return 0;
+    case 27:
         if (!(p->b2 >= 0.0 && p->b2 < HG_R(INFINITY))) return 35;   /* b2 in [0, +Inf) */
         if (!(p->det_min > 0.0 && p->det_min < HG_R(INFINITY))) return 36;   /* det_min in (0, +Inf) */
         if (!(p->newton_tol > 0.0 && p->newton_tol < HG_R(INFINITY))) return 37;   /* newton_tol in (0, +Inf) */
         if (!(p->newton_iter >= 1 && p->newton_iter <= 100)) return 38;   /* newton_iter in [1, 100] */
         return 0;
-    case 14:
+    case 28:
         if (!(p->po_mode >= 0 && p->po_mode <= 2)) return 39;   /* po_mode in [0, 2] */
         if (!(p->po_energy_max >= 0.0 && p->po_energy_max <= HG_R(INFINITY))) return 40;   /* po_energy_max in [0, +Inf] */
         if (!(p->po_beta_max >= 0.0 && p->po_beta_max < HG_R(INFINITY))) return 41;   /* po_beta_max in [0, +Inf) */
@@ -1266,13 +1294,16 @@ static int fault(const pantograph_params *p, pantograph_state *s, int rc, hg_rea
     return rc != 5 && pantograph_check_params(p) ? 5 : rc;
 }
 
-/* Saturate tau; check tau, o (theta_hat and the logged signals: an infinite torque would pass the saturation,
- * its terms f_ff, f_fb do not) and the VE fields finite; commit o into s on success (0).  On a fault: tau = 0,
- * the fault counter counts, nothing of o is committed, and the caller restores the VE fields it saved. */
+/* Check tau before its saturation (an infinite torque would pass it as tau_max; tau is computed from s, f_ff and
+ * f_fb, so they are finite with it), theta_hat, f_e and the VE fields finite; saturate tau; commit o into s on
+ * success (0).  On a fault: tau = 0, the fault counter counts, nothing of o is committed, and the caller
+ * restores the VE fields it saved. */
 static int finish_step(const pantograph_params *p, pantograph_state *restrict s, const step_out *restrict o, int rc,
                        hg_real *tau)
 {
     if (rc == 0) {
+        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + zero_sum(o->f_e, NX) + ve_zero_sum(s) == HG_R(0.0)))
+            rc = 4;
         int bad = 0;   /* tau_max is checked every sample: it is the saturation the contract promises */
         for (int i = 0; i < NQ; ++i) {
             const hg_real tm = p->tau_max[i];
@@ -1280,9 +1311,6 @@ static int finish_step(const pantograph_params *p, pantograph_state *restrict s,
             if (tau[i] > tm) tau[i] = tm;
             if (tau[i] < -tm) tau[i] = -tm;
         }
-        const hg_real logged = zero_sum(o->s, NX) + zero_sum(o->f_ff, NX) + zero_sum(o->f_fb, NX)
-                               + zero_sum(o->f_e, NX);
-        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + logged + ve_zero_sum(s) == HG_R(0.0))) rc = 4;
         if (bad) rc = 5;
     }
     if (rc) return fault(p, s, rc, tau);
