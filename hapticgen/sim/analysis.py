@@ -124,7 +124,7 @@ def _rest_scenario(controller: str):
     """At rest in free space, held by a compliant hand (the operating point of free-motion analysis)."""
     params = {"ve_mode": 0} if controller == "admittance" else {"wall_offset": 10.0}
     return ex.Scenario("rest", controller, "at rest in free space", 1.0, "push", 0.0, params,
-                       Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0)))
+                       Hand(0.1, 2.0, 100.0))
 
 
 

@@ -178,7 +178,8 @@ def workspace_points(dyn: Dynamics, count: int) -> list:
 
 
 def _hand(mass: float, nx: int) -> Hand:
-    return Hand((mass,) * nx, (HAND_DAMPING,) * nx, (0.0,) * nx)
+    """A certificate point's hand: ``mass`` and :data:`HAND_DAMPING` on each of the ``nx`` task axes, no stiffness."""
+    return Hand(mass, HAND_DAMPING, 0.0).per_axis(nx)
 
 
 def drift_tolerance(sim: Simulator, duration: float) -> float:

@@ -3,7 +3,11 @@ r"""The paper's experiments as simulation scenarios, and the metrics that judge 
 A scenario fixes the controller, the virtual environment and the exogenous hand force ``f_h*(t)``
 (the hand model of eq. 2 and the sensors are options of the run).  Defaults are Table 1 of the
 paper: m_tool 0.35 kg, K_d 10, Lambda 100, Gamma (200, 1400, 4000) for the lumped model; the walls
-of each experiment; 2048 Hz; the wall 0.02 m from the workspace centre along +x.
+of each experiment; 2048 Hz; the wall 0.02 m from the workspace centre along the first task axis (+x),
+on a device with any number of task axes.  The scenarios' hands are given as one value for every axis
+(:class:`~hapticgen.sim.simulate.Hand`, resolved per axis by :meth:`~hapticgen.sim.simulate.Hand.per_axis`);
+the forces push along the first axis, ``slide`` and ``sine`` add a component along the second (none on a
+1-axis device).
 
 Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n . x``):
 
@@ -20,8 +24,8 @@ Metrics (all along the wall normal ``n`` unless noted, device position ``x_n = n
   only.  Chatter is reported, not judged: with quantized encoders it is dominated by velocity noise
   through ``Lambda`` and ``K_d`` (bounded roughness, not a growing oscillation);
 * ``perceived_mass``, ``perceived_damping``: least-squares fit of the measured hand force to
-  ``m xdd + b xd`` along x (free motion), after a zero-phase 20 Hz low-pass of force and velocity
-  (``FIT_BANDWIDTH``);
+  ``m xdd + b xd`` along x (free motion; along the wall normal where that is another direction, as the
+  push is), after a zero-phase 20 Hz low-pass of force and velocity (``FIT_BANDWIDTH``);
 * ``tracking_error``: largest ``|x - x_e|`` after the first 0.5 s;
 * ``theta_at_bounds``: parameters whose final estimate is within 1e-9 (relative) of a bound;
   ``theta_rate``: parameter convergence, the largest peak-to-peak of an estimate over the last
@@ -42,6 +46,8 @@ from ..pipeline import generate
 from .bisection import log_bisection
 from .executor import SimSpec
 from .simulate import Hand, PlantEffects, Sensors, SimResult, Simulator
+from .walls import APPROACH, contact_setup, normal_frame, set_params
+from .walls import approach_start as approach_start  # re-exported: part of this module's interface before walls.py
 
 if TYPE_CHECKING:
     import ctypes
@@ -75,14 +81,14 @@ class Scenario:
     force: str                     # profile name, see force_profile()
     amplitude: float               # N
     params: dict = field(default_factory=dict)
-    hand: Hand = Hand(mass=(0.1, 0.1), damping=(2.0, 2.0), stiffness=(0.0, 0.0))
+    hand: Hand = Hand(mass=0.1, damping=2.0, stiffness=0.0)   # every task axis (Hand.per_axis)
 
 
 SCENARIOS = {
     "free": Scenario("free", "admittance", "free motion: 1 Hz sine push against a compliant hand (100 N/m)", 6.0,
-                     "sine", 0.5, {"ve_mode": 0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
+                     "sine", 0.5, {"ve_mode": 0}, Hand(0.1, 2.0, 100.0)),
     "chirp": Scenario("chirp", "admittance", "free motion: 0.2-5 Hz chirp push (0.5 N) against a compliant hand",
-                      8.0, "chirp", 0.5, {"ve_mode": 0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
+                      8.0, "chirp", 0.5, {"ve_mode": 0}, Hand(0.1, 2.0, 100.0)),
     "wall": Scenario("wall", "admittance", "case 1: ramp-and-hold push into a spring-damper wall "
                      "(10 000 N/m, 300 N s/m)", 4.0, "push", 5.0, {"ve_mode": 1, "k_wall": 10000.0, "b_wall": 300.0}),
     "constraint": Scenario("constraint", "admittance", "case 2: constraint-based rigid wall, ramp-and-hold push",
@@ -90,13 +96,13 @@ SCENARIOS = {
     "tapping": Scenario("tapping", "admittance", "case 2: tapping the constraint-based wall (5 N pulses)", 4.0,
                         "tap", 5.0, {"ve_mode": 2}),
     "sliding": Scenario("sliding", "admittance", "case 2: pushing (3 N) into the constraint wall and sliding "
-                        "along it (2 N, 0.5 Hz, against a hand stiffness of 100 N/m along y)", 6.0, "slide", 3.0,
-                        {"ve_mode": 2}, Hand((0.1, 0.1), (2.0, 2.0), (0.0, 100.0))),
+                        "along it (2 N, 0.5 Hz, along y, against a hand stiffness of 100 N/m along every axis but x)",
+                        6.0, "slide", 3.0, {"ve_mode": 2}, Hand(0.1, 2.0, (0.0, 100.0))),
     "double_mass": Scenario("double_mass", "admittance", "case 3: plastic impact with a double mass-spring-damper",
                             4.0, "push", 5.0, {"ve_mode": 3}),
     "impedance_free": Scenario("impedance_free", "impedance", "impedance-type VE in free motion (the wall moved out "
                                "of reach): 1 Hz sine push against a compliant hand (100 N/m)", 6.0, "sine", 0.5,
-                               {"wall_offset": 10.0}, Hand((0.1, 0.1), (2.0, 2.0), (100.0, 100.0))),
+                               {"wall_offset": 10.0}, Hand(0.1, 2.0, 100.0)),
     "impedance": Scenario("impedance", "impedance", "impedance-type VE: push into a spring-damper wall "
                           "(1000 N/m, 20 N s/m)", 4.0, "push", 5.0, {"k_wall": 1000.0, "b_wall": 20.0}),
     "coupler": Scenario("coupler", "coupler", "conventional spring-damper coupling (4000 N/m, 40 N s/m), the "
@@ -105,9 +111,11 @@ SCENARIOS = {
 
 
 def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.ndarray:
-    """Exogenous hand force ``f_h*`` (n, nx): ``push`` ramps along +x from 0.5 s to 1 s and holds;
-    ``tap`` gives 0.2 s pulses every 0.7 s; ``slide`` pushes and adds 2 N (0.5 Hz) along y;
-    ``sine`` is a 1 Hz sine along x (0.7 Hz, 70 % along y); ``chirp`` sweeps 0.2 -> 5 Hz along x."""
+    """Exogenous hand force ``f_h*`` (n, nx), in the frame of a wall along the first axis (:func:`scenario_force`
+    turns it onto the wall normal): ``push`` ramps along +x from 0.5 s to 1 s and holds; ``tap`` gives 0.2 s
+    pulses every 0.7 s; ``slide`` pushes and adds 2 N (0.5 Hz) along y; ``sine`` is a 1 Hz sine along x
+    (0.7 Hz, 70 % along y); ``chirp`` sweeps 0.2 -> 5 Hz along x.  Nothing along the further axes (z, ...);
+    on a 1-axis device the components along y are left out."""
     f = np.zeros((len(t), nx))
     ramp = np.clip((t - 0.5) / 0.5, 0.0, 1.0)
     if kind == "push":
@@ -132,27 +140,14 @@ def force_profile(kind: str, amplitude: float, t: np.ndarray, nx: int) -> np.nda
 
 
 def scenario_force(sc: Scenario, params: ctypes.Structure, t: np.ndarray, nx: int) -> np.ndarray:
-    """``sc``'s exogenous force profile at ``t`` (:func:`force_profile`), mirrored when the wall normal in
-    ``params`` points along -x (a wall met from the other side, :func:`contact_setup`)."""
+    """``sc``'s exogenous force profile at ``t`` (:func:`force_profile`), its first axis along the wall normal in
+    ``params`` (:func:`normal_frame`: unchanged for the default normal along +x, mirrored along -x, a wall met
+    from the other side, :func:`contact_setup`; turned onto any other normal, e.g. a floor along z)."""
     f = force_profile(sc.force, sc.amplitude, t, nx)
-    return -f if float(params.wall_normal[0]) < 0 else f
-
-
-def contact_setup(c: ctypes.CDLL, start: ArrayLike, q_contact: ArrayLike, params: dict) -> tuple:
-    """``(q0, params)`` for meeting the wall at ``q_contact``: the wall through its task point, facing the
-    workspace centre ``start`` (the default normal flipped where the point lies on the other side, unless
-    ``params`` sets ``wall_normal``), and the start :data:`APPROACH` before it (:func:`approach_start`).
-    ``params`` are set on ``c.params``."""
-    params = dict(params)
-    set_params(c.params, params)
-    if "wall_normal" not in params:
-        centre, contact = c.kinematics(start)[1], c.kinematics(q_contact)[1]
-        nrm = np.asarray(c.get(c.params, "wall_normal"), dtype=float)
-        params["wall_normal"] = list(-nrm if np.dot(nrm, contact - centre) < 0 else nrm)
-        set_params(c.params, params)
-    q0, x_contact = approach_start(c, q_contact)
-    params.setdefault("wall_offset", float(np.dot(c.get(c.params, "wall_normal"), x_contact)))
-    return q0, params
+    R = normal_frame(np.array(params.wall_normal[:], dtype=float))
+    if np.array_equal(R, np.eye(nx)):
+        return f
+    return -f if np.array_equal(R, -np.eye(nx)) else f @ R.T
 
 
 def metrics(res: SimResult, params: ctypes.Structure) -> dict:
@@ -184,12 +179,14 @@ def metrics(res: SimResult, params: ctypes.Structure) -> dict:
         "stable": bool(not np.any(res.rc) and saturated < 0.01 and not (sustained and contact)),
         "tracking_error": float(np.max(np.linalg.norm((res.x - res.xe)[res.t >= 0.5], axis=1))),
     }
-    # perceived mass and damping along x: f_h ~ m xdd + b xd, both sides low-passed without phase
+    # perceived mass and damping along the push's first axis: f_h ~ m xdd + b xd, both sides low-passed without phase
     # (the relation is linear, so it survives the filter), because sample-rate jitter from velocity
     # quantization in xdd would otherwise bias the least-squares mass toward zero (errors in variables)
     sos = butter(4, FIT_BANDWIDTH, fs=1.0 / T, output="sos")
-    v = sosfiltfilt(sos, res.xd[:, 0])
-    f = sosfiltfilt(sos, res.fh[:, 0])
+    d = normal_frame(normal)[:, 0]   # the push's first axis: x for the default normal (and its mirror)
+    d = np.abs(d) if np.array_equal(np.abs(d), np.eye(len(d))[0]) else d
+    v = sosfiltfilt(sos, res.xd @ d)
+    f = sosfiltfilt(sos, res.fh @ d)
     A = np.stack([np.gradient(v, T), v], axis=1)[res.t >= 0.5]
     coef, *_ = np.linalg.lstsq(A, f[res.t >= 0.5], rcond=None)
     out["perceived_mass"], out["perceived_damping"] = float(coef[0]), float(coef[1])
@@ -242,43 +239,6 @@ def simulator_for(spec: SimSpec) -> Simulator:
     return _SIMULATORS[spec]
 
 
-#: Distance [m] between the start and the wall along its normal.
-APPROACH = 0.02
-
-
-def approach_start(c: ctypes.CDLL, q_contact: ArrayLike, distance: float = APPROACH) -> tuple:
-    """``(q_start, x_contact)``: the configuration ``distance`` before ``x(q_contact)`` along the wall normal.
-
-    Newton's method on the compiled kinematics from ``q_contact`` (minimum-norm steps when there are more
-    joints than task axes); ValueError if ``q_contact`` is outside the assembly or the start is not reached.
-    """
-    q = np.array([float(v) for v in q_contact])
-    rc, x_contact, _ = c.kinematics(q)
-    if rc:
-        raise ValueError(f"q_contact = {q.tolist()}: outside the device's assembly (kinematics returned {rc})")
-    target = x_contact - distance * np.asarray(c.get(c.params, "wall_normal"), dtype=float)
-    for _ in range(50):
-        rc, x, J = c.kinematics(q)
-        if rc:
-            break
-        r = x - target
-        if np.max(np.abs(r)) < 1e-12:
-            return q, x_contact
-        q = q - np.linalg.lstsq(J, r, rcond=None)[0]
-    raise ValueError(f"no configuration {distance} m before q_contact = {list(q_contact)} along the wall normal")
-
-
-def set_params(params: ctypes.Structure, values: dict) -> None:
-    """Set fields of a params struct in place; lists, tuples and arrays are accepted for array fields."""
-    for k, v in values.items():
-        if not hasattr(params, k):
-            raise ValueError(f"unknown controller parameter {k!r}")
-        current = getattr(params, k)
-        if isinstance(v, (list, tuple, np.ndarray)) and hasattr(current, "_length_"):   # an array field
-            v = type(current)(*v)
-        setattr(params, k, v)
-
-
 def scenario_run(sim: Simulator, sc: Scenario, overrides: dict, hand: Hand | None, sensors: Sensors,
                  duration: float, q0: ArrayLike | None = None, plant_theta: ArrayLike | None = None,
                  effects: PlantEffects | None = None, substeps: int = 4,
@@ -294,12 +254,14 @@ def scenario_run(sim: Simulator, sc: Scenario, overrides: dict, hand: Hand | Non
     if q_contact is not None:
         q0, params = contact_setup(c, sim.ctx["start"], q_contact, params)
     start = sim.ctx["start"] if q0 is None else [float(v) for v in q0]
-    if q0 is not None and "wall_offset" not in params:
+    set_params(c.params, params)
+    if (q0 is not None or "wall_normal" in params) and "wall_offset" not in params:
+        # the wall APPROACH beyond the start along its normal (the compiled default is that of the default normal)
         rc, x0, _ = c.kinematics(start)
         if rc:
             raise ValueError(f"q0 = {list(start)}: outside the device's assembly (kinematics returned {rc})")
         params["wall_offset"] = float(np.dot(c.get(c.params, "wall_normal"), x0)) + APPROACH
-    set_params(c.params, params)
+        set_params(c.params, params)
     c.init()
     T = float(c.params.T)
     t = np.arange(int(round(duration / T))) * T
@@ -317,9 +279,12 @@ def run(scenario: Scenario | str, sim: Simulator | None = None,
         q_contact: ArrayLike | None = None) -> tuple[SimResult, dict]:
     """Run one scenario: returns (SimResult, metrics).
 
-    ``overrides``: params fields to set (lists are accepted for array fields).  ``q0``: the independent
-    coordinates to start from (default the workspace centre, ``ctx["start"]``); the wall then sits
-    0.02 m beyond the start along its normal, as it does from the centre, unless ``wall_offset`` is set.
+    ``overrides``: params fields to set (lists are accepted for array fields); a ``wall_normal`` of any
+    direction (a unit vector with one entry per task axis; default the first axis) puts the wall 0.02 m
+    beyond the start along it unless ``wall_offset`` is set, and the push goes along it
+    (:func:`scenario_force`).  ``hand``: default the scenario's, on every task axis (:class:`Hand`).  ``q0``:
+    the independent coordinates to start from (default the workspace centre, ``ctx["start"]``); the wall then
+    sits 0.02 m beyond the start along its normal, as it does from the centre, unless ``wall_offset`` is set.
     ``q_contact`` instead: the configuration where the wall is met (its task point lies on the wall); the
     run starts :data:`APPROACH` before it along the normal (:func:`approach_start`), so that the contact
     happens at that configuration, e.g. a point of the declared workspace.  Unless ``wall_normal`` is
@@ -367,6 +332,7 @@ def true_parameters(par: Parameterization, hand: Hand, fstar: ArrayLike, x0: Arr
     dyn = par.dyn
     vals = dict(dyn.theta_nominal if plant_values is None else plant_values)
     vals.update(dyn.device.parameter_values())
+    hand = hand.per_axis(dyn.n)
     fh = np.asarray(fstar, dtype=float) + np.asarray(hand.stiffness) * np.asarray(x0, dtype=float)
     per_kind = {"hand_mass": hand.mass, "hand_damping": hand.damping, "hand_stiffness": hand.stiffness,
                 "exogenous": fh}
@@ -381,7 +347,7 @@ def lyapunov(res: SimResult, par: Parameterization, hand: Hand, theta_true: Arra
     ``V = 1/2 s^T (M_x(q) + M_H) s + 1/2 (theta_hat - theta)^T Gamma^-1 (theta_hat - theta)``
     (task space, the hand attached rigidly)."""
     tn = par.dyn.task.numeric()
-    MH = np.diag(hand.mass)
+    MH = np.diag(hand.per_axis(par.dyn.n).mass)
     th = res.theta_hat - np.asarray(theta_true)
     vs = np.array([s @ (tn.M(q) + MH) @ s for q, s in zip(res.q, res.s)])
     return 0.5 * vs + 0.5 * np.sum(th * th / np.asarray(gamma), axis=1)

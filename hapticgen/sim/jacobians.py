@@ -153,7 +153,8 @@ def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict
     t_end = (round(duration / T) - 1) * T   # the last sample of a run from the start (a continuation holds it)
     fstar = ex.scenario_force(sc, c.params, np.array([t_end]), sim.ctx["nx"])[-1]
     return {"q": res.q[-1].copy(), "qd": res.qd[-1].copy(), "tau": res.tau[-1].copy(), "fh": res.fh[-1].copy(),
-            "fstar": fstar, "state": bytes(c.state), "params": bytes(c.params), "hand": hand or sc.hand,
+            "fstar": fstar, "state": bytes(c.state), "params": bytes(c.params),
+            "hand": (hand or sc.hand).per_axis(sim.ctx["nx"]),
             "x": res.x[-1].copy(), "metrics": {"saturated_fraction": sat}, "scenario": sc.name}
 
 
@@ -295,7 +296,7 @@ def plant_jacobians(sim: Simulator, op: dict, effects: PlantEffects, plant_theta
     c = sim.controller
     nq, nx = c.nq, c.nx
     theta = sim.nominal_theta if plant_theta is None else np.asarray(plant_theta, dtype=float)
-    hand = op["hand"]
+    hand = op["hand"].per_axis(nx)
     MH, BH, KH = (np.asarray(v, dtype=float) for v in (hand.mass, hand.damping, hand.stiffness))
     _, x_start, _ = c.kinematics(np.asarray(sim.ctx["start"], dtype=float))
     x0 = x_start  # the hand's rest position: the run's start (as in the simulator)

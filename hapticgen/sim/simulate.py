@@ -19,6 +19,7 @@ between hand and device, ``f_h = f_h^* - M_H \ddot x - F_{dH}\dot x - K_H (x - x
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -31,13 +32,45 @@ if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
 
+def _per_axis(name: str, value: float | Sequence[float], n_axes: int) -> tuple:
+    """``value`` as one float per axis: a number on every axis; a sequence gives the axes in order, its last
+    entry repeated along the further axes (entries beyond ``n_axes`` are not used)."""
+    if np.ndim(value) == 0:
+        return (float(value),) * n_axes
+    vals = [float(v) for v in np.ravel(value)]
+    if not vals:
+        raise ValueError(f"hand.{name}: expected a number or one number per task axis, found an empty sequence")
+    return tuple(vals[min(i, len(vals) - 1)] for i in range(n_axes))
+
+
 @dataclass(frozen=True)
 class Hand:
-    """Hand model of eq. (2), per task axis: mass [kg], damping [N s/m], stiffness [N/m]."""
+    """Hand model of eq. (2), diagonal per task axis: mass [kg], damping [N s/m], stiffness [N/m].
 
-    mass: tuple = (0.1, 0.1)
-    damping: tuple = (2.0, 2.0)
-    stiffness: tuple = (0.0, 0.0)
+    Each is a number (the same on every axis, whatever the device's number of task axes) or a sequence with
+    one value per axis.  A sequence shorter than the device's axes repeats its last entry along the further
+    axes, so that ``stiffness=(0.0, 100.0)`` is 0 along the first axis (the default wall normal's) and
+    100 N/m along every other one on a device of any dimension; entries beyond the axes are not used
+    (a 1-axis device takes the first).  :meth:`per_axis` resolves them.
+    """
+
+    mass: float | tuple = 0.1
+    damping: float | tuple = 2.0
+    stiffness: float | tuple = 0.0
+
+    def per_axis(self, n_axes: int) -> Hand:
+        """The same hand with one value per axis of an ``n_axes``-axis task space, as tuples of floats.
+
+        Parameters
+        ----------
+        n_axes : int
+            The task axes (``ctx["nx"]``: the task dimension, or the joints of a joint-space device).
+
+        Returns
+        -------
+        Hand
+        """
+        return Hand(*(_per_axis(k, getattr(self, k), n_axes) for k in ("mass", "damping", "stiffness")))
 
 
 @dataclass(frozen=True)
@@ -158,7 +191,8 @@ class Simulator:
         """Simulate ``len(fstar)`` samples from rest at ``q0`` (controller state as it is now).
 
         ``fstar``: (n, NX) exogenous hand force per sample; ``plant_theta``: physical parameters
-        of the plant (default: the nominal ones, ``ctx['plant_theta_nominal']``).
+        of the plant (default: the nominal ones, ``ctx['plant_theta_nominal']``); ``hand``: resolved on the
+        NX task axes by :meth:`Hand.per_axis` (``info["hand"]`` of the result).
         """
         ctx, c = self.ctx, self.controller
         nq, nx, npar = ctx["nq"], ctx["nx"], ctx["np"]
@@ -177,6 +211,7 @@ class Simulator:
         cfg.handle_k, cfg.handle_b = effects.handle_stiffness, effects.handle_damping
         if not (isinstance(sensors.delay, (int, np.integer)) and 0 <= sensors.delay <= 8):
             raise ValueError(f"sensors.delay: expected a whole number of samples 0 to 8, found {sensors.delay!r}")
+        hand = hand.per_axis(nx)
         if effects.handle_stiffness > 0 and effects.handle_mass + min(hand.mass) <= 0:
             raise ValueError("a compliant handle needs handle_mass + hand mass > 0")
         q0 = np.asarray(q0, dtype=float)
