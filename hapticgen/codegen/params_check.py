@@ -1,11 +1,14 @@
-"""The check of the params struct printed as C conditions, in parts of a few conditions each.
+"""The check of the params struct as a table of rows, checked a few rows per sample.
 
-:data:`~hapticgen.control.validity.RANGES` holds the valid range of every field; this module prints
-one C condition per scalar or element (``p->T > 0.0 && p->T <= 1.0``), numbered with the field's
-code (1 + its index in struct order), and splits them into parts of :data:`PART_SIZE` conditions.
-``PREFIX_check_params`` runs every part; the step runs one part per sample (the state's ``pcheck``
-cycles through them), so an edited field is found within ``len(parts)`` samples at the cost of a
-few comparisons per step.  The template only loops over the parts.
+:data:`~hapticgen.control.validity.RANGES` holds the valid range of every field; this module makes one
+row per real scalar or element (its offset in the struct, its bounds as numbers or as the offsets of the
+bounding field's element, open or closed ends) numbered with the field's code (1 + its index in struct
+order), evaluated without a branch; the int fields and the unit wall normal are a few printed conditions,
+the last part.  ``PREFIX_check_params`` checks everything; the step checks :data:`PART_SIZE`
+consecutive rows per sample (the state's ``pcheck`` cycles through the parts), so an edited field is found
+within ``ceil(rows / PART_SIZE)`` samples.  A table, not a ``switch`` over printed conditions: the switch's
+jump, to a different target every sample, cost the hapkit's step 27 ns (63 -> 92 ns).  The template only
+loops over the rows.
 """
 
 from __future__ import annotations
@@ -15,59 +18,82 @@ from collections.abc import Callable
 
 from ..control.validity import RANGES, UNIT_TOLERANCE
 
-__all__ = ["PART_SIZE", "check_parts", "param_codes"]
+__all__ = ["PART_SIZE", "LO_OPEN", "HI_OPEN", "LO_FIELD", "HI_FIELD", "check_rows", "param_codes"]
 
-#: Conditions per part: the work one step adds (about one comparison pair each).
-PART_SIZE = 4
+#: Table rows per part, the work one step adds: one (4 rows cost the hapkit's step 20 ns, one about 8).
+PART_SIZE = 1
 
 
-def _bound(v, ref_index: str, lit: Callable[[float], str], is_int: bool) -> str:
+#: Flags of a check row (the generated ``param_row.flags``).
+LO_OPEN, HI_OPEN, LO_FIELD, HI_FIELD = 1, 2, 4, 8
+
+
+def _bound(v, lit: Callable[[float], str]) -> str:
     if isinstance(v, str):
-        return f"p->{v}{ref_index}"
+        return lit(0.0)
     if math.isinf(v):
         return ("" if v > 0 else "-") + "HG_R(INFINITY)"
-    return str(int(v)) if is_int else lit(v)
+    return lit(v)
 
 
-def _conditions(f, code: int, lit: Callable[[float], str]) -> list:
-    """The rows ``{"cond", "code", "what"}`` of one field (:class:`~hapticgen.control.options.Field`)."""
+def _always(f, code: int, lit: Callable[[float], str]) -> list:
+    """C conditions of an int field or a unit vector, which the step checks every sample (few and cheap)."""
     r = RANGES[f.name]
     what = f"{f.name} in {r.text()}"
     if r.unit:
         terms = " + ".join(f"p->{f.name}[{i}] * p->{f.name}[{i}]" for i in range(f.length))
         return [{"cond": f"HG_FABS({terms} - HG_R(1.0)) <= {lit(UNIT_TOLERANCE)}", "code": code, "what": what}]
-    is_int = f.ctype == "int"
+    return [{"cond": f"p->{f.name} {'>' if r.lo_open else '>='} {int(r.lo)} && "
+                     f"p->{f.name} {'<' if r.hi_open else '<='} {int(r.hi)}", "code": code, "what": what}]
+
+
+def _rows(f, code: int, prefix: str, lit: Callable[[float], str]) -> list:
+    """The table rows of one real field (:class:`~hapticgen.control.options.Field`), one per element."""
+    r = RANGES[f.name]
+    what = f"{f.name} in {r.text()}"
+    P = f"{prefix}_params"
     rows = []
     for i in range(f.length or 1):
         idx = f"[{i}]" if f.length else ""
-        ref = f"p->{f.name}{idx}"
-        parts = [f"{ref} {'>' if r.lo_open else '>='} {_bound(r.lo, idx, lit, is_int)}",
-                 f"{ref} {'<' if r.hi_open else '<='} {_bound(r.hi, idx, lit, is_int)}"]
-        if is_int:   # an int cannot be NaN or infinite: drop the infinite ends
-            parts = [p for p in parts if "INFINITY" not in p]
-        rows.append({"cond": " && ".join(parts), "code": code, "what": what})
+        flags = (LO_OPEN if r.lo_open else 0) | (HI_OPEN if r.hi_open else 0)
+        flags |= (LO_FIELD if isinstance(r.lo, str) else 0) | (HI_FIELD if isinstance(r.hi, str) else 0)
+        rows.append({"off": f"offsetof({P}, {f.name}{idx})",
+                     "lo_off": f"offsetof({P}, {r.lo}{idx})" if isinstance(r.lo, str) else "0",
+                     "hi_off": f"offsetof({P}, {r.hi}{idx})" if isinstance(r.hi, str) else "0",
+                     "flags": flags, "code": code, "lo": _bound(r.lo, lit), "hi": _bound(r.hi, lit), "what": what})
     return rows
 
 
-def check_parts(fields: list, lit: Callable[[float], str], part_size: int = PART_SIZE) -> list:
-    """The conditions of every params field, in struct order, split into parts of ``part_size``.
+def check_rows(fields: list, prefix: str, lit: Callable[[float], str]) -> tuple:
+    """The check of every params field's range, in struct order: a table of real elements and a few conditions.
 
     Parameters
     ----------
     fields : list of Field
         The params struct (:func:`~hapticgen.control.options.params_fields`).
+    prefix : str
+        The C prefix (the struct is ``<prefix>_params``).
     lit : callable
         Prints a real literal of the generated scalar type.
-    part_size : int
 
     Returns
     -------
-    list of list of dict
-        Parts; each row has ``cond`` (C condition, true when valid), ``code`` (1 + the field's index) and
-        ``what`` (the field and its range, for a comment).
+    rows : list of dict
+        The real elements, rows of the generated table ``param_rows``: ``off`` (C ``offsetof``), ``lo_off`` /
+        ``hi_off`` (of the bounding field's element, with the ``LO_FIELD`` / ``HI_FIELD`` flags), ``flags``,
+        ``code`` (1 + the field's index), ``lo``, ``hi`` (C literals) and ``what`` (for a comment).  The step
+        checks :data:`PART_SIZE` consecutive rows per sample.
+    always : list of dict
+        ``cond`` (C, true when valid), ``code``, ``what`` of the int fields and the unit vector: the step's
+        last part of the check.
     """
-    rows = [row for k, f in enumerate(fields) for row in _conditions(f, k + 1, lit)]
-    return [rows[i:i + part_size] for i in range(0, len(rows), part_size)]
+    rows, always = [], []
+    for k, f in enumerate(fields):
+        if f.ctype == "int" or RANGES[f.name].unit:
+            always += _always(f, k + 1, lit)
+        else:
+            rows += _rows(f, k + 1, prefix, lit)
+    return rows, always
 
 
 def param_codes(fields: list, prefix: str) -> list:
