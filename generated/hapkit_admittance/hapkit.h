@@ -18,7 +18,7 @@
  *     swapped bounds, ...) are refused: hapkit_init and hapkit_check_params return the code of
  *     the first invalid field, and hapkit_step returns 5 (tau = 0, state untouched) at the latest
  *     when its check reaches that field: the step checks one part of params per sample, all of them
- *     within 17 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     within 60 samples, tau_max (saturation) and det_min (singularity) every sample, and
  *     all of them on a step that faults for any other reason (so the code names the cause);
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling hapkit.c with -ffast-math is an error.
@@ -179,7 +179,7 @@ void hapkit_default_params(hapkit_params *p);
 
 /* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
  * (HAPKIT_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
- * 17 samples (return 5). */
+ * 60 samples (return 5). */
 int hapkit_check_params(const hapkit_params *p);
 
 /* The name of the field of a hapkit_check_params code ("" for any other value). */

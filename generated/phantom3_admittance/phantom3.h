@@ -18,7 +18,7 @@
  *     swapped bounds, ...) are refused: phantom3_init and phantom3_check_params return the code of
  *     the first invalid field, and phantom3_step returns 5 (tau = 0, state untouched) at the latest
  *     when its check reaches that field: the step checks one part of params per sample, all of them
- *     within 42 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     within 160 samples, tau_max (saturation) and det_min (singularity) every sample, and
  *     all of them on a step that faults for any other reason (so the code names the cause);
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling phantom3.c with -ffast-math is an error.
@@ -179,7 +179,7 @@ void phantom3_default_params(phantom3_params *p);
 
 /* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
  * (PHANTOM3_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
- * 42 samples (return 5). */
+ * 160 samples (return 5). */
 int phantom3_check_params(const phantom3_params *p);
 
 /* The name of the field of a phantom3_check_params code ("" for any other value). */

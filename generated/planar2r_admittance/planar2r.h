@@ -18,7 +18,7 @@
  *     swapped bounds, ...) are refused: planar2r_init and planar2r_check_params return the code of
  *     the first invalid field, and planar2r_step returns 5 (tau = 0, state untouched) at the latest
  *     when its check reaches that field: the step checks one part of params per sample, all of them
- *     within 24 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     within 90 samples, tau_max (saturation) and det_min (singularity) every sample, and
  *     all of them on a step that faults for any other reason (so the code names the cause);
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling planar2r.c with -ffast-math is an error.
@@ -179,7 +179,7 @@ void planar2r_default_params(planar2r_params *p);
 
 /* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
  * (PLANAR2R_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
- * 24 samples (return 5). */
+ * 90 samples (return 5). */
 int planar2r_check_params(const planar2r_params *p);
 
 /* The name of the field of a planar2r_check_params code ("" for any other value). */

@@ -18,7 +18,7 @@
  *     swapped bounds, ...) are refused: puma560_init and puma560_check_params return the code of
  *     the first invalid field, and puma560_step returns 5 (tau = 0, state untouched) at the latest
  *     when its check reaches that field: the step checks one part of params per sample, all of them
- *     within 59 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     within 230 samples, tau_max (saturation) and det_min (singularity) every sample, and
  *     all of them on a step that faults for any other reason (so the code names the cause);
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling puma560.c with -ffast-math is an error.
@@ -179,7 +179,7 @@ void puma560_default_params(puma560_params *p);
 
 /* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
  * (PUMA560_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
- * 59 samples (return 5). */
+ * 230 samples (return 5). */
 int puma560_check_params(const puma560_params *p);
 
 /* The name of the field of a puma560_check_params code ("" for any other value). */
