@@ -142,8 +142,10 @@ def _state_bytes(c):
     ("po_beta_max", NAN, 2), ("po_beta_max", INF, 2), ("po_beta_max", -0.5, 2),
 ])
 def test_invalid_parameter_faults_and_leaves_the_state(built, joint_numeric, field, value, mode):
-    """An invalid parameter of a layer that is on: code 4, tau = 0, the state unchanged but for the fault
-    counter; with the layer off the same parameter does nothing."""
+    """An invalid parameter of a layer that is on: refused at once (the layer's own check faults, and the faulted
+    step's whole parameter check reports it: code 5), tau = 0, the state unchanged but for the fault counter;
+    the value is invalid with the layer off too (check_params names it), and the step runs again once it is
+    restored."""
     c, par = built("pantograph", "admittance")
     f = joint_numeric(par.dyn)
     rng = np.random.default_rng(2)
@@ -151,18 +153,22 @@ def test_invalid_parameter_faults_and_leaves_the_state(built, joint_numeric, fie
     for k in range(5):
         assert c.step(*_inputs(f, c, par, k, 50, rng))[0] == 0
     snapshot = _state_bytes(c)
+    good = getattr(c.params, field)
     setattr(c.params, field, value)
     rc, tau = c.step(*_inputs(f, c, par, 5, 50, rng))
-    assert rc == 4 and np.all(tau == 0.0) and c.state.faults == 1
+    assert rc == 5 and np.all(tau == 0.0) and c.state.faults == 1
     assert _state_bytes(c) == snapshot
     c.params.po_mode = 0
+    assert c.param_name(c.check_params()) == field
+    setattr(c.params, field, good)
     rc, tau = c.step(*_inputs(f, c, par, 6, 50, rng))
     assert rc == 0 and np.all(np.isfinite(tau))
 
 
 def test_late_fault_restores_the_layer_and_the_tool(built, joint_numeric):
-    """A fault after the controller moved the tool (NaN adaptation gain: code 4 in finish_step) restores the tool
-    and the layer's fields with the other VE fields: the state is byte-identical but for the fault counter."""
+    """A fault after the controller moved the tool (NaN adaptation gain: found non-finite in finish_step, reported
+    as the invalid parameter, code 5) restores the tool and the layer's fields with the other VE fields: the
+    state is byte-identical but for the fault counter."""
     c, par = built("pantograph", "admittance")
     f = joint_numeric(par.dyn)
     c.params.po_mode, c.params.po_energy_max, c.params.po_beta_max = 2, 2e-4, 0.2
@@ -175,25 +181,27 @@ def test_late_fault_restores_the_layer_and_the_tool(built, joint_numeric):
     c.params.Gamma[0] = NAN
     for j in range(k, k + 30):
         rc, tau = c.step(*_inputs(f, c, par, j, 300, rng))
-        assert rc == 4 and np.all(tau == 0.0)
+        assert rc == 5 and np.all(tau == 0.0)
         assert _state_bytes(c) == snapshot
 
 
 @pytest.mark.parametrize("mode", [-1, 3, 2 ** 31 - 1])
-def test_other_modes_are_off(built, joint_numeric, mode):
-    """po_mode outside 1, 2 is the layer off: the same torques and state as po_mode 0, energy untouched."""
+def test_other_modes_are_invalid(built, joint_numeric, mode):
+    """po_mode outside 0, 1, 2 is an invalid parameter (it used to mean off): check_params names it, and the step
+    returns 5 within the parameter check's cycle; until then the layer is off (the energy untouched)."""
     c, par = built("pantograph", "admittance")
     f = joint_numeric(par.dyn)
     rng = np.random.default_rng(3)
-    inputs = [_inputs(f, c, par, k, 40, rng) for k in range(40)]   # once: the inverse kinematics warm-starts
-    taus = {}
-    for m in (0, mode):
-        c.default_params()
-        c.params.po_mode, c.params.po_energy_max, c.params.po_beta_max = m, NAN, NAN
-        c.init()
-        taus[m] = [c.step(*args) for args in inputs]
-        assert c.state.po_energy == 0.0 and c.state.po_dissipated == 0.0
-    assert all(a[0] == b[0] == 0 and np.array_equal(a[1], b[1]) for a, b in zip(taus[0], taus[mode]))
+    c.params.po_mode = mode
+    assert c.param_name(c.init()) == "po_mode"
+    rcs = []
+    for k in range(c.ctx["n_param_parts"]):
+        rc, tau = c.step(*_inputs(f, c, par, k, 40, rng))
+        rcs.append(rc)
+        if rc:
+            break
+    assert rcs[-1] == 5 and set(rcs[:-1]) <= {0} and np.all(tau == 0.0)
+    assert c.state.po_energy == 0.0 and c.state.po_dissipated == 0.0
 
 
 def test_overflowing_energy_faults_without_crashing(built, joint_numeric):
