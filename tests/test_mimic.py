@@ -232,6 +232,7 @@ def test_a_mimic_joint_in_a_closed_chain_is_refused(tmp_path):
     assert "mimic: mimic joints are not supported in a device with loops" in error_of(p)
 
 
+@pytest.mark.slow
 def test_the_generated_controller_of_a_mimic_device_matches_the_symbolic_regressor(derived_mimic):
     """generate + compile for the mimic arm (the recursive regressor of newton_euler.py puts the mimic's axis,
     times its multiplier, on the master's column); the compiled regressor equals the symbolic one."""

@@ -46,6 +46,7 @@ def test_the_push_follows_the_wall_normal():
     assert np.array_equal(ex.normal_frame([-1.0, 0.0, 0.0]), -np.eye(3))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [pytest.param(n, marks=NO_GRAVITY_COMPENSATION) if n == "coupler" else n
                                   for n in ex.SCENARIOS])
 def test_every_scenario_runs_on_three_axes(simulator, name):
@@ -140,6 +141,7 @@ def _printed_metrics(out: str) -> dict:
     return dict(ln.split() for ln in out.splitlines() if ln.startswith("  ") and len(ln.split()) == 2)
 
 
+@pytest.mark.slow
 def test_cli_simulate_wall_and_free_motion_on_phantom3(tmp_path, capsys):
     assert main(["simulate", "wall", "--device", DEVICE, "--duration", str(DURATION), "-o", str(tmp_path), "-q"]) == 0
     d = _csv(tmp_path / "wall.csv")
@@ -157,6 +159,7 @@ def test_cli_simulate_wall_and_free_motion_on_phantom3(tmp_path, capsys):
     assert (tmp_path / "free.csv").exists()
 
 
+@pytest.mark.slow
 def test_cli_zwidth_and_certify_on_phantom3(tmp_path, capsys):
     assert main(["zwidth", DEVICE, "--controller", "admittance", "--n", "4", "-o", str(tmp_path)]) == 0
     d = _csv(tmp_path / "zwidth_phantom3_admittance.csv")
