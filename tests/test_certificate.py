@@ -198,6 +198,7 @@ def _nonlinear_case(case):
     return bool(ca.nonlinear(ex.simulator_for(spec), q, mh, d, k)["stable"])
 
 
+@pytest.mark.slow   # a Dask cluster: about 25 s
 def test_a_certificate_on_a_dask_cluster_equals_the_serial_one():
     distributed = pytest.importorskip("distributed")
     sim = ex.simulator("pantograph", "admittance", "full")

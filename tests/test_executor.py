@@ -36,6 +36,7 @@ def test_a_parallel_zwidth_map_equals_the_serial_one():
     assert (serial < 1).any() and (serial >= 1).any()   # the grid crosses the boundary: the test can fail
 
 
+@pytest.mark.slow   # a Dask cluster: about 25 s
 def test_zwidth_on_a_two_worker_dask_cluster_writes_the_serial_csv(tmp_path):
     distributed = pytest.importorskip("distributed")
     from hapticgen.cli import main

@@ -18,7 +18,7 @@ json.dump(files, sys.stdout)
 """
 
 
-@pytest.mark.parametrize("seed", ["0", "4242"])
+@pytest.mark.parametrize("seed", ["0", pytest.param("4242", marks=pytest.mark.slow)])   # the second hash seed: slow set
 def test_generated_tree_is_in_sync_and_deterministic(seed, tmp_path):
     env = {**os.environ, "PYTHONHASHSEED": seed}
     res = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True, env=env, cwd=ROOT)

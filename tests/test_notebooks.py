@@ -10,7 +10,12 @@ nbclient = pytest.importorskip("nbclient")
 NB_DIR = os.path.join(os.path.dirname(__file__), "..", "notebooks")
 
 
-@pytest.mark.parametrize("name", sorted(n for n in os.listdir(NB_DIR) if n.endswith(".ipynb")))
+#: The notebooks that take over 30 s each run in the slow set (CI runs it), to keep the default run in budget.
+SLOW_NOTEBOOKS = {"analysis.ipynb", "walls.ipynb", "robustness.ipynb"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_NOTEBOOKS else n
+                                  for n in sorted(n for n in os.listdir(NB_DIR) if n.endswith(".ipynb"))])
 def test_notebook_runs(name, tmp_path):
     nb = nbformat.read(os.path.join(NB_DIR, name), as_version=4)
     client = nbclient.NotebookClient(
