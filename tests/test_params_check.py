@@ -125,7 +125,7 @@ def test_invalid_field_is_refused(built, centre, controller, name, index, value,
     code = _expected_code(c, _values(c))   # a NaN theta_max fails theta_min <= theta_max first
     assert code and c.check_params() == code
     assert c.param_name(code) == (name if name != "theta_max" else "theta_min")
-    parts = c.ctx["n_param_parts"]
+    parts = c.ctx["n_param_samples"]
     rcs = _run_until_refused(c, q, 1 if at_once else parts)
     assert rcs[-1] == 5 and (len(rcs) == 1 or not at_once), rcs
     # it stays refused, and a fresh init reports the field too
@@ -171,7 +171,7 @@ def test_newton_iterations_are_bounded(built, centre):
     c.params.newton_iter = 10 ** 9
     import time
     t0 = time.perf_counter()
-    rcs = _run_until_refused(c, q, c.ctx["n_param_parts"])
+    rcs = _run_until_refused(c, q, c.ctx["n_param_samples"])
     assert time.perf_counter() - t0 < 5.0
     assert rcs[-1] in (3, 5)
 
@@ -255,7 +255,7 @@ def test_random_params_keep_the_contract(built, centre, data):
     c.init()
     q0 = centre(par)
     rng = np.random.default_rng(data.draw(st.integers(0, 2 ** 16)))
-    for _ in range(c.ctx["n_param_parts"] + 2):
+    for _ in range(c.ctx["n_param_samples"] + 2):
         q = q0 + 0.02 * rng.normal(size=2)
         rc, tau = c.step(q, rng.normal(size=2), 3.0 * rng.normal(size=2))
         if rc == 0:
@@ -360,7 +360,7 @@ def test_sanitizers_random_params_fuzz(tmp_path, built):
     c, _ = built("pantograph", "admittance")
     src = os.path.join(GENERATED, "pantograph_admittance")
     harness = tmp_path / "fuzz.c"
-    harness.write_text(_fuzz_source(c.ctx).replace("NPARTS", str(c.ctx["n_param_parts"])))
+    harness.write_text(_fuzz_source(c.ctx).replace("NPARTS", str(c.ctx["n_param_samples"])))
     exe = tmp_path / "fuzz"
     cmd = ["cc", "-std=c99", "-O1", "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-I", src,
            str(harness), os.path.join(src, "pantograph.c"), "-o", str(exe), "-lm"]

@@ -195,7 +195,7 @@ def test_other_modes_are_invalid(built, joint_numeric, mode):
     c.params.po_mode = mode
     assert c.param_name(c.init()) == "po_mode"
     rcs = []
-    for k in range(c.ctx["n_param_parts"]):
+    for k in range(c.ctx["n_param_samples"]):
         rc, tau = c.step(*_inputs(f, c, par, k, 40, rng))
         rcs.append(rc)
         if rc:

@@ -40,7 +40,7 @@
 #define CLOSED 1
 #define NDYAD 1   /* loops solved in closed form (circle intersection); 0: Newton from a warm start */
 #define HAS_TASK 1   /* 0: task coordinates are the joints, J = I */
-#define NPCHECK 110   /* parts of the parameter check (one per step) */
+#define NPCHECK 110   /* parts of the parameter check (one every PC_STRIDE steps) */
 #define NEWTON_ITER_MAX 100   /* newton_iter's upper bound: a step's time stays bounded */
 /* the scales the singularity test is relative to (|det| <= det_min * scale faults): the medians of |det J| and
  * |det Phi_p| over the declared workspace (1 where the device has no task Jacobian or no loop) */
@@ -989,130 +989,130 @@ static void wall_force(const pantograph_params *p, const hg_real *x, const hg_re
 
 /* ---- the parameter check: the ranges listed in pantograph.h, as a table ---------------------------- */
 
-#define PC_LO_OPEN 1    /* v > lo (else v >= lo) */
-#define PC_HI_OPEN 2    /* v < hi (else v <= hi) */
-#define PC_LO_FIELD 4   /* lo is the element at lo_off (else the number lo) */
-#define PC_HI_FIELD 8   /* hi is the element at hi_off */
+#define PC_LO_CLOSED 1    /* v >= lo (else v > lo) */
+#define PC_HI_CLOSED 2    /* v <= hi */
+#define PC_FLO_CLOSED 4   /* v >= the element at lo_off (the element itself where a number bounds that end) */
+#define PC_FHI_CLOSED 8   /* v <= the element at hi_off */
 #define NPROWS 109
-#define PC_PART 1   /* rows per step */
+#define PC_STRIDE 8   /* samples per part of the step's check (a power of two) */
 
 typedef struct {
-    size_t off, lo_off, hi_off;   /* offsetof the real element and of the bounding elements (0: unused) */
+    size_t off, lo_off, hi_off;   /* offsetof the real element and of its bounding elements (or its own) */
     int flags, code;              /* PC_*; the field's code, 1 + its index in the struct */
     hg_real lo, hi;
 } param_row;
 
 /* the real elements of params, their ranges */
 static const param_row param_rows[NPROWS] = {
-    { offsetof(pantograph_params, T), 0, 0, 1, 1, 0.0f, 1.0f },   /* T in (0, 1] */
-    { offsetof(pantograph_params, Kd[0]), 0, 0, 2, 2, 0.0f, HG_R(INFINITY) },   /* Kd in [0, +Inf) */
-    { offsetof(pantograph_params, Kd[1]), 0, 0, 2, 2, 0.0f, HG_R(INFINITY) },   /* Kd in [0, +Inf) */
-    { offsetof(pantograph_params, Lambda[0]), 0, 0, 2, 3, 0.0f, HG_R(INFINITY) },   /* Lambda in [0, +Inf) */
-    { offsetof(pantograph_params, Lambda[1]), 0, 0, 2, 3, 0.0f, HG_R(INFINITY) },   /* Lambda in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[0]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[1]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[2]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[3]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[4]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[5]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[6]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[7]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[8]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[9]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[10]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[11]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[12]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[13]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[14]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[15]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[16]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, Gamma[17]), 0, 0, 2, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
-    { offsetof(pantograph_params, theta_min[0]), 0, offsetof(pantograph_params, theta_max[0]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[1]), 0, offsetof(pantograph_params, theta_max[1]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[2]), 0, offsetof(pantograph_params, theta_max[2]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[3]), 0, offsetof(pantograph_params, theta_max[3]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[4]), 0, offsetof(pantograph_params, theta_max[4]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[5]), 0, offsetof(pantograph_params, theta_max[5]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[6]), 0, offsetof(pantograph_params, theta_max[6]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[7]), 0, offsetof(pantograph_params, theta_max[7]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[8]), 0, offsetof(pantograph_params, theta_max[8]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[9]), 0, offsetof(pantograph_params, theta_max[9]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[10]), 0, offsetof(pantograph_params, theta_max[10]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[11]), 0, offsetof(pantograph_params, theta_max[11]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[12]), 0, offsetof(pantograph_params, theta_max[12]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[13]), 0, offsetof(pantograph_params, theta_max[13]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[14]), 0, offsetof(pantograph_params, theta_max[14]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[15]), 0, offsetof(pantograph_params, theta_max[15]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[16]), 0, offsetof(pantograph_params, theta_max[16]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_min[17]), 0, offsetof(pantograph_params, theta_max[17]), 9, 5, -HG_R(INFINITY), 0.0f },   /* theta_min in (-Inf, theta_max] */
-    { offsetof(pantograph_params, theta_max[0]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[1]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[2]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[3]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[4]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[5]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[6]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[7]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[8]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[9]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[10]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[11]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[12]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[13]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[14]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[15]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[16]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta_max[17]), 0, 0, 3, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, theta0[0]), offsetof(pantograph_params, theta_min[0]), offsetof(pantograph_params, theta_max[0]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[1]), offsetof(pantograph_params, theta_min[1]), offsetof(pantograph_params, theta_max[1]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[2]), offsetof(pantograph_params, theta_min[2]), offsetof(pantograph_params, theta_max[2]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[3]), offsetof(pantograph_params, theta_min[3]), offsetof(pantograph_params, theta_max[3]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[4]), offsetof(pantograph_params, theta_min[4]), offsetof(pantograph_params, theta_max[4]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[5]), offsetof(pantograph_params, theta_min[5]), offsetof(pantograph_params, theta_max[5]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[6]), offsetof(pantograph_params, theta_min[6]), offsetof(pantograph_params, theta_max[6]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[7]), offsetof(pantograph_params, theta_min[7]), offsetof(pantograph_params, theta_max[7]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[8]), offsetof(pantograph_params, theta_min[8]), offsetof(pantograph_params, theta_max[8]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[9]), offsetof(pantograph_params, theta_min[9]), offsetof(pantograph_params, theta_max[9]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[10]), offsetof(pantograph_params, theta_min[10]), offsetof(pantograph_params, theta_max[10]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[11]), offsetof(pantograph_params, theta_min[11]), offsetof(pantograph_params, theta_max[11]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[12]), offsetof(pantograph_params, theta_min[12]), offsetof(pantograph_params, theta_max[12]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[13]), offsetof(pantograph_params, theta_min[13]), offsetof(pantograph_params, theta_max[13]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[14]), offsetof(pantograph_params, theta_min[14]), offsetof(pantograph_params, theta_max[14]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[15]), offsetof(pantograph_params, theta_min[15]), offsetof(pantograph_params, theta_max[15]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[16]), offsetof(pantograph_params, theta_min[16]), offsetof(pantograph_params, theta_max[16]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, theta0[17]), offsetof(pantograph_params, theta_min[17]), offsetof(pantograph_params, theta_max[17]), 12, 7, 0.0f, 0.0f },   /* theta0 in [theta_min, theta_max] */
-    { offsetof(pantograph_params, adapt_deadzone), 0, 0, 2, 8, 0.0f, HG_R(INFINITY) },   /* adapt_deadzone in [0, +Inf) */
-    { offsetof(pantograph_params, adapt_sigma), 0, 0, 2, 9, 0.0f, HG_R(INFINITY) },   /* adapt_sigma in [0, +Inf) */
-    { offsetof(pantograph_params, adapt_e), 0, 0, 2, 10, 0.0f, HG_R(INFINITY) },   /* adapt_e in [0, +Inf) */
-    { offsetof(pantograph_params, adapt_contact), 0, 0, 0, 11, 0.0f, 1.0f },   /* adapt_contact in [0, 1] */
-    { offsetof(pantograph_params, ref_bandwidth), 0, 0, 2, 12, 0.0f, HG_R(INFINITY) },   /* ref_bandwidth in [0, +Inf) */
-    { offsetof(pantograph_params, m_tool), 0, 0, 3, 13, 0.0f, HG_R(INFINITY) },   /* m_tool in (0, +Inf) */
-    { offsetof(pantograph_params, hand_comp[0]), 0, 0, 2, 14, 0.0f, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(pantograph_params, hand_comp[1]), 0, 0, 2, 14, 0.0f, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(pantograph_params, b_tool), 0, 0, 3, 15, -HG_R(INFINITY), HG_R(INFINITY) },   /* b_tool in (-Inf, +Inf) */
-    { offsetof(pantograph_params, A), 0, 0, 3, 16, 0.0f, HG_R(INFINITY) },   /* A in (0, +Inf) */
-    { offsetof(pantograph_params, C), 0, 0, 3, 17, 0.0f, HG_R(INFINITY) },   /* C in (0, +Inf) */
-    { offsetof(pantograph_params, beta), 0, 0, 0, 18, 0.0f, 1.0f },   /* beta in [0, 1] */
-    { offsetof(pantograph_params, k_wall), 0, 0, 2, 20, 0.0f, HG_R(INFINITY) },   /* k_wall in [0, +Inf) */
-    { offsetof(pantograph_params, b_wall), 0, 0, 2, 21, 0.0f, HG_R(INFINITY) },   /* b_wall in [0, +Inf) */
-    { offsetof(pantograph_params, wall_offset), 0, 0, 3, 23, -HG_R(INFINITY), HG_R(INFINITY) },   /* wall_offset in (-Inf, +Inf) */
-    { offsetof(pantograph_params, tau_max[0]), 0, 0, 3, 24, 0.0f, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(pantograph_params, tau_max[1]), 0, 0, 3, 24, 0.0f, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(pantograph_params, acc_max), 0, 0, 3, 25, 0.0f, HG_R(INFINITY) },   /* acc_max in (0, +Inf) */
-    { offsetof(pantograph_params, x_min[0]), 0, offsetof(pantograph_params, x_max[0]), 11, 26, -HG_R(INFINITY), 0.0f },   /* x_min in (-Inf, x_max) */
-    { offsetof(pantograph_params, x_min[1]), 0, offsetof(pantograph_params, x_max[1]), 11, 26, -HG_R(INFINITY), 0.0f },   /* x_min in (-Inf, x_max) */
-    { offsetof(pantograph_params, x_max[0]), 0, 0, 3, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, x_max[1]), 0, 0, 3, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(pantograph_params, M1), 0, 0, 3, 30, 0.0f, HG_R(INFINITY) },   /* M1 in (0, +Inf) */
-    { offsetof(pantograph_params, M2), 0, 0, 3, 31, 0.0f, HG_R(INFINITY) },   /* M2 in (0, +Inf) */
-    { offsetof(pantograph_params, k1), 0, 0, 2, 32, 0.0f, HG_R(INFINITY) },   /* k1 in [0, +Inf) */
-    { offsetof(pantograph_params, k2), 0, 0, 2, 33, 0.0f, HG_R(INFINITY) },   /* k2 in [0, +Inf) */
-    { offsetof(pantograph_params, b1), 0, 0, 2, 34, 0.0f, HG_R(INFINITY) },   /* b1 in [0, +Inf) */
-    { offsetof(pantograph_params, b2), 0, 0, 2, 35, 0.0f, HG_R(INFINITY) },   /* b2 in [0, +Inf) */
-    { offsetof(pantograph_params, det_min), 0, 0, 3, 36, 0.0f, HG_R(INFINITY) },   /* det_min in (0, +Inf) */
-    { offsetof(pantograph_params, newton_tol), 0, 0, 3, 37, 0.0f, HG_R(INFINITY) },   /* newton_tol in (0, +Inf) */
-    { offsetof(pantograph_params, po_energy_max), 0, 0, 0, 40, 0.0f, HG_R(INFINITY) },   /* po_energy_max in [0, +Inf] */
-    { offsetof(pantograph_params, po_beta_max), 0, 0, 2, 41, 0.0f, HG_R(INFINITY) },   /* po_beta_max in [0, +Inf) */
+    { offsetof(pantograph_params, T), offsetof(pantograph_params, T), offsetof(pantograph_params, T), 14, 1, 0.0f, 1.0f },   /* T in (0, 1] */
+    { offsetof(pantograph_params, Kd[0]), offsetof(pantograph_params, Kd[0]), offsetof(pantograph_params, Kd[0]), 13, 2, 0.0f, HG_R(INFINITY) },   /* Kd in [0, +Inf) */
+    { offsetof(pantograph_params, Kd[1]), offsetof(pantograph_params, Kd[1]), offsetof(pantograph_params, Kd[1]), 13, 2, 0.0f, HG_R(INFINITY) },   /* Kd in [0, +Inf) */
+    { offsetof(pantograph_params, Lambda[0]), offsetof(pantograph_params, Lambda[0]), offsetof(pantograph_params, Lambda[0]), 13, 3, 0.0f, HG_R(INFINITY) },   /* Lambda in [0, +Inf) */
+    { offsetof(pantograph_params, Lambda[1]), offsetof(pantograph_params, Lambda[1]), offsetof(pantograph_params, Lambda[1]), 13, 3, 0.0f, HG_R(INFINITY) },   /* Lambda in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[0]), offsetof(pantograph_params, Gamma[0]), offsetof(pantograph_params, Gamma[0]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[1]), offsetof(pantograph_params, Gamma[1]), offsetof(pantograph_params, Gamma[1]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[2]), offsetof(pantograph_params, Gamma[2]), offsetof(pantograph_params, Gamma[2]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[3]), offsetof(pantograph_params, Gamma[3]), offsetof(pantograph_params, Gamma[3]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[4]), offsetof(pantograph_params, Gamma[4]), offsetof(pantograph_params, Gamma[4]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[5]), offsetof(pantograph_params, Gamma[5]), offsetof(pantograph_params, Gamma[5]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[6]), offsetof(pantograph_params, Gamma[6]), offsetof(pantograph_params, Gamma[6]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[7]), offsetof(pantograph_params, Gamma[7]), offsetof(pantograph_params, Gamma[7]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[8]), offsetof(pantograph_params, Gamma[8]), offsetof(pantograph_params, Gamma[8]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[9]), offsetof(pantograph_params, Gamma[9]), offsetof(pantograph_params, Gamma[9]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[10]), offsetof(pantograph_params, Gamma[10]), offsetof(pantograph_params, Gamma[10]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[11]), offsetof(pantograph_params, Gamma[11]), offsetof(pantograph_params, Gamma[11]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[12]), offsetof(pantograph_params, Gamma[12]), offsetof(pantograph_params, Gamma[12]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[13]), offsetof(pantograph_params, Gamma[13]), offsetof(pantograph_params, Gamma[13]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[14]), offsetof(pantograph_params, Gamma[14]), offsetof(pantograph_params, Gamma[14]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[15]), offsetof(pantograph_params, Gamma[15]), offsetof(pantograph_params, Gamma[15]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[16]), offsetof(pantograph_params, Gamma[16]), offsetof(pantograph_params, Gamma[16]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, Gamma[17]), offsetof(pantograph_params, Gamma[17]), offsetof(pantograph_params, Gamma[17]), 13, 4, 0.0f, HG_R(INFINITY) },   /* Gamma in [0, +Inf) */
+    { offsetof(pantograph_params, theta_min[0]), offsetof(pantograph_params, theta_min[0]), offsetof(pantograph_params, theta_max[0]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[1]), offsetof(pantograph_params, theta_min[1]), offsetof(pantograph_params, theta_max[1]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[2]), offsetof(pantograph_params, theta_min[2]), offsetof(pantograph_params, theta_max[2]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[3]), offsetof(pantograph_params, theta_min[3]), offsetof(pantograph_params, theta_max[3]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[4]), offsetof(pantograph_params, theta_min[4]), offsetof(pantograph_params, theta_max[4]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[5]), offsetof(pantograph_params, theta_min[5]), offsetof(pantograph_params, theta_max[5]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[6]), offsetof(pantograph_params, theta_min[6]), offsetof(pantograph_params, theta_max[6]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[7]), offsetof(pantograph_params, theta_min[7]), offsetof(pantograph_params, theta_max[7]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[8]), offsetof(pantograph_params, theta_min[8]), offsetof(pantograph_params, theta_max[8]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[9]), offsetof(pantograph_params, theta_min[9]), offsetof(pantograph_params, theta_max[9]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[10]), offsetof(pantograph_params, theta_min[10]), offsetof(pantograph_params, theta_max[10]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[11]), offsetof(pantograph_params, theta_min[11]), offsetof(pantograph_params, theta_max[11]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[12]), offsetof(pantograph_params, theta_min[12]), offsetof(pantograph_params, theta_max[12]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[13]), offsetof(pantograph_params, theta_min[13]), offsetof(pantograph_params, theta_max[13]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[14]), offsetof(pantograph_params, theta_min[14]), offsetof(pantograph_params, theta_max[14]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[15]), offsetof(pantograph_params, theta_min[15]), offsetof(pantograph_params, theta_max[15]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[16]), offsetof(pantograph_params, theta_min[16]), offsetof(pantograph_params, theta_max[16]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_min[17]), offsetof(pantograph_params, theta_min[17]), offsetof(pantograph_params, theta_max[17]), 14, 5, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_min in (-Inf, theta_max] */
+    { offsetof(pantograph_params, theta_max[0]), offsetof(pantograph_params, theta_max[0]), offsetof(pantograph_params, theta_max[0]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[1]), offsetof(pantograph_params, theta_max[1]), offsetof(pantograph_params, theta_max[1]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[2]), offsetof(pantograph_params, theta_max[2]), offsetof(pantograph_params, theta_max[2]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[3]), offsetof(pantograph_params, theta_max[3]), offsetof(pantograph_params, theta_max[3]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[4]), offsetof(pantograph_params, theta_max[4]), offsetof(pantograph_params, theta_max[4]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[5]), offsetof(pantograph_params, theta_max[5]), offsetof(pantograph_params, theta_max[5]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[6]), offsetof(pantograph_params, theta_max[6]), offsetof(pantograph_params, theta_max[6]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[7]), offsetof(pantograph_params, theta_max[7]), offsetof(pantograph_params, theta_max[7]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[8]), offsetof(pantograph_params, theta_max[8]), offsetof(pantograph_params, theta_max[8]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[9]), offsetof(pantograph_params, theta_max[9]), offsetof(pantograph_params, theta_max[9]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[10]), offsetof(pantograph_params, theta_max[10]), offsetof(pantograph_params, theta_max[10]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[11]), offsetof(pantograph_params, theta_max[11]), offsetof(pantograph_params, theta_max[11]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[12]), offsetof(pantograph_params, theta_max[12]), offsetof(pantograph_params, theta_max[12]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[13]), offsetof(pantograph_params, theta_max[13]), offsetof(pantograph_params, theta_max[13]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[14]), offsetof(pantograph_params, theta_max[14]), offsetof(pantograph_params, theta_max[14]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[15]), offsetof(pantograph_params, theta_max[15]), offsetof(pantograph_params, theta_max[15]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[16]), offsetof(pantograph_params, theta_max[16]), offsetof(pantograph_params, theta_max[16]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta_max[17]), offsetof(pantograph_params, theta_max[17]), offsetof(pantograph_params, theta_max[17]), 12, 6, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, theta0[0]), offsetof(pantograph_params, theta_min[0]), offsetof(pantograph_params, theta_max[0]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[1]), offsetof(pantograph_params, theta_min[1]), offsetof(pantograph_params, theta_max[1]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[2]), offsetof(pantograph_params, theta_min[2]), offsetof(pantograph_params, theta_max[2]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[3]), offsetof(pantograph_params, theta_min[3]), offsetof(pantograph_params, theta_max[3]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[4]), offsetof(pantograph_params, theta_min[4]), offsetof(pantograph_params, theta_max[4]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[5]), offsetof(pantograph_params, theta_min[5]), offsetof(pantograph_params, theta_max[5]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[6]), offsetof(pantograph_params, theta_min[6]), offsetof(pantograph_params, theta_max[6]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[7]), offsetof(pantograph_params, theta_min[7]), offsetof(pantograph_params, theta_max[7]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[8]), offsetof(pantograph_params, theta_min[8]), offsetof(pantograph_params, theta_max[8]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[9]), offsetof(pantograph_params, theta_min[9]), offsetof(pantograph_params, theta_max[9]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[10]), offsetof(pantograph_params, theta_min[10]), offsetof(pantograph_params, theta_max[10]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[11]), offsetof(pantograph_params, theta_min[11]), offsetof(pantograph_params, theta_max[11]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[12]), offsetof(pantograph_params, theta_min[12]), offsetof(pantograph_params, theta_max[12]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[13]), offsetof(pantograph_params, theta_min[13]), offsetof(pantograph_params, theta_max[13]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[14]), offsetof(pantograph_params, theta_min[14]), offsetof(pantograph_params, theta_max[14]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[15]), offsetof(pantograph_params, theta_min[15]), offsetof(pantograph_params, theta_max[15]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[16]), offsetof(pantograph_params, theta_min[16]), offsetof(pantograph_params, theta_max[16]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, theta0[17]), offsetof(pantograph_params, theta_min[17]), offsetof(pantograph_params, theta_max[17]), 15, 7, -HG_R(INFINITY), HG_R(INFINITY) },   /* theta0 in [theta_min, theta_max] */
+    { offsetof(pantograph_params, adapt_deadzone), offsetof(pantograph_params, adapt_deadzone), offsetof(pantograph_params, adapt_deadzone), 13, 8, 0.0f, HG_R(INFINITY) },   /* adapt_deadzone in [0, +Inf) */
+    { offsetof(pantograph_params, adapt_sigma), offsetof(pantograph_params, adapt_sigma), offsetof(pantograph_params, adapt_sigma), 13, 9, 0.0f, HG_R(INFINITY) },   /* adapt_sigma in [0, +Inf) */
+    { offsetof(pantograph_params, adapt_e), offsetof(pantograph_params, adapt_e), offsetof(pantograph_params, adapt_e), 13, 10, 0.0f, HG_R(INFINITY) },   /* adapt_e in [0, +Inf) */
+    { offsetof(pantograph_params, adapt_contact), offsetof(pantograph_params, adapt_contact), offsetof(pantograph_params, adapt_contact), 15, 11, 0.0f, 1.0f },   /* adapt_contact in [0, 1] */
+    { offsetof(pantograph_params, ref_bandwidth), offsetof(pantograph_params, ref_bandwidth), offsetof(pantograph_params, ref_bandwidth), 13, 12, 0.0f, HG_R(INFINITY) },   /* ref_bandwidth in [0, +Inf) */
+    { offsetof(pantograph_params, m_tool), offsetof(pantograph_params, m_tool), offsetof(pantograph_params, m_tool), 12, 13, 0.0f, HG_R(INFINITY) },   /* m_tool in (0, +Inf) */
+    { offsetof(pantograph_params, hand_comp[0]), offsetof(pantograph_params, hand_comp[0]), offsetof(pantograph_params, hand_comp[0]), 13, 14, 0.0f, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(pantograph_params, hand_comp[1]), offsetof(pantograph_params, hand_comp[1]), offsetof(pantograph_params, hand_comp[1]), 13, 14, 0.0f, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(pantograph_params, b_tool), offsetof(pantograph_params, b_tool), offsetof(pantograph_params, b_tool), 12, 15, -HG_R(INFINITY), HG_R(INFINITY) },   /* b_tool in (-Inf, +Inf) */
+    { offsetof(pantograph_params, A), offsetof(pantograph_params, A), offsetof(pantograph_params, A), 12, 16, 0.0f, HG_R(INFINITY) },   /* A in (0, +Inf) */
+    { offsetof(pantograph_params, C), offsetof(pantograph_params, C), offsetof(pantograph_params, C), 12, 17, 0.0f, HG_R(INFINITY) },   /* C in (0, +Inf) */
+    { offsetof(pantograph_params, beta), offsetof(pantograph_params, beta), offsetof(pantograph_params, beta), 15, 18, 0.0f, 1.0f },   /* beta in [0, 1] */
+    { offsetof(pantograph_params, k_wall), offsetof(pantograph_params, k_wall), offsetof(pantograph_params, k_wall), 13, 20, 0.0f, HG_R(INFINITY) },   /* k_wall in [0, +Inf) */
+    { offsetof(pantograph_params, b_wall), offsetof(pantograph_params, b_wall), offsetof(pantograph_params, b_wall), 13, 21, 0.0f, HG_R(INFINITY) },   /* b_wall in [0, +Inf) */
+    { offsetof(pantograph_params, wall_offset), offsetof(pantograph_params, wall_offset), offsetof(pantograph_params, wall_offset), 12, 23, -HG_R(INFINITY), HG_R(INFINITY) },   /* wall_offset in (-Inf, +Inf) */
+    { offsetof(pantograph_params, tau_max[0]), offsetof(pantograph_params, tau_max[0]), offsetof(pantograph_params, tau_max[0]), 12, 24, 0.0f, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(pantograph_params, tau_max[1]), offsetof(pantograph_params, tau_max[1]), offsetof(pantograph_params, tau_max[1]), 12, 24, 0.0f, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(pantograph_params, acc_max), offsetof(pantograph_params, acc_max), offsetof(pantograph_params, acc_max), 12, 25, 0.0f, HG_R(INFINITY) },   /* acc_max in (0, +Inf) */
+    { offsetof(pantograph_params, x_min[0]), offsetof(pantograph_params, x_min[0]), offsetof(pantograph_params, x_max[0]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(pantograph_params, x_min[1]), offsetof(pantograph_params, x_min[1]), offsetof(pantograph_params, x_max[1]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(pantograph_params, x_max[0]), offsetof(pantograph_params, x_max[0]), offsetof(pantograph_params, x_max[0]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, x_max[1]), offsetof(pantograph_params, x_max[1]), offsetof(pantograph_params, x_max[1]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(pantograph_params, M1), offsetof(pantograph_params, M1), offsetof(pantograph_params, M1), 12, 30, 0.0f, HG_R(INFINITY) },   /* M1 in (0, +Inf) */
+    { offsetof(pantograph_params, M2), offsetof(pantograph_params, M2), offsetof(pantograph_params, M2), 12, 31, 0.0f, HG_R(INFINITY) },   /* M2 in (0, +Inf) */
+    { offsetof(pantograph_params, k1), offsetof(pantograph_params, k1), offsetof(pantograph_params, k1), 13, 32, 0.0f, HG_R(INFINITY) },   /* k1 in [0, +Inf) */
+    { offsetof(pantograph_params, k2), offsetof(pantograph_params, k2), offsetof(pantograph_params, k2), 13, 33, 0.0f, HG_R(INFINITY) },   /* k2 in [0, +Inf) */
+    { offsetof(pantograph_params, b1), offsetof(pantograph_params, b1), offsetof(pantograph_params, b1), 13, 34, 0.0f, HG_R(INFINITY) },   /* b1 in [0, +Inf) */
+    { offsetof(pantograph_params, b2), offsetof(pantograph_params, b2), offsetof(pantograph_params, b2), 13, 35, 0.0f, HG_R(INFINITY) },   /* b2 in [0, +Inf) */
+    { offsetof(pantograph_params, det_min), offsetof(pantograph_params, det_min), offsetof(pantograph_params, det_min), 12, 36, 0.0f, HG_R(INFINITY) },   /* det_min in (0, +Inf) */
+    { offsetof(pantograph_params, newton_tol), offsetof(pantograph_params, newton_tol), offsetof(pantograph_params, newton_tol), 12, 37, 0.0f, HG_R(INFINITY) },   /* newton_tol in (0, +Inf) */
+    { offsetof(pantograph_params, po_energy_max), offsetof(pantograph_params, po_energy_max), offsetof(pantograph_params, po_energy_max), 15, 40, 0.0f, HG_R(INFINITY) },   /* po_energy_max in [0, +Inf] */
+    { offsetof(pantograph_params, po_beta_max), offsetof(pantograph_params, po_beta_max), offsetof(pantograph_params, po_beta_max), 13, 41, 0.0f, HG_R(INFINITY) },   /* po_beta_max in [0, +Inf) */
 };
 
 static hg_real param_real(const unsigned char *base, size_t off)
@@ -1120,14 +1120,19 @@ static hg_real param_real(const unsigned char *base, size_t off)
     return *(const hg_real *)(const void *)(base + off);
 }
 
-/* 1 if row r holds for the params struct at base, without a branch (NaN fails every comparison) */
+/* v above b (or equal, if closed); NaN is above nothing */
+static int param_above(hg_real v, hg_real b, int closed)
+{
+    return (v > b) | ((v == b) & closed);
+}
+
+/* 1 if row r holds for the params struct at base: four comparisons, the same for every row, no branch */
 static int param_row_ok(const unsigned char *base, const param_row *r)
 {
     const int f = r->flags;
     const hg_real v = param_real(base, r->off), flo = param_real(base, r->lo_off), fhi = param_real(base, r->hi_off);
-    const hg_real lo = (f & PC_LO_FIELD) ? flo : r->lo, hi = (f & PC_HI_FIELD) ? fhi : r->hi;
-    const int lo_closed = !(f & PC_LO_OPEN), hi_closed = !(f & PC_HI_OPEN);
-    return ((v > lo) | ((v == lo) & lo_closed)) & ((v < hi) | ((v == hi) & hi_closed));
+    return param_above(v, r->lo, f & PC_LO_CLOSED) & param_above(-v, -r->hi, (f >> 1) & 1)
+         & param_above(v, flo, (f >> 2) & 1) & param_above(-v, -fhi, (f >> 3) & 1);
 }
 
 /* the int fields and the unit vector (the step's last part): 0 or the code of the first invalid one */
@@ -1142,16 +1147,14 @@ static int check_params_other(const pantograph_params *p)
     return 0;
 }
 
-/* part `part` of the check (NPCHECK parts: PC_PART rows of the table each, then the other fields): 0 or the
- * first invalid code */
-static int check_params_part(const pantograph_params *p, int part)
+/* 1 if the step's check at counter pc (s->pcheck, 0 .. PC_STRIDE NPCHECK - 1) holds: every PC_STRIDE-th
+ * sample one part, the rows of the table in turn, then the other fields; the other samples check nothing */
+static int params_part_ok(const pantograph_params *p, int pc)
 {
-    if (part == NPCHECK - 1) return check_params_other(p);
-    const unsigned char *base = (const unsigned char *)(const void *)p;
-    const int begin = part >= 0 && part < NPCHECK ? part * PC_PART : NPROWS;
-    for (int r = begin; r < begin + PC_PART && r < NPROWS; ++r)
-        if (!param_row_ok(base, &param_rows[r])) return param_rows[r].code;
-    return 0;
+    const int part = pc / PC_STRIDE;
+    if (pc % PC_STRIDE) return 1;
+    if (part >= 0 && part < NPROWS) return param_row_ok((const unsigned char *)(const void *)p, &param_rows[part]);
+    return !check_params_other(p);
 }
 
 int pantograph_check_params(const pantograph_params *p)
@@ -1222,14 +1225,11 @@ static hg_real ve_zero_sum(const pantograph_state *s)
 }
 
 
-/* tau = 0 until the step succeeds; 1 if an input is not finite, 5 if this sample's part of the parameter
- * check (s->pcheck) finds an invalid field */
-static int check_inputs(const pantograph_params *p, const pantograph_state *s, const hg_real *q,
-                        const hg_real *qd, const hg_real *fh, hg_real *tau)
+/* tau = 0 until the step succeeds; 1 if an input is not finite (the parameters: finish_step) */
+static int check_inputs(const hg_real *q, const hg_real *qd, const hg_real *fh, hg_real *tau)
 {
     for (int i = 0; i < NQ; ++i) tau[i] = HG_R(0.0);
-    if (!(zero_sum(q, NQ) + zero_sum(qd, NQ) + zero_sum(fh, NX) == HG_R(0.0))) return 1;
-    return check_params_part(p, s->pcheck) ? 5 : 0;
+    return zero_sum(q, NQ) + zero_sum(qd, NQ) + zero_sum(fh, NX) == HG_R(0.0) ? 0 : 1;
 }
 
 /* kinematics and workspace check (the state is only read): 0, 2 out of the box, 3 singular or no closure */
@@ -1269,7 +1269,7 @@ static int begin_kinematics(const pantograph_params *p, const pantograph_state *
 static int begin_step(const pantograph_params *p, const pantograph_state *s, const hg_real *q, const hg_real *qd,
                       const hg_real *fh, hg_real *tau, kin_t *k, hg_real *xd, step_out *o)
 {
-    const int rc = check_inputs(p, s, q, qd, fh, tau);
+    const int rc = check_inputs(q, qd, fh, tau);
     return rc ? rc : begin_kinematics(p, s, q, qd, k, xd, o);
 }
 
@@ -1290,7 +1290,9 @@ static int finish_step(const pantograph_params *p, pantograph_state *restrict s,
                        hg_real *tau)
 {
     if (rc == 0) {
-        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + zero_sum(o->f_e, NX) + ve_zero_sum(s) == HG_R(0.0)))
+        /* this sample's part of the parameter check, folded in: a failed part faults, and fault() names it (5) */
+        const int pok = params_part_ok(p, s->pcheck);
+        if (!(zero_sum(tau, NQ) + zero_sum(o->theta_hat, NP) + zero_sum(o->f_e, NX) + ve_zero_sum(s) == HG_R(0.0)) | !pok)
             rc = 4;
         int bad = 0;   /* tau_max is checked every sample: it is the saturation the contract promises */
         for (int i = 0; i < NQ; ++i) {
@@ -1302,7 +1304,7 @@ static int finish_step(const pantograph_params *p, pantograph_state *restrict s,
         if (bad) rc = 5;
     }
     if (rc) return fault(p, s, rc, tau);
-    s->pcheck = s->pcheck >= 0 && s->pcheck < NPCHECK - 1 ? s->pcheck + 1 : 0;
+    s->pcheck = s->pcheck >= 0 && s->pcheck < PC_STRIDE * NPCHECK - 1 ? s->pcheck + 1 : 0;
     for (int j = 0; j < NP; ++j) s->theta_hat[j] = o->theta_hat[j];
     for (int a = 0; a < NX; ++a) {
         s->x[a] = o->x[a]; s->s[a] = o->s[a]; s->f_ff[a] = o->f_ff[a]; s->f_fb[a] = o->f_fb[a]; s->f_e[a] = o->f_e[a];
@@ -1507,7 +1509,7 @@ int pantograph_step(pantograph_state *s, const pantograph_params *p, const hg_re
     step_out o;
     ve_saved b;
     hg_real xd[NX], ef[NX];
-    int rc = check_inputs(p, s, q, qd, fh, tau);
+    int rc = check_inputs(q, qd, fh, tau);
     if (rc) return fault(p, s, rc, tau);
     ve_save(&b, s);
     /* the tool's motion does not depend on the kinematics (after the first sample): integrate it first,

@@ -17,8 +17,8 @@
  *   - invalid parameters (a field outside the range listed at it below: NaN, Inf, a negative gain,
  *     swapped bounds, ...) are refused: pantograph_init and pantograph_check_params return the code of
  *     the first invalid field, and pantograph_step returns 5 (tau = 0, state untouched) at the latest
- *     when its check reaches that field: the step checks one part of params per sample, all of them
- *     within 110 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     when its check reaches that field: the step checks one part of params every 8 samples, all
+ *     of them within 880 samples, tau_max (saturation) and det_min (singularity) every sample, and
  *     all of them on a step that faults for any other reason (so the code names the cause);
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling pantograph.c with -ffast-math is an error.
@@ -169,7 +169,7 @@ typedef struct {
     int stop_left;  /* [-] samples left in the stopping phase */
     int initialized;  /* [-] 1 after the first successful step */
     int faults;  /* [-] number of faulted steps */
-    int pcheck;  /* [-] the part of the parameter check the next step runs (one part per sample) */
+    int pcheck;  /* [-] the parameter check's counter: the next step checks part pcheck / STRIDE when pcheck % STRIDE = 0 */
     hg_real po_energy;  /* [J] passivity observer: energy into the device at the hand port, the sum of f_h . (x - x_prev) capped at po_energy_max, with the controller's dissipation credited */
     hg_real po_beta;  /* [m/(N s)] passivity controller: conductance beta of the last sample (0: idle) */
     hg_real po_dissipated;  /* [J] passivity controller: energy it dissipated since init */
@@ -180,7 +180,7 @@ void pantograph_default_params(pantograph_params *p);
 
 /* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
  * (PANTOGRAPH_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
- * 110 samples (return 5). */
+ * 880 samples (return 5). */
 int pantograph_check_params(const pantograph_params *p);
 
 /* The name of the field of a pantograph_check_params code ("" for any other value). */

@@ -24,7 +24,7 @@ from ..control.validity import NEWTON_ITER_MAX, RANGES
 from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
-from .params_check import PART_SIZE, check_rows, param_codes
+from .params_check import STRIDE, check_rows, param_codes
 
 if TYPE_CHECKING:
     from ..identification.regressor import Parameterization
@@ -101,7 +101,8 @@ def _params_context(fields: list, prefix: str, lit) -> dict:
     rows = [{**row, "range": RANGES[row["name"]].text()} for row in struct_context(fields, lit)]
     checks, always = check_rows(fields, prefix, lit)
     return {"params": rows, "param_rows": checks, "param_always": always, "n_param_rows": len(checks),
-            "param_part_size": PART_SIZE, "n_param_parts": -(-len(checks) // PART_SIZE) + 1,
+            "param_stride": STRIDE, "n_param_parts": len(checks) + 1,
+            "n_param_samples": STRIDE * (len(checks) + 1),
             "param_codes": param_codes(fields, prefix), "newton_iter_max": NEWTON_ITER_MAX}
 
 

@@ -314,8 +314,8 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) 
         F("stop_left", "int", 0, "-", "samples left in the stopping phase", None),
         F("initialized", "int", 0, "-", "1 after the first successful step", None),
         F("faults", "int", 0, "-", "number of faulted steps", None),
-        F("pcheck", "int", 0, "-", "the part of the parameter check the next step runs (one part per sample)",
-          None),
+        F("pcheck", "int", 0, "-", "the parameter check's counter: the next step checks part pcheck / STRIDE "
+          "when pcheck % STRIDE = 0", None),
         F("po_energy", "real", 0, "J", "passivity observer: energy into the device at the hand port, the sum of "
           "f_h . (x - x_prev) capped at po_energy_max, with the controller's dissipation credited", None),
         F("po_beta", "real", 0, "m/(N s)", "passivity controller: conductance beta of the last sample (0: idle)",
