@@ -20,9 +20,6 @@ DEVICE = "phantom3"
 #: Short runs: the push ramps from 0.5 s to 1 s and the metrics judge the last second.
 DURATION = 2.0
 K_WALL, PUSH = 10000.0, 5.0
-#: The generated coupler renders the wall only (tau = J^T f_wall): nothing holds phantom3's weight, its tip sinks
-#: out of the workspace box (fault 2) before the wall; with the weight held by the hand it is stable at 1.25 mm.
-NO_GRAVITY_COMPENSATION = pytest.mark.xfail(strict=True, reason="the coupler does not compensate gravity")
 
 
 def test_a_hand_is_given_once_for_every_axis():
@@ -47,8 +44,7 @@ def test_the_push_follows_the_wall_normal():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=NO_GRAVITY_COMPENSATION) if n == "coupler" else n
-                                  for n in ex.SCENARIOS])
+@pytest.mark.parametrize("name", list(ex.SCENARIOS))
 def test_every_scenario_runs_on_three_axes(simulator, name):
     sc = ex.SCENARIOS[name]
     sim, _ = simulator(DEVICE, sc.controller, "full")
@@ -171,8 +167,27 @@ def test_cli_zwidth_and_certify_on_phantom3(tmp_path, capsys):
     assert {"q0", "q1", "q2"} <= set(d.dtype.names) and np.all(d["stable"] == 1)
 
 
-@NO_GRAVITY_COMPENSATION
 def test_the_coupler_has_an_operating_point_on_phantom3(simulator):
     sim, _ = simulator(DEVICE, "coupler", "full")
     rho, _ = an.zwidth_map(sim, [4000.0], [40.0], scenario="coupler")
     assert np.isfinite(rho[0, 0])
+
+
+@pytest.mark.parametrize("device", ["phantom3", "hapkit"])
+def test_the_coupler_holds_the_devices_weight(built, centre, device):
+    """Off the wall and at rest, the compiled coupler's torque is the device's gravity torque, against Pinocchio's
+    tree built from the device description (computeGeneralizedGravity); no symbolic code involved."""
+    from oracle import pin_dynamics, pin_model_from_device
+
+    c, par = built(device, "coupler")
+    model = pin_model_from_device(par.dyn.device)
+    q0 = centre(par)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = q0 + 0.05 * rng.normal(size=q0.size)
+        c.init()
+        rc, tau = c.step(q, np.zeros(q0.size), np.zeros(c.nx))
+        assert rc == 0
+        G = pin_dynamics(model, q, np.zeros(q0.size))[2]
+        assert np.max(np.abs(G)) > 1e-4   # the weight is there to hold (the hapkit's paddle is nearly balanced)
+        np.testing.assert_allclose(tau, G, rtol=1e-9, atol=1e-12)

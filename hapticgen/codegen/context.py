@@ -140,6 +140,7 @@ def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
         "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
         "has_task": kin.task is not None,
         "closed": bool(dep),
+        "gravity": any(e != 0 for column in dyn.G.terms.values() for e in column),
         "dyads": dyad_context(dyn, gen.dyads, gen.outputs["dyad"], q_tree, lit) if gen.dyads else [],
         "joint_names": [q.name for q in kin.independent],
         "task_axes": (["xyz"[a] for a in dyn.device.task.axes] if dyn.device.task is not None

@@ -16,7 +16,7 @@ as the generated code (see the generated header):
   ``m_c`` (``hand_comp``) the hand path is ``xddh = A C_h (fh + m_c xddh_prev - fh_bar)`` in place of
   ``AC (fh - fh_bar)``, ``C_h = C / (1 + A C m_c)``, and ``fh_bar`` is filtered with ``C_h`` on
   ``fh + m_c xddh_prev``;
-* coupler: ``tau = J^T f_wall(x, xd)``;
+* coupler: ``tau = J^T f_wall(x, xd) + G(q)``, the device's weight at the nominal parameters;
 * admittance step with ``po_mode`` 1 or 2, after the VE: the passivity observer
   ``E <- min(E + f_h . (x - x_prev), po_energy_max)`` and with 2 the controller: for ``E < 0``,
   ``beta = min(-E / (T |f_h|^2), po_beta_max)``, ``x_e += T beta f_h``, ``E += T beta |f_h|^2``, and the law's
@@ -271,7 +271,7 @@ class ReferenceController:
             w["xd_bar"] = w["xd_bar"] + g * (vf - w["xd_bar"])
         else:
             fe = self._wall(x, xd) if ve is None else np.asarray(ve, dtype=float)
-            tau = J.T @ fe
+            tau = J.T @ fe + self.f.G(q)
             w["f_e"], w["f_fb"], w["f_ff"], w["x"] = fe, fe, np.zeros(self.n), x
         tau = np.clip(tau, -p["tau_max"], p["tau_max"])
         if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(w["theta_hat"]))):
