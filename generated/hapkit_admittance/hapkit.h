@@ -202,7 +202,7 @@ int hapkit_step(hapkit_state *s, const hapkit_params *p,
 
 /* Controller only, for users who run their own VE simulator (the separation of control and
  * simulation the paper argues for).  ve: admittance -> [x_e, xd_e, xdd_e] (3 NX values);
- * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e).  f_e is the force of
+ * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e + G(q)).  f_e is the force of
  * the environment on the device (a wall pushes back: negative along its normal). */
 int hapkit_control(hapkit_state *s, const hapkit_params *p,
                          const hg_real q[HAPKIT_NQ], const hg_real qd[HAPKIT_NQ],

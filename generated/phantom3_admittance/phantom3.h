@@ -202,7 +202,7 @@ int phantom3_step(phantom3_state *s, const phantom3_params *p,
 
 /* Controller only, for users who run their own VE simulator (the separation of control and
  * simulation the paper argues for).  ve: admittance -> [x_e, xd_e, xdd_e] (3 NX values);
- * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e).  f_e is the force of
+ * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e + G(q)).  f_e is the force of
  * the environment on the device (a wall pushes back: negative along its normal). */
 int phantom3_control(phantom3_state *s, const phantom3_params *p,
                          const hg_real q[PHANTOM3_NQ], const hg_real qd[PHANTOM3_NQ],

@@ -202,7 +202,7 @@ int puma560_step(puma560_state *s, const puma560_params *p,
 
 /* Controller only, for users who run their own VE simulator (the separation of control and
  * simulation the paper argues for).  ve: admittance -> [x_e, xd_e, xdd_e] (3 NX values);
- * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e).  f_e is the force of
+ * impedance -> f_e (NX values); coupler -> f_e (NX values, applied as tau = J^T f_e + G(q)).  f_e is the force of
  * the environment on the device (a wall pushes back: negative along its normal). */
 int puma560_control(puma560_state *s, const puma560_params *p,
                          const hg_real q[PUMA560_NQ], const hg_real qd[PUMA560_NQ],
