@@ -5,11 +5,9 @@ Property I (symmetry, positive definiteness, bounds m1, m2), Property II
 and the task Jacobian's conditioning over the declared workspace
 (SPEC section 2).  Property III belongs to the parameterization stage.
 
-Proofs are exact: entries are reduced to the normal form of
-:mod:`hapticgen.model.symbolic`, where zero means identically zero.  Bounds are
-sampled estimates over the workspace (dense grid for n <= 3, random points
-plus corners otherwise); they are lower bounds of the true extrema over the
-continuum and the report says so.
+Proofs are exact: entries are reduced to the normal form of :mod:`hapticgen.model.symbolic`, where zero means
+identically zero.  Bounds are sampled estimates over the workspace (dense grid for n <= 3, random points plus
+corners otherwise); they are lower bounds of the true extrema over the continuum and the report says so.
 """
 
 from __future__ import annotations
@@ -21,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
+from .device.workspace_limits import limit_warnings
 from .model.symbolic import TrigRing, christoffel_C
 from .model.workspace import SINGULAR_COND, find_singularities, workspace_samples, workspace_text
 from .timing import StageTimer
@@ -200,6 +199,8 @@ class PropertyReport:
     timings : dict
     singularities : tuple of Singularity
         Configurations of the workspace where M, J or Phi_p is singular (each a ``[FAIL]`` line).
+    warnings : tuple of str
+        Where the workspace leaves the joint limits (each a ``[WARN]`` line; they fail nothing).
     """
 
     device: str
@@ -219,6 +220,7 @@ class PropertyReport:
     workspace: str
     timings: dict = field(default_factory=dict)
     singularities: tuple = ()
+    warnings: tuple = ()
 
     @property
     def checks(self) -> dict:
@@ -249,6 +251,7 @@ class PropertyReport:
         """
         st = {k: "PASS" if v else "FAIL" for k, v in self.checks.items()}
         L = [f"device {self.device}: n = {self.n}, workspace {self.workspace}"]
+        L += [f"  [WARN] {w}" for w in self.warnings]
         L.append(f"  [{st['symmetric']}] M symmetric: exact (M - M^T reduced to 0)")
         L.append(f"  [{st['pd']}] M positive definite (joint space): m1 = {self.joint.m1:.6g}, "
                  f"m2 = {self.joint.m2:.6g} [sampled, {self.joint.samples} configurations]")
@@ -359,7 +362,7 @@ def verify(dyn: Dynamics, samples: int = 400, seed: int = 0,
         skew_numeric=float(skew_num), joint=joint, task=task, task_with_hand=task_h, cond_max=cond_max,
         det_min=det_min, det_sign_change=sign_change, singular=tuple(singular), closure_det_min=closure_min,
         workspace=workspace_text(dyn), timings=timings, singularities=tuple(found),
-    )
+        warnings=limit_warnings(dyn.device, [str(s) for s in dyn.kinematics.tree], map(f.tree, qj)))
 
 
 def _task_bounds(dyn: Dynamics, f, qs: list, qt: list, rng: np.random.Generator) -> tuple:
