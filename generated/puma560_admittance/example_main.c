@@ -31,9 +31,9 @@ int main(void)
     hg_real y[2 * NQ], qp[1] = {0}, x[NX], J[NX * NQ], tau[NQ], fh[NX], x0[NX];
     for (int i = 0; i < 2 * NQ; ++i) y[i] = (hg_real)0;
     y[0] = (hg_real)0.0;
-    y[1] = (hg_real)-1.6;
-    y[2] = (hg_real)1.55;
-    y[3] = (hg_real)0.5;
+    y[1] = (hg_real)1.57079633;
+    y[2] = (hg_real)-1.57079633;
+    y[3] = (hg_real)0.523598776;
     y[4] = (hg_real)0.0;
     y[5] = (hg_real)0.0;
     if (puma560_kinematics(y, qp, x0, J)) return 2;
