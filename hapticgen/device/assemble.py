@@ -13,6 +13,7 @@ from dataclasses import replace
 import sympy as sp
 
 from ..errors import DeviceError
+from .drives import drive_problems, fold_drives
 from .model import Device, HandModel, Joint, Mimic, TaskSpace, Workspace
 from .reserved import reserved_name_problems
 from .schema import URDF_JOINT_TYPES, suggest
@@ -73,7 +74,7 @@ def assemble(
         in ``problems``).
     """
     problems = list(problems)
-    joints = resolve_mimics(list(joints), bool(loops), problems)
+    joints = resolve_mimics(fold_drives(list(joints), problems), bool(loops), problems)
     check_limits(joints, problems)
     body_names = [b.name for b in bodies]
     seen = set()
@@ -193,6 +194,7 @@ def assemble(
         problems.append(f"gravity: expected 3 numbers, found {gravity!r}")
     axes = ["xyz"[a] for a in task.axes] if task is not None else list(independent)
     problems += reserved_name_problems([p.name for p in parameters], bodies, ordered, axes)
+    problems += drive_problems(ordered, tuple(independent), [p.name for p in parameters])
 
     if problems:
         raise DeviceError(source, problems)

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from .transmission import Drive
+
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
 
 
@@ -123,6 +125,9 @@ class Joint:
         :attr:`movable`), and moves with ``q = m q_master + o``.  A mimic joint's ``damping`` and
         ``friction`` are its own; the master's are those of the coupled coordinate (its own plus
         ``m**2`` times the viscous and ``|m|`` times the Coulomb friction of its mimics).
+    drive : Drive or None
+        The joint's drive train (rotor inertia, ratio, motor friction, torque limit), if declared.  Its
+        motor-side friction is already in ``damping`` and ``friction`` (``N^2 b_m``, ``|N| f_m``).
     """
 
     name: str
@@ -138,6 +143,8 @@ class Joint:
     # not in repr: the fingerprint of a device without mimic joints (and the generated code that prints it)
     # stays what it was; Device.fingerprint adds the mimic couplings explicitly
     mimic: Mimic | None = field(default=None, repr=False)
+    # not in repr either, for the same reason: Device.fingerprint adds the drives explicitly
+    drive: Drive | None = field(default=None, repr=False)
 
     @property
     def movable(self) -> bool:
@@ -308,6 +315,17 @@ class Device:
         """Names of the passive tree coordinates eliminated by the loops."""
         return tuple(j.name for j in self.movable_joints if j.name not in self.independent)
 
+    @property
+    def drive_joints(self) -> tuple:
+        """The movable joints that declare a drive, in tree order."""
+        return tuple(j for j in self.movable_joints if j.drive is not None)
+
+    def drive_tau_max(self) -> dict:
+        """Independent joint name -> the joint-side torque limit ``|N| k_t i_max`` of its drive, where declared."""
+        by_name = {j.name: j for j in self.drive_joints}
+        return {q: by_name[q].drive.tau_max for q in self.independent
+                if q in by_name and by_name[q].drive.tau_max is not None}
+
     def hand_mass_range(self, n_axes: int) -> tuple:
         """``(mass_min, mass_max)`` per task axis: the declared hand range, else :data:`HAND_MASS_RANGE`."""
         h = self.hand
@@ -345,4 +363,6 @@ class Device:
         # only with mimic joints, so that the fingerprint of every other device stays what it was
         parts += [f"mimic {j.name}: {sp.srepr(j.mimic.multiplier)} {j.mimic.joint} + {sp.srepr(j.mimic.offset)}"
                   for j in self.mimic_joints]
+        # only with drives, likewise
+        parts += [f"drive {j.name}: {j.drive.describe()}" for j in self.joints if j.drive is not None]
         return hashlib.sha256("\n".join(parts).encode()).hexdigest()

@@ -27,12 +27,12 @@ LIST = "a list"
 NAMES = "a list of names"
 
 INERTIAL = {"mass": VALUE, "com": VALUES, "com_rpy": VALUES, "inertia": VALUES}
-FRICTION = {"damping": VALUE, "friction": VALUE, "limits": VALUES, "mimic": MAPPING}
+FRICTION = {"damping": VALUE, "friction": VALUE, "limits": VALUES, "mimic": MAPPING, "drive": MAPPING}
 
 TOP = {
     "name": NAME, "description": TEXT, "gravity": VALUES, "parameters": MAPPING, "urdf": NAME, "dh": LIST,
     "mdh": LIST, "base": NAME, "links": LIST, "joints": LIST, "loops": LIST, "actuated": NAMES,
-    "assembly": MAPPING, "task": MAPPING, "workspace": MAPPING, "hand": MAPPING,
+    "assembly": MAPPING, "task": MAPPING, "workspace": MAPPING, "hand": MAPPING, "drives": MAPPING,
 }
 LINK = {"name": NAME, **INERTIAL}
 JOINT = {"name": NAME, "type": NAME, "parent": NAME, "child": NAME, "xyz": VALUES, "rpy": VALUES, "axis": VALUES,
@@ -45,6 +45,9 @@ TASK = {"link": NAME, "point": VALUES, "axes": LIST}
 HAND = {"mass": VALUES, "damping": VALUES, "stiffness": VALUES, "mass_min": VALUES, "mass_max": VALUES}
 PARAMETER = {"nominal": VALUE, "min": VALUE, "max": VALUE}
 MIMIC = {"joint": NAME, "multiplier": VALUE, "offset": VALUE}
+#: A joint's drive train (``drive:`` of a joint or DH row, an entry of the top-level ``drives:``).
+DRIVE = {"rotor_inertia": VALUE, "ratio": VALUE, "reflected_inertia": VALUE, "damping": VALUE, "friction": VALUE,
+         "torque_constant": VALUE, "current_max": VALUE}
 
 
 @dataclass(frozen=True)
@@ -270,5 +273,6 @@ def check_element(elem: object, where: str, problems: list) -> None:
 
 
 __all__ = ["check_mapping", "check_kind", "mapping_list", "suggest", "kind_of", "shown", "int_text", "TOP", "LINK",
-           "JOINT", "DH_ROW", "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "MIMIC", "URDF", "URDF_JOINT_TYPES",
-           "Element", "check_element", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST", "NAMES"]
+           "JOINT", "DH_ROW", "LOOP", "LOOP_END", "TASK", "HAND", "PARAMETER", "MIMIC", "DRIVE", "URDF",
+           "URDF_JOINT_TYPES", "Element", "check_element", "NAME", "TEXT", "VALUE", "VALUES", "MAPPING", "LIST",
+           "NAMES"]

@@ -13,6 +13,7 @@ import re
 
 from ..errors import DeviceError
 from .assemble import AXIS_NAMES, assemble, check_joint_type
+from .drives import joint_drive, merge_drives
 from .expression import FUNCTIONS, NONFINITE
 from .model import (
     HAND_MASS_RANGE,
@@ -134,11 +135,11 @@ def _mimic(spec: dict, where: str, symbols: dict, problems: list) -> Mimic | Non
     return Mimic(joint=mi["joint"], multiplier=values[0], offset=values[1])
 
 
-def _friction(spec: dict, where: str, problems: list, joint: str) -> dict:
-    """``damping``, ``friction`` (non-negative) and ``limits`` of a joint or DH row, as Joint fields."""
+def _friction(spec: dict, where: str, symbols: dict, problems: list, joint: str) -> dict:
+    """``damping``, ``friction`` (non-negative), ``limits`` and ``drive`` of a joint or DH row, as Joint fields."""
     return {"damping": nonnegative(spec.get("damping", 0.0), f"{where}.damping", problems, joint),
             "friction": nonnegative(spec.get("friction", 0.0), f"{where}.friction", problems, joint),
-            "limits": _limits(spec, where, problems)}
+            "limits": _limits(spec, where, problems), "drive": joint_drive(spec, where, joint, symbols, problems)}
 
 
 def _name(spec: dict, key: str, default: str) -> str:
@@ -178,7 +179,7 @@ def _dh(rows, modified: bool, base: str, symbols: dict, problems: list):
             post = compose(compose(trans_transform((0, 0, d)), trans_transform((a, 0, 0))), rot_transform(0, alpha))
         joints.append(
             Joint(name=name, type=jtype, parent=parent, child=link, origin=pre, axis=(0, 0, 1), post=post,
-                  **_friction(row, where, problems, name), mimic=_mimic(row, where, symbols, problems))
+                  **_friction(row, where, symbols, problems, name), mimic=_mimic(row, where, symbols, problems))
         )
         bodies.append(Body(link, _inertial(row, where, symbols, problems)))
         parent = link
@@ -207,7 +208,7 @@ def _tree(spec: dict, symbols: dict, problems: list):
             Joint(name=name, type=jtype, parent=_name(jt, "parent", ""), child=_name(jt, "child", ""),
                   origin=transform(xyz, rpy_matrix(rpy, f"{where}.rpy", problems)),
                   axis=unit_axis(axis, f"{where}.axis", problems) if jtype != "fixed" else (0, 0, 1),
-                  **_friction(jt, where, problems, name), mimic=_mimic(jt, where, symbols, problems))
+                  **_friction(jt, where, symbols, problems, name), mimic=_mimic(jt, where, symbols, problems))
         )
     return bodies, joints
 
@@ -342,6 +343,7 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
                              symbols, problems)
     elif "joints" in spec:
         bodies, joints = _tree(spec, symbols, problems)
+    joints = merge_drives(spec.get("drives"), joints, symbols, problems)
 
     loops = _loops(spec, symbols, problems)
     independent = spec.get("actuated")

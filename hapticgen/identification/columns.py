@@ -1,7 +1,8 @@
 """Identification stage 1: the physical parameters (regressor columns) of a model, with nominal values and bounds.
 
 Rigid-body parameters per body in :data:`COLUMN_ORDER` (barycentric: mass, first moments, inertia about
-the link frame), joint viscous and Coulomb friction, the hand's ``M_H``, ``F_dH``, ``K_H`` and the
+the link frame), the drives' reflected inertias ``Ia_<joint>`` (kind ``rigid``: an inertia like the links'),
+joint viscous and Coulomb friction, the hand's ``M_H``, ``F_dH``, ``K_H`` and the
 exogenous force ``f_h*`` per task axis, or the lumped model's per-axis ``M``, ``B``, ``f_h*``.
 """
 
@@ -13,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
+from ..model.armature import armature_joints
 from ..model.workspace import workspace_samples
 
 if TYPE_CHECKING:
@@ -78,7 +80,7 @@ def physical_columns(dyn: Dynamics, space: str, model: str, hand: bool, friction
     axis_names = ["xyz"[a] for a in dev.task.axes] if dev.task is not None else [q.name for q in dyn.q]
     if model == "lumped":
         return lumped_columns(dyn, space, axis_names, hand_mass_max)
-    cols = rigid_columns(dyn, uncertainty)
+    cols = rigid_columns(dyn, uncertainty) + armature_columns(dyn, uncertainty)
     if friction:
         cols += viscous_columns(dyn)
     if coulomb:
@@ -120,8 +122,9 @@ def rigid_columns(dyn: Dynamics, uncertainty: float) -> list:
     body (mass; first moments; inertia), so that a parameter that is nominally zero still has a range.
     """
     by_body: dict = {}
+    armature = armature_joints(dyn.device)
     for s in dyn.theta:
-        if s.name.startswith("fv_"):
+        if s.name.startswith("fv_") or s in armature:
             continue
         kind, body = s.name.split("_", 1)
         by_body.setdefault(body, {})[kind] = s
@@ -144,6 +147,22 @@ def rigid_columns(dyn: Dynamics, uncertainty: float) -> list:
             if kind == "m":
                 lo = max(lo, 0.0)
             cols.append(Column(s, "rigid", nom, lo, hi))
+    return cols
+
+
+def armature_columns(dyn: Dynamics, uncertainty: float) -> list:
+    """The drives' reflected inertias ``Ia_<joint>`` (:mod:`hapticgen.model.armature`), after the bodies' columns.
+
+    Kind ``rigid`` (an inertia: it enters ``M`` only, and is adapted, bounded and regrouped as the links' are;
+    the first joint's regroups with the first link's inertia about the same axis).  Bounds ``nominal +-
+    uncertainty * nominal``, not below 0 (``[0, 1e-9]`` if nominally 0).
+    """
+    cols = []
+    for s in armature_joints(dyn.device):
+        if s in dyn.theta_nominal:
+            nom = dyn.theta_nominal[s]
+            half = max(uncertainty * abs(nom), 1e-9)
+            cols.append(Column(s, "rigid", nom, max(nom - half, 0.0), nom + half))
     return cols
 
 

@@ -10,8 +10,8 @@ body frame.  The kinetic energy of body b,
     T_b = \tfrac12 m v^T v + (mc)\cdot(v\times\omega) + \tfrac12 \omega^T I_o \omega,
 
 is linear in them, so every quantity is stored as ``sum_k theta_k X_k(q)``
-with one exact polynomial matrix ``X_k`` per parameter.  Joint viscous
-friction adds one parameter ``fv_j`` per tree joint.
+with one exact polynomial matrix ``X_k`` per parameter.  A drive's reflected inertia adds ``Ia_j E_jj``
+(:mod:`.armature`), joint viscous friction one parameter ``fv_j`` per tree joint.
 
 Closed chains are reduced by implicit differentiation: passive coordinates
 q_p stay symbols, the loop closure ``Phi(q) = 0`` gives
@@ -43,6 +43,7 @@ from ..device.model import Device, Inertial
 from ..errors import DerivationError
 from ..progress import DerivationLimits
 from ..timing import StageTimer
+from .armature import add_armature
 from .kinematics import Kinematics, derive_kinematics
 from .spaces import JointSpace, TaskSpaceDynamics
 from .symbolic import TrigRing, count_terms, det_adj, mat_is_zero, mat_mul, mat_T
@@ -206,7 +207,7 @@ class Dynamics:
     q, qd : tuple of sympy.Symbol, shape (n,)
         Independent coordinates and their velocities.
     theta : tuple of sympy.Symbol
-        Rigid-body (barycentric) and viscous friction parameters.
+        Rigid-body (barycentric), reflected drive inertia (``Ia_j``) and viscous friction parameters.
     theta_nominal : dict
         Symbol -> nominal float value.
     delta : ring element
@@ -270,7 +271,7 @@ class Dynamics:
 
 
 def _tree_terms(device: Device, kin: Kinematics) -> tuple:
-    """Per inertial parameter of every body: its tree mass matrix and gravity vector (ring elements).
+    """Per inertial parameter of every body, then per drive inertia (:mod:`.armature`): its tree M and G.
 
     Returns ``(theta, nominal, M_tree, G_tree)``; a parameter that enters neither is left out.
     """
@@ -299,6 +300,7 @@ def _tree_terms(device: Device, kin: Kinematics) -> tuple:
             theta.append(sym)
             nominal[sym] = float(val)
             Mtree[sym], Gtree[sym] = Mk, Gk
+    add_armature(device, kin, theta, nominal, Mtree, Gtree)
     return theta, nominal, Mtree, Gtree
 
 

@@ -38,7 +38,8 @@ ordinary Newton–Euler equations.
 The force of body ``i`` is linear in its barycentric parameters
 ``(m, MX, MY, MZ, XX, XY, XZ, YY, YZ, ZZ)`` (inertia about the link-frame
 origin), so each column is obtained by setting one parameter to 1 and the
-others to 0 before the backward pass.
+others to 0 before the backward pass.  A drive's reflected inertia ``Ia_j`` (:mod:`.armature`, the rotor on
+a base-fixed axis) adds ``Ia_j qdd_r[j]`` on its own coordinate only.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
+from .armature import armature_joints
 from .dynamics import INERTIAL_NAMES, Dynamics
 from .kinematics import coordinate_symbols, mimic_trig
 
@@ -185,8 +187,9 @@ def tree_regressor(dyn: Dynamics, columns: Sequence[sp.Symbol], qd: Sequence[sp.
     ----------
     dyn : Dynamics
     columns : sequence of sympy.Symbol
-        Barycentric parameter symbols (``m_<body>``, ``MX_<body>``, ...) whose
-        columns are wanted (viscous friction columns are just ``qd_r``).
+        Barycentric parameter symbols (``m_<body>``, ``MX_<body>``, ...) or drive inertias (``Ia_<joint>``,
+        column ``qdd_r[t] e_t``: :mod:`.armature`) whose columns are wanted (viscous friction columns are
+        just ``qd_r``).
     qd, qdr, qddr : sequence of sympy.Expr, each of length n_tree
         Tree velocities, reference velocities and reference accelerations.
     geometry : dict, optional
@@ -206,10 +209,14 @@ def tree_regressor(dyn: Dynamics, columns: Sequence[sp.Symbol], qd: Sequence[sp.
     for b in dev.bodies:
         for nm in INERTIAL_NAMES:
             params[sp.Symbol(f"{nm}_{b.name}", real=True)] = (b.name, INERTIAL_NAMES.index(nm))
+    armature = armature_joints(dev)
     out = [[zero] * len(columns) for _ in range(len(tree))]
     for cidx, sym in enumerate(columns):
+        if sym in armature:      # a drive's reflected inertia: Ia qdd_r on its own coordinate
+            out[armature[sym][0]][cidx] = qddr[armature[sym][0]]
+            continue
         if sym not in params:
-            raise ValueError(f"tree_regressor: {sym} is not a rigid-body (barycentric) parameter")
+            raise ValueError(f"tree_regressor: {sym} is not a rigid-body (barycentric) or drive inertia parameter")
         body, pidx = params[sym]
         phi = [sp.Integer(1) if i == pidx else zero for i in range(10)]
         f = _body_force(phi, v[body], vr[body], ar[body])
@@ -222,7 +229,8 @@ def tree_torques(dyn: Dynamics, theta: dict, qd: Sequence[sp.Expr], qdr: Sequenc
                  geometry: dict | None = None, gravity: bool = True) -> list:
     r"""``Y_t(q, qd, qd_r, qdd_r) theta`` for symbolic (or numeric) barycentric parameters, shape (n_tree,).
 
-    ``theta`` maps parameter symbols (``m_<body>``, ...) to values or symbols; missing ones are 0.
+    ``theta`` maps parameter symbols (``m_<body>``, ..., a drive's ``Ia_<joint>``) to values or symbols; missing
+    ones are 0.
     With ``qd_r = qd`` this is the recursive Newton–Euler inverse dynamics ``M qdd + C qd + G``;
     ``gravity=False`` drops ``G``, so that ``qd = 0, qdd = e_j`` gives the column ``M e_j``.
     """
@@ -240,4 +248,7 @@ def tree_torques(dyn: Dynamics, theta: dict, qd: Sequence[sp.Expr], qdr: Sequenc
         f = _body_force(phi, v[b.name], vr[b.name], ar[b.name])
         for k, axis in axes[b.name]:
             tau[k] += sum((axis[a] * f[a] for a in range(6) if axis[a] != 0), zero)
+    for sym, (t, _) in armature_joints(dev).items():
+        if sp.sympify(theta.get(sym, 0)) != 0:
+            tau[t] += theta[sym] * qddr[t]
     return tau

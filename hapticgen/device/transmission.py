@@ -1,0 +1,60 @@
+"""The drive train of a joint (:class:`Drive`), as the device model holds it (read by :mod:`.drives`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+
+@dataclass(frozen=True)
+class Drive:
+    r"""The drive train of one joint: a motor (rotor) behind a transmission of ratio ``N``.
+
+    The motor angle is ``theta_m = N q``, so the rotor adds the kinetic energy ``1/2 N^2 I_m qd^2``: the
+    reflected inertia ``N^2 I_m`` on the joint's diagonal of the tree mass matrix (the rotor is taken as
+    turning about an axis fixed in the base, the standard reflected-inertia model: the gyroscopic coupling of
+    a rotor carried by a moving link is neglected).  Motor-side viscous ``b_m`` and Coulomb ``f_m`` friction
+    act at the joint as ``N^2 b_m`` and ``|N| f_m``; a torque constant ``k_t`` and current limit ``i_max``
+    give the joint-side torque limit ``|N| k_t i_max``.
+
+    Attributes
+    ----------
+    inertia : sympy.Rational or None
+        Reflected (joint-side) inertia ``N^2 I_m`` [kg m^2, or kg for a prismatic joint], exact; None when
+        the drive declares neither ``rotor_inertia`` nor ``reflected_inertia`` (no inertia parameter).
+    ratio : sympy.Rational
+        Transmission ratio ``N`` (``theta_m = N q``), non-zero; its sign only sets the motor's direction.
+    rotor_inertia : sympy.Rational or None
+        ``I_m`` as declared (None when ``reflected_inertia`` was given instead).
+    damping, friction : float
+        Motor-side viscous ``b_m`` [N m s/rad] and Coulomb ``f_m`` [N m] friction (already added to the
+        joint's ``damping`` and ``friction`` as ``N^2 b_m`` and ``|N| f_m`` by the loader).
+    torque_constant, current_max : float or None
+        ``k_t`` [N m/A] and ``i_max`` [A], both or neither.
+    """
+
+    inertia: sp.Expr | None = None
+    ratio: sp.Expr = sp.Integer(1)
+    rotor_inertia: sp.Expr | None = None
+    damping: float = 0.0
+    friction: float = 0.0
+    torque_constant: float | None = None
+    current_max: float | None = None
+
+    @property
+    def tau_max(self) -> float | None:
+        """The joint-side torque limit ``|N| k_t i_max`` [N m or N], or None without ``k_t`` and ``i_max``."""
+        if self.torque_constant is None or self.current_max is None:
+            return None
+        return abs(float(self.ratio)) * self.torque_constant * self.current_max
+
+    def describe(self) -> str:
+        """A deterministic one-line text of every field (for the device fingerprint)."""
+        def ex(x):
+            return "-" if x is None else sp.srepr(x)
+        return (f"inertia {ex(self.inertia)} ratio {ex(self.ratio)} rotor {ex(self.rotor_inertia)} damping "
+                f"{self.damping!r} friction {self.friction!r} kt {self.torque_constant!r} imax {self.current_max!r}")
+
+
+__all__ = ["Drive"]
