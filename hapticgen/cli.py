@@ -1,4 +1,4 @@
-"""Command-line interface: ``hapticgen devices | verify | generate | simulate | zwidth | certify | regenerate``.
+"""Command-line interface: ``hapticgen devices | verify | generate | simulate | zwidth | certify | show | regenerate``.
 
 A thin layer over the pipeline: it parses, calls one stage, prints and writes files.  The stages are
 imported inside the commands so that ``hapticgen --help`` does not load sympy, the compiler or matplotlib.
@@ -12,6 +12,7 @@ import time
 from collections.abc import Sequence
 
 from . import cli_args as ca
+from . import cli_show
 from .control.options import CONTROLLERS, MODELS, SCALARS, SIMULATED_MODELS
 
 
@@ -43,6 +44,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     if progress:
         progress("property III", time.perf_counter() - t3)
     print(report.format(sections, sections_ok))
+    cli_show.verify_plots(dyn, args)
     print(f"derivation {t_derive:.2f} s" + (" (from cache)" if dyn.timings.get("cached") else "")
           + f", total {time.perf_counter() - t0:.2f} s")
     return 0 if report.ok and sections_ok else 1
@@ -298,6 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--no-cache", action="store_true", help="derive again even if a cached model exists")
     v.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    v.add_argument("--plots", type=ca.atomic_output_dir, metavar="DIR", help="also write the figures of show into DIR")
     v.set_defaults(func=cmd_verify)
     g = sub.add_parser("generate", help="generate the C controller for a device")
     g.add_argument("device", help="a .urdf or .yaml file, or a built-in device name")
@@ -355,6 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
                                        "(needs hapticgen[dask])")
     z.set_defaults(func=cmd_zwidth)
     _certify_parser(sub)
+    cli_show.add_parser(sub)
     r = sub.add_parser("regenerate", help="regenerate the checked-in generated/ tree of the built-in devices")
     r.add_argument("-o", "--output", type=ca.atomic_output_dir, default="generated")
     r.set_defaults(func=cmd_regenerate)

@@ -116,8 +116,19 @@ positive = bounded(float, 0.0, lo_open=True)
 max_joints = bounded(int, 1, why="movable joints, the derivation's size limit: docs/derivation.md#size-limits")
 max_terms = bounded(int, 1, why="terms of the mass matrix, the derivation's size limit: docs/derivation.md#size-limits")
 
+#: ``show --grid``: points per map axis.
+show_grid = bounded(int, 5, 101, why="a map needs 5 points per axis; 101 (10 201 evaluations) is the limit")
 #: The subcommands that derive a device, and so take ``--max-joints`` and ``--max-terms``.
-DERIVING = ("verify", "generate", "simulate", "zwidth", "certify")
+DERIVING = ("verify", "generate", "simulate", "zwidth", "certify", "show")
+
+
+def show_axes(text: str) -> tuple:
+    """An argument type: ``"A,B"`` (or one name) -> one or two distinct coordinate names (checked on the device)."""
+    names = tuple(t.strip() for t in text.split(","))
+    if len(names) > 2 or not all(names) or len(set(names)) < len(names):
+        raise argparse.ArgumentTypeError(f"expected A,B: two distinct names of task axes (x,y) or joints (q1,q3), "
+                                         f"found {text!r}")
+    return names
 
 
 def add_limit_options(sub: argparse._SubParsersAction) -> None:

@@ -11,7 +11,7 @@ PKG = pathlib.Path(__file__).resolve().parent.parent / "hapticgen"
 #: The pipeline's stages in data-flow order; a stage may import only from stages before it (and from
 #: the shared leaves ``errors``, ``_version``, ``timing``, ``progress``).
 STAGES = ["device", "model", "properties", "identification", "control", "codegen", "build", "cache", "pipeline",
-          "builtins", "sim", "cli"]
+          "builtins", "sim", "show", "cli"]
 LEAVES = {"errors", "_version", "timing", "progress"}
 
 MODULE_LINES = 400
