@@ -81,7 +81,7 @@ def test_the_puma560_mirror_workspace_would_have_been_flagged(tmp_path):
     text = (DEVICES / "puma560.yaml").read_text()
     old = ("workspace: {q1: [-2.8, 2.8], q2: [-3.9, 0.7], q3: [-0.8, 3.9], q4: [-1.9, 2.9], q5: [-1.7, 1.7], "
            "q6: [-4.6, 4.6]}\n")
-    dev = hapticgen.load_device(write(tmp_path, "mirror.yaml", text[:text.index("workspace:")] + old))
+    dev = hapticgen.load_device(write(tmp_path, "mirror.yaml", text[:text.index("\nworkspace:") + 1] + old))
     lim = {k: (a * math.pi / 180, b * math.pi / 180) for k, (a, b) in
            {"q1": (-160, 160), "q2": (-45, 225), "q3": (-225, 45)}.items()}
     warn = limit_warnings(dev)

@@ -100,6 +100,14 @@ class ControllerOptions:
     adapt_contact: float = _option(0.1, "-", "scale of the physical parameters' adaptation step while in contact "
                                    "(the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the "
                                    "f_h* estimate keeps adapting; default measured, see docs/controllers.md)")
+    # The rendered-mass bound (issue 15, item 4), evaluated against the element-wise box alone by
+    # benchmarks/mass_bound.py (docs/controllers.md).
+    mass_bound: int = _option(0, "-", "rendered-mass bound: 1 keeps the device model's mass at the current "
+                              "configuration within mass_tol of the nominal one, (1 - mass_tol) M(q, theta0) <= "
+                              "M(q, theta_hat) <= (1 + mass_tol) M(q, theta0) (task space: M_x, hand columns not "
+                              "included), by moving the physical parameters toward theta0 after the projection; 0 "
+                              "off (the element-wise box only)")
+    mass_tol: float = _option(0.25, "-", "rendered-mass bound: relative tolerance (mass_bound 1)")
     ref_bandwidth: float = _option(0.0, "rad/s", "admittance: bandwidth w_r of the filtered position error e_f "
                                    "in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) "
                                    "(0: eq. 11 as the paper)")
@@ -224,15 +232,6 @@ class _FieldMaker:
                      [value] * length if length else value)
 
 
-def _tau_max(o: _FieldMaker, options: ControllerOptions, dyn: Dynamics) -> Field:
-    """The ``tau_max`` field: left at its default, a driven joint's is ``|N| k_t i_max`` (Device.drive_tau_max)."""
-    f = o("tau_max")
-    limits = dyn.device.drive_tau_max()
-    if not limits or options.tau_max != type(options).__dataclass_fields__["tau_max"].default:
-        return f
-    return dataclasses.replace(f, default=[limits.get(q, v) for q, v in zip(dyn.device.independent, f.default)])
-
-
 def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptions | str, scalar: str = "double",
                   task_box: tuple | None = None) -> list:
     """The params struct, with units, documentation and defaults.
@@ -271,7 +270,8 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
         F("theta_min", "real", par.p, "-", "lower projection bounds of theta_hat", list(par.theta_min)),
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
-        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("adapt_contact"), o("ref_bandwidth"), o("m_tool"),
+        o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("adapt_contact"),
+        o("mass_bound"), o("mass_tol"), o("ref_bandwidth"), o("m_tool"),
         o("hand_comp", list(gains.hand_comp)), o("b_tool"),
         o("A"), o("C"), o("beta"),
         o("imp_velocity"), o("k_wall"), o("b_wall"),
@@ -279,7 +279,7 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
           normal),
         F("wall_offset", "real", 0, "m", "wall position along the normal (0.02 m from the workspace centre)",
           float(np.dot(normal, center) + 0.02)),
-        _tau_max(o, options, dyn), o("acc_max"),
+        o("tau_max"), o("acc_max"),
         F("x_min", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
           [a - m for a, m in zip(xmin, margin)]),
         F("x_max", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
