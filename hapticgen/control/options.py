@@ -232,6 +232,15 @@ class _FieldMaker:
                      [value] * length if length else value)
 
 
+def _tau_max(o: _FieldMaker, options: ControllerOptions, dyn: Dynamics) -> Field:
+    """The ``tau_max`` field: left at its default, a driven joint's is ``|N| k_t i_max`` (Device.drive_tau_max)."""
+    f = o("tau_max")
+    limits = dyn.device.drive_tau_max()
+    if not limits or options.tau_max != type(options).__dataclass_fields__["tau_max"].default:
+        return f
+    return dataclasses.replace(f, default=[limits.get(q, v) for q, v in zip(dyn.device.independent, f.default)])
+
+
 def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptions | str, scalar: str = "double",
                   task_box: tuple | None = None) -> list:
     """The params struct, with units, documentation and defaults.
@@ -279,7 +288,7 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
           normal),
         F("wall_offset", "real", 0, "m", "wall position along the normal (0.02 m from the workspace centre)",
           float(np.dot(normal, center) + 0.02)),
-        o("tau_max"), o("acc_max"),
+        _tau_max(o, options, dyn), o("acc_max"),
         F("x_min", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",
           [a - m for a, m in zip(xmin, margin)]),
         F("x_max", "real", nx, "m", "workspace box (out of box: fault); declared workspace + 25 %",

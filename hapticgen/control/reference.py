@@ -65,6 +65,9 @@ class ReferenceController:
         self.n = self.dyn.n
         self.task = self.dyn.J is not None
         self.robust = np.array([kind != "exogenous" for kind in par.base_kinds])
+        #: the device's own base parameters (not the hand's, the lumped model's or f_h*): the rendered-mass bound's
+        self.device = np.array([not kind.startswith(("hand_", "lumped_")) and kind != "exogenous"
+                                for kind in par.base_kinds], dtype=bool)
         self.init()
 
     def init(self) -> None:
@@ -113,8 +116,35 @@ class ReferenceController:
         leak = (p["adapt_sigma"] + p["adapt_e"] * sn) * (th - p["theta0"])
         step = np.where(self.robust, p["Gamma"] * scale * (Y.T @ sv) + leak, p["Gamma"] * (Y.T @ sv))
         w["theta_hat"] = np.clip(th - p["T"] * step, p["theta_min"], p["theta_max"])
+        if p.get("mass_bound", 0) == 1 and self.device.any():
+            w["theta_hat"] = self._mass_bound(q, w["theta_hat"])
         w["x"] = x
         return tau
+
+    def _mass_bound(self, q, th):
+        """``theta0 + alpha (th - theta0)`` on the device parameters, ``alpha`` the largest of the bisection's grid
+        with ``-tol M0 < alpha D < tol M0`` (eigenvalues, numpy), ``M0``, ``D`` the model's mass (task space:
+        ``J^-T M J^-1``) for ``theta0`` and for ``th - theta0`` from the regressor's ``xdd_r`` columns."""
+        p, n = self.p, self.n
+        Y0 = self.reg.Y(q, np.zeros(n), np.zeros(n), np.zeros(n))
+        dY = np.stack([self.reg.Y(q, np.zeros(n), np.zeros(n), e) - Y0 for e in np.eye(n)], axis=-1)
+        sel = self.device
+        M0 = np.einsum("ikj,k->ij", dY[:, sel, :], p["theta0"][sel])
+        D = np.einsum("ikj,k->ij", dY[:, sel, :], (th - p["theta0"])[sel])
+        tol = p["mass_tol"]
+
+        def within(a):
+            return all(np.linalg.eigvalsh(tol * M0 + s * a * D).min() > 0 for s in (1.0, -1.0))
+
+        if within(1.0):
+            return th
+        lo, hi = 0.0, 1.0
+        for _ in range(10):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if within(mid) else (lo, mid)
+        out = th.copy()
+        out[sel] = p["theta0"][sel] + lo * (th - p["theta0"])[sel]
+        return out
 
     def _ve_admittance(self, w, fh):
         p = self.p

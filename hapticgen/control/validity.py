@@ -87,6 +87,8 @@ RANGES = {
     "theta0": Range("theta_min", "theta_max", hi_open=False),
     "adapt_deadzone": _NONNEG, "adapt_sigma": _NONNEG, "adapt_e": _NONNEG, "adapt_contact": _FRACTION,
     # b_tool may be negative: an active virtual tool, what the passivity layer (po_mode) is tested against
+    "mass_bound": Range(0, 1, hi_open=False),
+    "mass_tol": Range(0.0, 1.0),
     "ref_bandwidth": _NONNEG, "m_tool": _POS, "hand_comp": _NONNEG, "b_tool": _FINITE,
     "A": _POS, "C": _POS, "beta": _FRACTION, "imp_velocity": Range(0, 1, hi_open=False),
     "k_wall": _NONNEG, "b_wall": _NONNEG,
