@@ -23,9 +23,9 @@ description: |
   Edits to the table: link 1 given a mass and a physically consistent inertia (the table has m = 0 and
   diag(0, 0.35, 0)); with its centre of mass on both the q1 and the q2 axis this changes neither M, C
   nor G.  Link 3 izz raised from 0.0125 to 0.0225 kg m^2: the tabulated moments violate the triangle
-  inequality (0.0125 + 0.066 < 0.086), which hapticgen rejects.  Not included: the motors' inertia
-  (Jm G^2 = 0.784, 2.33, 0.577, 0.191, 0.171, 0.194 kg m^2 reflected to the joints), which the device
-  format cannot declare yet.
+  inequality (0.0125 + 0.066 < 0.086), which hapticgen rejects.  Not included here: the motors' inertia
+  (Jm G^2 = 0.784, 2.33, 0.577, 0.191, 0.171, 0.194 kg m^2 reflected to the joints) and gear ratios,
+  left to the drive trains of the device format.
 gravity: [0, 0, -9.81]
 # damping = B G^2 and friction = (Tc+ - Tc-)/2 |G| of the table, exact decimals;
 # limits and workspace: the published degrees in radians (q1 +-160, q2 -45..225, q3 -225..45, q4 -110..170,
