@@ -18,7 +18,7 @@
  *     swapped bounds, ...) are refused: hapkit_init and hapkit_check_params return the code of
  *     the first invalid field, and hapkit_step returns 5 (tau = 0, state untouched) at the latest
  *     when its check reaches that field: the step checks one part of params every 8 samples, all
- *     of them within 480 samples, tau_max (saturation) and det_min (singularity) every sample, and
+ *     of them within 488 samples, tau_max (saturation) and det_min (singularity) every sample, and
  *     all of them on a step that faults for any other reason (so the code names the cause);
  *   - tau is saturated at tau_max; theta_hat always stays inside [theta_min, theta_max] (for valid params);
  *   - IEEE 754 arithmetic is required: compiling hapkit.c with -ffast-math is an error.
@@ -66,6 +66,8 @@ typedef struct {
     hg_real adapt_sigma;  /* [1/s] sigma-modification: theta_dot += -sigma (theta_hat - theta0) on the physical parameters, not on f_h* (0: off; default measured, see README); valid [0, +Inf); default 1.0 */
     hg_real adapt_e;  /* [1/m] e-modification: theta_dot += -e |s| (theta_hat - theta0), same parameters (0: off); valid [0, +Inf); default 0.0 */
     hg_real adapt_contact;  /* [-] scale of the physical parameters' adaptation step while in contact (the sample's environment force f_e nonzero): 1 off, 0 frozen in contact (the f_h* estimate keeps adapting; default measured, see docs/controllers.md); valid [0, 1]; default 0.1 */
+    int mass_bound;  /* [-] rendered-mass bound: 1 keeps the device model's mass at the current configuration within mass_tol of the nominal one, (1 - mass_tol) M(q, theta0) <= M(q, theta_hat) <= (1 + mass_tol) M(q, theta0) (task space: M_x, hand columns not included), by moving the physical parameters toward theta0 after the projection; 0 off (the element-wise box only); valid [0, 1]; default 0 */
+    hg_real mass_tol;  /* [-] rendered-mass bound: relative tolerance (mass_bound 1); valid [0, 1); default 0.25 */
     hg_real ref_bandwidth;  /* [rad/s] admittance: bandwidth w_r of the filtered position error e_f in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) (0: eq. 11 as the paper); valid [0, +Inf); default 0.0 */
     hg_real m_tool;  /* [kg] virtual tool mass (admittance VE); valid (0, +Inf); default 0.35 */
     hg_real hand_comp[1];  /* [kg] hand-inertia compensation m_c per task axis: admittance VE, the tool integrated as (m_tool + m_c) xdd_e = f_h + m_c xdd_e(previous sample) + f_e - b_tool xd_e; impedance VE, the hand force filtered as fh_bar' = C_h (f_h + m_c xddh(previous) - fh_bar), C_h = C / (1 + A C m_c) (0: off, the plain VE of eq. 12 or 14; default: the upper end of the declared hand-mass range); valid [0, +Inf); default 0.5 */
@@ -111,36 +113,38 @@ enum {
     HAPKIT_PARAM_ADAPT_SIGMA = 9,   /* adapt_sigma in [0, +Inf) */
     HAPKIT_PARAM_ADAPT_E = 10,   /* adapt_e in [0, +Inf) */
     HAPKIT_PARAM_ADAPT_CONTACT = 11,   /* adapt_contact in [0, 1] */
-    HAPKIT_PARAM_REF_BANDWIDTH = 12,   /* ref_bandwidth in [0, +Inf) */
-    HAPKIT_PARAM_M_TOOL = 13,   /* m_tool in (0, +Inf) */
-    HAPKIT_PARAM_HAND_COMP = 14,   /* hand_comp in [0, +Inf) */
-    HAPKIT_PARAM_B_TOOL = 15,   /* b_tool in (-Inf, +Inf) */
-    HAPKIT_PARAM_A = 16,   /* A in (0, +Inf) */
-    HAPKIT_PARAM_C = 17,   /* C in (0, +Inf) */
-    HAPKIT_PARAM_BETA = 18,   /* beta in [0, 1] */
-    HAPKIT_PARAM_IMP_VELOCITY = 19,   /* imp_velocity in [0, 1] */
-    HAPKIT_PARAM_K_WALL = 20,   /* k_wall in [0, +Inf) */
-    HAPKIT_PARAM_B_WALL = 21,   /* b_wall in [0, +Inf) */
-    HAPKIT_PARAM_WALL_NORMAL = 22,   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
-    HAPKIT_PARAM_WALL_OFFSET = 23,   /* wall_offset in (-Inf, +Inf) */
-    HAPKIT_PARAM_TAU_MAX = 24,   /* tau_max in (0, +Inf) */
-    HAPKIT_PARAM_ACC_MAX = 25,   /* acc_max in (0, +Inf) */
-    HAPKIT_PARAM_X_MIN = 26,   /* x_min in (-Inf, x_max) */
-    HAPKIT_PARAM_X_MAX = 27,   /* x_max in (-Inf, +Inf) */
-    HAPKIT_PARAM_VE_MODE = 28,   /* ve_mode in [0, 3] */
-    HAPKIT_PARAM_STOP_SAMPLES = 29,   /* stop_samples in [1, 100000] */
-    HAPKIT_PARAM_M1 = 30,   /* M1 in (0, +Inf) */
-    HAPKIT_PARAM_M2 = 31,   /* M2 in (0, +Inf) */
-    HAPKIT_PARAM_K1 = 32,   /* k1 in [0, +Inf) */
-    HAPKIT_PARAM_K2 = 33,   /* k2 in [0, +Inf) */
-    HAPKIT_PARAM_B1 = 34,   /* b1 in [0, +Inf) */
-    HAPKIT_PARAM_B2 = 35,   /* b2 in [0, +Inf) */
-    HAPKIT_PARAM_DET_MIN = 36,   /* det_min in (0, +Inf) */
-    HAPKIT_PARAM_NEWTON_TOL = 37,   /* newton_tol in (0, +Inf) */
-    HAPKIT_PARAM_NEWTON_ITER = 38,   /* newton_iter in [1, 100] */
-    HAPKIT_PARAM_PO_MODE = 39,   /* po_mode in [0, 2] */
-    HAPKIT_PARAM_PO_ENERGY_MAX = 40,   /* po_energy_max in [0, +Inf] */
-    HAPKIT_PARAM_PO_BETA_MAX = 41,   /* po_beta_max in [0, +Inf) */
+    HAPKIT_PARAM_MASS_BOUND = 12,   /* mass_bound in [0, 1] */
+    HAPKIT_PARAM_MASS_TOL = 13,   /* mass_tol in [0, 1) */
+    HAPKIT_PARAM_REF_BANDWIDTH = 14,   /* ref_bandwidth in [0, +Inf) */
+    HAPKIT_PARAM_M_TOOL = 15,   /* m_tool in (0, +Inf) */
+    HAPKIT_PARAM_HAND_COMP = 16,   /* hand_comp in [0, +Inf) */
+    HAPKIT_PARAM_B_TOOL = 17,   /* b_tool in (-Inf, +Inf) */
+    HAPKIT_PARAM_A = 18,   /* A in (0, +Inf) */
+    HAPKIT_PARAM_C = 19,   /* C in (0, +Inf) */
+    HAPKIT_PARAM_BETA = 20,   /* beta in [0, 1] */
+    HAPKIT_PARAM_IMP_VELOCITY = 21,   /* imp_velocity in [0, 1] */
+    HAPKIT_PARAM_K_WALL = 22,   /* k_wall in [0, +Inf) */
+    HAPKIT_PARAM_B_WALL = 23,   /* b_wall in [0, +Inf) */
+    HAPKIT_PARAM_WALL_NORMAL = 24,   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
+    HAPKIT_PARAM_WALL_OFFSET = 25,   /* wall_offset in (-Inf, +Inf) */
+    HAPKIT_PARAM_TAU_MAX = 26,   /* tau_max in (0, +Inf) */
+    HAPKIT_PARAM_ACC_MAX = 27,   /* acc_max in (0, +Inf) */
+    HAPKIT_PARAM_X_MIN = 28,   /* x_min in (-Inf, x_max) */
+    HAPKIT_PARAM_X_MAX = 29,   /* x_max in (-Inf, +Inf) */
+    HAPKIT_PARAM_VE_MODE = 30,   /* ve_mode in [0, 3] */
+    HAPKIT_PARAM_STOP_SAMPLES = 31,   /* stop_samples in [1, 100000] */
+    HAPKIT_PARAM_M1 = 32,   /* M1 in (0, +Inf) */
+    HAPKIT_PARAM_M2 = 33,   /* M2 in (0, +Inf) */
+    HAPKIT_PARAM_K1 = 34,   /* k1 in [0, +Inf) */
+    HAPKIT_PARAM_K2 = 35,   /* k2 in [0, +Inf) */
+    HAPKIT_PARAM_B1 = 36,   /* b1 in [0, +Inf) */
+    HAPKIT_PARAM_B2 = 37,   /* b2 in [0, +Inf) */
+    HAPKIT_PARAM_DET_MIN = 38,   /* det_min in (0, +Inf) */
+    HAPKIT_PARAM_NEWTON_TOL = 39,   /* newton_tol in (0, +Inf) */
+    HAPKIT_PARAM_NEWTON_ITER = 40,   /* newton_iter in [1, 100] */
+    HAPKIT_PARAM_PO_MODE = 41,   /* po_mode in [0, 2] */
+    HAPKIT_PARAM_PO_ENERGY_MAX = 42,   /* po_energy_max in [0, +Inf] */
+    HAPKIT_PARAM_PO_BETA_MAX = 43,   /* po_beta_max in [0, +Inf) */
 };
 
 typedef struct {
@@ -179,7 +183,7 @@ void hapkit_default_params(hapkit_params *p);
 
 /* 0 if every field of p is in its range (listed at the field), else the code of the first that is not
  * (HAPKIT_PARAM_*).  Call it after editing params; the step finds an invalid field on its own within
- * 480 samples (return 5). */
+ * 488 samples (return 5). */
 int hapkit_check_params(const hapkit_params *p);
 
 /* The name of the field of a hapkit_check_params code ("" for any other value). */

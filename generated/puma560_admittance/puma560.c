@@ -40,7 +40,7 @@
 #define CLOSED 0
 #define NDYAD 0   /* loops solved in closed form (circle intersection); 0: Newton from a warm start */
 #define HAS_TASK 0   /* 0: task coordinates are the joints, J = I */
-#define NPCHECK 230   /* parts of the parameter check (one every PC_STRIDE steps) */
+#define NPCHECK 231   /* parts of the parameter check (one every PC_STRIDE steps) */
 #define NEWTON_ITER_MAX 100   /* newton_iter's upper bound: a step's time stays bounded */
 /* the scales the singularity test is relative to (|det| <= det_min * scale faults): the medians of |det J| and
  * |det Phi_p| over the declared workspace (1 where the device has no task Jacobian or no loop) */
@@ -2372,6 +2372,88 @@ static inline void project(const hg_real *restrict th, const hg_real *restrict g
     }
 }
 
+
+/* ---- the rendered-mass bound (params mass_bound, mass_tol) ---------------------------------------------- */
+
+/* 1 if the symmetric n x n matrix A (row-major) is positive definite: Cholesky's pivots all > 0 (NaN: 0) */
+static int spd(const hg_real *A)
+{
+    hg_real L[NX * NX];
+    for (int i = 0; i < NX; ++i)
+        for (int j = 0; j <= i; ++j) {
+            hg_real v = A[i * NX + j];
+            for (int m = 0; m < j; ++m) v -= L[i * NX + m] * L[j * NX + m];
+            if (i == j) {
+                if (!(v > HG_R(0.0))) return 0;
+                L[i * NX + i] = HG_SQRT(v);
+            } else {
+                L[i * NX + j] = v / L[j * NX + j];
+            }
+        }
+    return 1;
+}
+
+/* 1 if -tol M0 < alpha D < tol M0 (both differences positive definite) */
+static int mass_within(const hg_real *M0, const hg_real *D, hg_real alpha, hg_real tol)
+{
+    hg_real up[NX * NX], dn[NX * NX];
+    for (int i = 0; i < NX * NX; ++i) {
+        up[i] = tol * M0[i] - alpha * D[i];
+        dn[i] = tol * M0[i] + alpha * D[i];
+    }
+    return spd(up) && spd(dn);
+}
+
+/* The device model's mass at this configuration for theta0 (M0) and its change for theta_hat - theta0 (D), in
+ * the parameterization's space (task: J^-T M J^-1), without the hand columns: M(theta) e_j = Y(S e_j) theta -
+ * Y(0) theta at zero velocity, with Y the device regressor, linear in theta. */
+static void mass_pair(const kin_t *k, const hg_real *theta0, const hg_real *th, hg_real *M0, hg_real *D)
+{
+    hg_real zero[NT], acc_t[NT], v[NQ], Y0[NQ * NPD1], Yj[NQ * NPD1], c0[NQ], cd[NQ];
+    for (int t = 0; t < NT; ++t) zero[t] = HG_R(0.0);
+    device_regressor(k, zero, zero, zero, Y0);
+    for (int a = 0; a < NX; ++a) {
+        for (int i = 0; i < NX; ++i) v[i] = i == a ? HG_R(1.0) : HG_R(0.0);
+        j_solve(k, v);   /* J^-1 e_a (e_a itself in joint space) */
+        tree_vel(k, v, acc_t);
+        device_regressor(k, zero, zero, acc_t, Yj);
+        for (int i = 0; i < NQ; ++i) {
+            hg_real m0 = HG_R(0.0), d = HG_R(0.0);
+            for (int b = 0; b < NPD; ++b) {
+                const hg_real y = Yj[i * NPD1 + b] - Y0[i * NPD1 + b];
+                m0 += y * theta0[dev_index[b]];
+                d += y * (th[dev_index[b]] - theta0[dev_index[b]]);
+            }
+            c0[i] = m0;
+            cd[i] = d;
+        }
+        j_solve_T(k, c0);
+        j_solve_T(k, cd);
+        for (int i = 0; i < NX; ++i) { M0[i * NX + a] = c0[i]; D[i * NX + a] = cd[i]; }
+    }
+}
+
+/* Keep (1 - tol) M(theta0) < M(theta) < (1 + tol) M(theta0) at this configuration: if theta (the projected
+ * update) leaves it, move the device parameters toward theta0 along the segment, theta0 + alpha (theta -
+ * theta0), alpha the largest feasible (to 2^-10; M is linear in theta, so the feasible alphas are an interval
+ * holding 0).  theta stays inside the element-wise box (the segment's ends are in it). */
+static void mass_bound(const kin_t *k, const puma560_params *p, hg_real *th)
+{
+    hg_real M0[NX * NX], D[NX * NX];
+    const hg_real tol = p->mass_tol;
+    mass_pair(k, p->theta0, th, M0, D);
+    if (mass_within(M0, D, HG_R(1.0), tol)) return;
+    hg_real lo = HG_R(0.0), hi = HG_R(1.0);
+    for (int it = 0; it < 10; ++it) {
+        const hg_real mid = HG_R(0.5) * (lo + hi);
+        if (mass_within(M0, D, mid, tol)) lo = mid; else hi = mid;
+    }
+    for (int b = 0; b < NPD; ++b) {
+        const int j = dev_index[b];
+        th[j] = p->theta0[j] + lo * (th[j] - p->theta0[j]);
+    }
+}
+
 /* The adaptive law (eqs. 8, 9, 19) given the task reference: tau, and in o the updated theta_hat and the
  * logged signals (the state s is only read). */
 static int adaptive_law(const puma560_state *restrict s, const puma560_params *restrict p, const kin_t *k,
@@ -2398,6 +2480,7 @@ static int adaptive_law(const puma560_state *restrict s, const puma560_params *r
     /* projection (eq. 19) over the runs of parameters of one kind: the physical ones with the robust
      * step T dz and leak T (sigma + e |s|), the exogenous f_h* with step T and no leak */
     project(s->theta_hat, grad, p, 0, 42, Tdz, Tleak, o->theta_hat);   /* physical */
+    if (p->mass_bound == 1) mass_bound(k, p, o->theta_hat);   /* the rendered-mass bound, after the box */
     for (int a = 0; a < NX; ++a) o->x[a] = k->x[a];
     return 0;
 }
@@ -2427,7 +2510,7 @@ static void wall_force(const puma560_params *p, const hg_real *x, const hg_real 
 #define PC_HI_CLOSED 2    /* v <= hi */
 #define PC_FLO_CLOSED 4   /* v >= the element at lo_off (the element itself where a number bounds that end) */
 #define PC_FHI_CLOSED 8   /* v <= the element at hi_off */
-#define NPROWS 229
+#define NPROWS 230
 #define PC_STRIDE 8   /* samples per part of the step's check (a power of two) */
 
 typedef struct {
@@ -2623,50 +2706,51 @@ static const param_row param_rows[NPROWS] = {
     { offsetof(puma560_params, adapt_sigma), offsetof(puma560_params, adapt_sigma), offsetof(puma560_params, adapt_sigma), 13, 9, 0.0, HG_R(INFINITY) },   /* adapt_sigma in [0, +Inf) */
     { offsetof(puma560_params, adapt_e), offsetof(puma560_params, adapt_e), offsetof(puma560_params, adapt_e), 13, 10, 0.0, HG_R(INFINITY) },   /* adapt_e in [0, +Inf) */
     { offsetof(puma560_params, adapt_contact), offsetof(puma560_params, adapt_contact), offsetof(puma560_params, adapt_contact), 15, 11, 0.0, 1.0 },   /* adapt_contact in [0, 1] */
-    { offsetof(puma560_params, ref_bandwidth), offsetof(puma560_params, ref_bandwidth), offsetof(puma560_params, ref_bandwidth), 13, 12, 0.0, HG_R(INFINITY) },   /* ref_bandwidth in [0, +Inf) */
-    { offsetof(puma560_params, m_tool), offsetof(puma560_params, m_tool), offsetof(puma560_params, m_tool), 12, 13, 0.0, HG_R(INFINITY) },   /* m_tool in (0, +Inf) */
-    { offsetof(puma560_params, hand_comp[0]), offsetof(puma560_params, hand_comp[0]), offsetof(puma560_params, hand_comp[0]), 13, 14, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(puma560_params, hand_comp[1]), offsetof(puma560_params, hand_comp[1]), offsetof(puma560_params, hand_comp[1]), 13, 14, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(puma560_params, hand_comp[2]), offsetof(puma560_params, hand_comp[2]), offsetof(puma560_params, hand_comp[2]), 13, 14, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(puma560_params, hand_comp[3]), offsetof(puma560_params, hand_comp[3]), offsetof(puma560_params, hand_comp[3]), 13, 14, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(puma560_params, hand_comp[4]), offsetof(puma560_params, hand_comp[4]), offsetof(puma560_params, hand_comp[4]), 13, 14, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(puma560_params, hand_comp[5]), offsetof(puma560_params, hand_comp[5]), offsetof(puma560_params, hand_comp[5]), 13, 14, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
-    { offsetof(puma560_params, b_tool), offsetof(puma560_params, b_tool), offsetof(puma560_params, b_tool), 12, 15, -HG_R(INFINITY), HG_R(INFINITY) },   /* b_tool in (-Inf, +Inf) */
-    { offsetof(puma560_params, A), offsetof(puma560_params, A), offsetof(puma560_params, A), 12, 16, 0.0, HG_R(INFINITY) },   /* A in (0, +Inf) */
-    { offsetof(puma560_params, C), offsetof(puma560_params, C), offsetof(puma560_params, C), 12, 17, 0.0, HG_R(INFINITY) },   /* C in (0, +Inf) */
-    { offsetof(puma560_params, beta), offsetof(puma560_params, beta), offsetof(puma560_params, beta), 15, 18, 0.0, 1.0 },   /* beta in [0, 1] */
-    { offsetof(puma560_params, k_wall), offsetof(puma560_params, k_wall), offsetof(puma560_params, k_wall), 13, 20, 0.0, HG_R(INFINITY) },   /* k_wall in [0, +Inf) */
-    { offsetof(puma560_params, b_wall), offsetof(puma560_params, b_wall), offsetof(puma560_params, b_wall), 13, 21, 0.0, HG_R(INFINITY) },   /* b_wall in [0, +Inf) */
-    { offsetof(puma560_params, wall_offset), offsetof(puma560_params, wall_offset), offsetof(puma560_params, wall_offset), 12, 23, -HG_R(INFINITY), HG_R(INFINITY) },   /* wall_offset in (-Inf, +Inf) */
-    { offsetof(puma560_params, tau_max[0]), offsetof(puma560_params, tau_max[0]), offsetof(puma560_params, tau_max[0]), 12, 24, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(puma560_params, tau_max[1]), offsetof(puma560_params, tau_max[1]), offsetof(puma560_params, tau_max[1]), 12, 24, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(puma560_params, tau_max[2]), offsetof(puma560_params, tau_max[2]), offsetof(puma560_params, tau_max[2]), 12, 24, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(puma560_params, tau_max[3]), offsetof(puma560_params, tau_max[3]), offsetof(puma560_params, tau_max[3]), 12, 24, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(puma560_params, tau_max[4]), offsetof(puma560_params, tau_max[4]), offsetof(puma560_params, tau_max[4]), 12, 24, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(puma560_params, tau_max[5]), offsetof(puma560_params, tau_max[5]), offsetof(puma560_params, tau_max[5]), 12, 24, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
-    { offsetof(puma560_params, acc_max), offsetof(puma560_params, acc_max), offsetof(puma560_params, acc_max), 12, 25, 0.0, HG_R(INFINITY) },   /* acc_max in (0, +Inf) */
-    { offsetof(puma560_params, x_min[0]), offsetof(puma560_params, x_min[0]), offsetof(puma560_params, x_max[0]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
-    { offsetof(puma560_params, x_min[1]), offsetof(puma560_params, x_min[1]), offsetof(puma560_params, x_max[1]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
-    { offsetof(puma560_params, x_min[2]), offsetof(puma560_params, x_min[2]), offsetof(puma560_params, x_max[2]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
-    { offsetof(puma560_params, x_min[3]), offsetof(puma560_params, x_min[3]), offsetof(puma560_params, x_max[3]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
-    { offsetof(puma560_params, x_min[4]), offsetof(puma560_params, x_min[4]), offsetof(puma560_params, x_max[4]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
-    { offsetof(puma560_params, x_min[5]), offsetof(puma560_params, x_min[5]), offsetof(puma560_params, x_max[5]), 6, 26, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
-    { offsetof(puma560_params, x_max[0]), offsetof(puma560_params, x_max[0]), offsetof(puma560_params, x_max[0]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(puma560_params, x_max[1]), offsetof(puma560_params, x_max[1]), offsetof(puma560_params, x_max[1]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(puma560_params, x_max[2]), offsetof(puma560_params, x_max[2]), offsetof(puma560_params, x_max[2]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(puma560_params, x_max[3]), offsetof(puma560_params, x_max[3]), offsetof(puma560_params, x_max[3]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(puma560_params, x_max[4]), offsetof(puma560_params, x_max[4]), offsetof(puma560_params, x_max[4]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(puma560_params, x_max[5]), offsetof(puma560_params, x_max[5]), offsetof(puma560_params, x_max[5]), 12, 27, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
-    { offsetof(puma560_params, M1), offsetof(puma560_params, M1), offsetof(puma560_params, M1), 12, 30, 0.0, HG_R(INFINITY) },   /* M1 in (0, +Inf) */
-    { offsetof(puma560_params, M2), offsetof(puma560_params, M2), offsetof(puma560_params, M2), 12, 31, 0.0, HG_R(INFINITY) },   /* M2 in (0, +Inf) */
-    { offsetof(puma560_params, k1), offsetof(puma560_params, k1), offsetof(puma560_params, k1), 13, 32, 0.0, HG_R(INFINITY) },   /* k1 in [0, +Inf) */
-    { offsetof(puma560_params, k2), offsetof(puma560_params, k2), offsetof(puma560_params, k2), 13, 33, 0.0, HG_R(INFINITY) },   /* k2 in [0, +Inf) */
-    { offsetof(puma560_params, b1), offsetof(puma560_params, b1), offsetof(puma560_params, b1), 13, 34, 0.0, HG_R(INFINITY) },   /* b1 in [0, +Inf) */
-    { offsetof(puma560_params, b2), offsetof(puma560_params, b2), offsetof(puma560_params, b2), 13, 35, 0.0, HG_R(INFINITY) },   /* b2 in [0, +Inf) */
-    { offsetof(puma560_params, det_min), offsetof(puma560_params, det_min), offsetof(puma560_params, det_min), 12, 36, 0.0, HG_R(INFINITY) },   /* det_min in (0, +Inf) */
-    { offsetof(puma560_params, newton_tol), offsetof(puma560_params, newton_tol), offsetof(puma560_params, newton_tol), 12, 37, 0.0, HG_R(INFINITY) },   /* newton_tol in (0, +Inf) */
-    { offsetof(puma560_params, po_energy_max), offsetof(puma560_params, po_energy_max), offsetof(puma560_params, po_energy_max), 15, 40, 0.0, HG_R(INFINITY) },   /* po_energy_max in [0, +Inf] */
-    { offsetof(puma560_params, po_beta_max), offsetof(puma560_params, po_beta_max), offsetof(puma560_params, po_beta_max), 13, 41, 0.0, HG_R(INFINITY) },   /* po_beta_max in [0, +Inf) */
+    { offsetof(puma560_params, mass_tol), offsetof(puma560_params, mass_tol), offsetof(puma560_params, mass_tol), 13, 13, 0.0, 1.0 },   /* mass_tol in [0, 1) */
+    { offsetof(puma560_params, ref_bandwidth), offsetof(puma560_params, ref_bandwidth), offsetof(puma560_params, ref_bandwidth), 13, 14, 0.0, HG_R(INFINITY) },   /* ref_bandwidth in [0, +Inf) */
+    { offsetof(puma560_params, m_tool), offsetof(puma560_params, m_tool), offsetof(puma560_params, m_tool), 12, 15, 0.0, HG_R(INFINITY) },   /* m_tool in (0, +Inf) */
+    { offsetof(puma560_params, hand_comp[0]), offsetof(puma560_params, hand_comp[0]), offsetof(puma560_params, hand_comp[0]), 13, 16, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(puma560_params, hand_comp[1]), offsetof(puma560_params, hand_comp[1]), offsetof(puma560_params, hand_comp[1]), 13, 16, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(puma560_params, hand_comp[2]), offsetof(puma560_params, hand_comp[2]), offsetof(puma560_params, hand_comp[2]), 13, 16, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(puma560_params, hand_comp[3]), offsetof(puma560_params, hand_comp[3]), offsetof(puma560_params, hand_comp[3]), 13, 16, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(puma560_params, hand_comp[4]), offsetof(puma560_params, hand_comp[4]), offsetof(puma560_params, hand_comp[4]), 13, 16, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(puma560_params, hand_comp[5]), offsetof(puma560_params, hand_comp[5]), offsetof(puma560_params, hand_comp[5]), 13, 16, 0.0, HG_R(INFINITY) },   /* hand_comp in [0, +Inf) */
+    { offsetof(puma560_params, b_tool), offsetof(puma560_params, b_tool), offsetof(puma560_params, b_tool), 12, 17, -HG_R(INFINITY), HG_R(INFINITY) },   /* b_tool in (-Inf, +Inf) */
+    { offsetof(puma560_params, A), offsetof(puma560_params, A), offsetof(puma560_params, A), 12, 18, 0.0, HG_R(INFINITY) },   /* A in (0, +Inf) */
+    { offsetof(puma560_params, C), offsetof(puma560_params, C), offsetof(puma560_params, C), 12, 19, 0.0, HG_R(INFINITY) },   /* C in (0, +Inf) */
+    { offsetof(puma560_params, beta), offsetof(puma560_params, beta), offsetof(puma560_params, beta), 15, 20, 0.0, 1.0 },   /* beta in [0, 1] */
+    { offsetof(puma560_params, k_wall), offsetof(puma560_params, k_wall), offsetof(puma560_params, k_wall), 13, 22, 0.0, HG_R(INFINITY) },   /* k_wall in [0, +Inf) */
+    { offsetof(puma560_params, b_wall), offsetof(puma560_params, b_wall), offsetof(puma560_params, b_wall), 13, 23, 0.0, HG_R(INFINITY) },   /* b_wall in [0, +Inf) */
+    { offsetof(puma560_params, wall_offset), offsetof(puma560_params, wall_offset), offsetof(puma560_params, wall_offset), 12, 25, -HG_R(INFINITY), HG_R(INFINITY) },   /* wall_offset in (-Inf, +Inf) */
+    { offsetof(puma560_params, tau_max[0]), offsetof(puma560_params, tau_max[0]), offsetof(puma560_params, tau_max[0]), 12, 26, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(puma560_params, tau_max[1]), offsetof(puma560_params, tau_max[1]), offsetof(puma560_params, tau_max[1]), 12, 26, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(puma560_params, tau_max[2]), offsetof(puma560_params, tau_max[2]), offsetof(puma560_params, tau_max[2]), 12, 26, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(puma560_params, tau_max[3]), offsetof(puma560_params, tau_max[3]), offsetof(puma560_params, tau_max[3]), 12, 26, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(puma560_params, tau_max[4]), offsetof(puma560_params, tau_max[4]), offsetof(puma560_params, tau_max[4]), 12, 26, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(puma560_params, tau_max[5]), offsetof(puma560_params, tau_max[5]), offsetof(puma560_params, tau_max[5]), 12, 26, 0.0, HG_R(INFINITY) },   /* tau_max in (0, +Inf) */
+    { offsetof(puma560_params, acc_max), offsetof(puma560_params, acc_max), offsetof(puma560_params, acc_max), 12, 27, 0.0, HG_R(INFINITY) },   /* acc_max in (0, +Inf) */
+    { offsetof(puma560_params, x_min[0]), offsetof(puma560_params, x_min[0]), offsetof(puma560_params, x_max[0]), 6, 28, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(puma560_params, x_min[1]), offsetof(puma560_params, x_min[1]), offsetof(puma560_params, x_max[1]), 6, 28, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(puma560_params, x_min[2]), offsetof(puma560_params, x_min[2]), offsetof(puma560_params, x_max[2]), 6, 28, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(puma560_params, x_min[3]), offsetof(puma560_params, x_min[3]), offsetof(puma560_params, x_max[3]), 6, 28, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(puma560_params, x_min[4]), offsetof(puma560_params, x_min[4]), offsetof(puma560_params, x_max[4]), 6, 28, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(puma560_params, x_min[5]), offsetof(puma560_params, x_min[5]), offsetof(puma560_params, x_max[5]), 6, 28, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_min in (-Inf, x_max) */
+    { offsetof(puma560_params, x_max[0]), offsetof(puma560_params, x_max[0]), offsetof(puma560_params, x_max[0]), 12, 29, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(puma560_params, x_max[1]), offsetof(puma560_params, x_max[1]), offsetof(puma560_params, x_max[1]), 12, 29, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(puma560_params, x_max[2]), offsetof(puma560_params, x_max[2]), offsetof(puma560_params, x_max[2]), 12, 29, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(puma560_params, x_max[3]), offsetof(puma560_params, x_max[3]), offsetof(puma560_params, x_max[3]), 12, 29, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(puma560_params, x_max[4]), offsetof(puma560_params, x_max[4]), offsetof(puma560_params, x_max[4]), 12, 29, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(puma560_params, x_max[5]), offsetof(puma560_params, x_max[5]), offsetof(puma560_params, x_max[5]), 12, 29, -HG_R(INFINITY), HG_R(INFINITY) },   /* x_max in (-Inf, +Inf) */
+    { offsetof(puma560_params, M1), offsetof(puma560_params, M1), offsetof(puma560_params, M1), 12, 32, 0.0, HG_R(INFINITY) },   /* M1 in (0, +Inf) */
+    { offsetof(puma560_params, M2), offsetof(puma560_params, M2), offsetof(puma560_params, M2), 12, 33, 0.0, HG_R(INFINITY) },   /* M2 in (0, +Inf) */
+    { offsetof(puma560_params, k1), offsetof(puma560_params, k1), offsetof(puma560_params, k1), 13, 34, 0.0, HG_R(INFINITY) },   /* k1 in [0, +Inf) */
+    { offsetof(puma560_params, k2), offsetof(puma560_params, k2), offsetof(puma560_params, k2), 13, 35, 0.0, HG_R(INFINITY) },   /* k2 in [0, +Inf) */
+    { offsetof(puma560_params, b1), offsetof(puma560_params, b1), offsetof(puma560_params, b1), 13, 36, 0.0, HG_R(INFINITY) },   /* b1 in [0, +Inf) */
+    { offsetof(puma560_params, b2), offsetof(puma560_params, b2), offsetof(puma560_params, b2), 13, 37, 0.0, HG_R(INFINITY) },   /* b2 in [0, +Inf) */
+    { offsetof(puma560_params, det_min), offsetof(puma560_params, det_min), offsetof(puma560_params, det_min), 12, 38, 0.0, HG_R(INFINITY) },   /* det_min in (0, +Inf) */
+    { offsetof(puma560_params, newton_tol), offsetof(puma560_params, newton_tol), offsetof(puma560_params, newton_tol), 12, 39, 0.0, HG_R(INFINITY) },   /* newton_tol in (0, +Inf) */
+    { offsetof(puma560_params, po_energy_max), offsetof(puma560_params, po_energy_max), offsetof(puma560_params, po_energy_max), 15, 42, 0.0, HG_R(INFINITY) },   /* po_energy_max in [0, +Inf] */
+    { offsetof(puma560_params, po_beta_max), offsetof(puma560_params, po_beta_max), offsetof(puma560_params, po_beta_max), 13, 43, 0.0, HG_R(INFINITY) },   /* po_beta_max in [0, +Inf) */
 };
 
 static hg_real param_real(const unsigned char *base, size_t off)
@@ -2692,12 +2776,13 @@ static int param_row_ok(const unsigned char *base, const param_row *r)
 /* the int fields and the unit vector (the step's last part): 0 or the code of the first invalid one */
 static int check_params_other(const puma560_params *p)
 {
-    if (!(p->imp_velocity >= 0 && p->imp_velocity <= 1)) return 19;   /* imp_velocity in [0, 1] */
-    if (!(HG_FABS(p->wall_normal[0] * p->wall_normal[0] + p->wall_normal[1] * p->wall_normal[1] + p->wall_normal[2] * p->wall_normal[2] + p->wall_normal[3] * p->wall_normal[3] + p->wall_normal[4] * p->wall_normal[4] + p->wall_normal[5] * p->wall_normal[5] - HG_R(1.0)) <= 0.001)) return 22;   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
-    if (!(p->ve_mode >= 0 && p->ve_mode <= 3)) return 28;   /* ve_mode in [0, 3] */
-    if (!(p->stop_samples >= 1 && p->stop_samples <= 100000)) return 29;   /* stop_samples in [1, 100000] */
-    if (!(p->newton_iter >= 1 && p->newton_iter <= 100)) return 38;   /* newton_iter in [1, 100] */
-    if (!(p->po_mode >= 0 && p->po_mode <= 2)) return 39;   /* po_mode in [0, 2] */
+    if (!(p->mass_bound >= 0 && p->mass_bound <= 1)) return 12;   /* mass_bound in [0, 1] */
+    if (!(p->imp_velocity >= 0 && p->imp_velocity <= 1)) return 21;   /* imp_velocity in [0, 1] */
+    if (!(HG_FABS(p->wall_normal[0] * p->wall_normal[0] + p->wall_normal[1] * p->wall_normal[1] + p->wall_normal[2] * p->wall_normal[2] + p->wall_normal[3] * p->wall_normal[3] + p->wall_normal[4] * p->wall_normal[4] + p->wall_normal[5] * p->wall_normal[5] - HG_R(1.0)) <= 0.001)) return 24;   /* wall_normal in finite, |v| = 1 within 0.001 in |v|^2 */
+    if (!(p->ve_mode >= 0 && p->ve_mode <= 3)) return 30;   /* ve_mode in [0, 3] */
+    if (!(p->stop_samples >= 1 && p->stop_samples <= 100000)) return 31;   /* stop_samples in [1, 100000] */
+    if (!(p->newton_iter >= 1 && p->newton_iter <= 100)) return 40;   /* newton_iter in [1, 100] */
+    if (!(p->po_mode >= 0 && p->po_mode <= 2)) return 41;   /* po_mode in [0, 2] */
     return 0;
 }
 
@@ -2735,6 +2820,8 @@ const char *puma560_param_name(int code)
         "adapt_sigma",
         "adapt_e",
         "adapt_contact",
+        "mass_bound",
+        "mass_tol",
         "ref_bandwidth",
         "m_tool",
         "hand_comp",
@@ -3314,6 +3401,8 @@ void puma560_default_params(puma560_params *p)
     p->adapt_sigma = 1.0;
     p->adapt_e = 0.0;
     p->adapt_contact = 0.1;
+    p->mass_bound = 0;
+    p->mass_tol = 0.25;
     p->ref_bandwidth = 0.0;
     p->m_tool = 0.35;
     p->hand_comp[0] = 0.5;
