@@ -118,8 +118,8 @@ def _draw_pose(v: View, pose, solid: bool) -> None:
 
 def _draw_view(v: View, sc: Scene) -> None:
     """One view of the scene."""
-    v.scatter(sc.reach, s=2, color="0.8", alpha=0.6, zorder=1, label="task point over the joints' full range")
-    v.scatter(sc.workspace, s=4, color=WORKSPACE_COLOUR, alpha=0.7, zorder=2, label="declared workspace (samples)")
+    v.scatter(sc.reach, s=3, color="0.8", linewidths=0, zorder=1, label="task point over the joints' full range")
+    v.scatter(sc.workspace, s=6, color=WORKSPACE_COLOUR, linewidths=0, zorder=2, label="declared workspace (samples)")
     if sc.box is not None:
         v.box(*sc.box, sc.pose.task, color=WORKSPACE_COLOUR, lw=1.8, label="declared task box")
     v.scatter(sc.missed, marker="x", s=25, color="red", zorder=8, label="task box: not reached")
@@ -169,9 +169,10 @@ def mechanism_figure(sc: Scene) -> Figure:
         ax.set_title(f"{title}\nplanar: the {'xyz'[sc.plane[0]]}-{'xyz'[sc.plane[1]]} plane", fontsize=9)
         _legend(fig, ax)
         return fig
-    fig = Figure(figsize=(11.0, 11.0), dpi=100, layout="constrained")
+    fig = Figure(figsize=(11.0, 11.0), dpi=80, layout="constrained")
     ax = fig.add_subplot(2, 2, 1, projection="3d")
     ax.view_init(elev=25, azim=-60)
+    ax.grid(False)
     _draw_view(View(ax, None, sc.size), sc)
     ax.set_title("3-D projection", fontsize=9)
     for k, plane in enumerate(ORTHO):
