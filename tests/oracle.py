@@ -85,7 +85,7 @@ def pin_config(model, q: np.ndarray) -> np.ndarray:
 
 
 def pin_model_from_device(device):
-    """A Pinocchio model built directly from a Device tree (no symbolic code involved)."""
+    """A Pinocchio model built directly from a Device tree (no symbolic code involved); drives as armature."""
     import pinocchio as pin
 
     vals = device.parameter_values()
@@ -122,6 +122,13 @@ def pin_model_from_device(device):
             Ic = Rc @ np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]) @ Rc.T
             inertia = pin.Inertia(f(it.mass), np.array([f(x) for x in it.com.p]), Ic)
             model.appendBodyToJoint(jid, place.act(inertia), pin.SE3.Identity())
+    # drive trains: the reflected rotor inertia N^2 I_m on the joint's diagonal is Pinocchio's armature
+    armature = np.zeros(model.nv)
+    for j in device.joints:
+        drive = getattr(j, "drive", None)
+        if drive is not None and drive.inertia is not None:
+            armature[model.joints[model.getJointId(j.name)].idx_v] = f(drive.inertia)
+    model.armature = armature
     return model
 
 

@@ -14,11 +14,15 @@ BUILTINS = ["planar2r", "hapkit", "phantom3", "pantograph", "puma560"]
 
 
 def pinocchio_rank(model, n, rng, samples=60):
+    """Rank of Pinocchio's joint torque regressor over random states; a joint with armature (a drive train's
+    reflected inertia) adds its own column, ``qdd_i`` in row i."""
     data = model.createData()
     W = []
+    rotors = [i for i in range(n) if model.armature[i] != 0.0]
     for _ in range(samples):
         q, v, a = rng.uniform(-3, 3, n), rng.normal(size=n), rng.normal(size=n)
-        W.append(pin.computeJointTorqueRegressor(model, data, pin_config(model, q), v, a))
+        Y = np.atleast_2d(pin.computeJointTorqueRegressor(model, data, pin_config(model, q), v, a))
+        W.append(np.hstack([Y, np.diag(np.atleast_1d(a))[:, rotors]]) if rotors else Y)
     W = np.vstack(W)
     return np.linalg.matrix_rank(W, tol=1e-9 * np.abs(W).max())
 
@@ -51,8 +55,11 @@ def test_builtin_base_counts_equal_pinocchio_rank(derived, name, rng):
 def test_known_counts(derived):
     # planar 2R in a horizontal plane: 4 base parameters without friction
     assert hapticgen.parameterize(derived("planar2r"), space="joint", hand=False, friction=False).p == 4
-    # PUMA 560 without friction: 36 (the classic result)
-    assert hapticgen.parameterize(derived("puma560"), space="joint", hand=False, friction=False).p == 36
+    # PUMA 560 without friction: 36 for the links (the classic result), 40 with the motors' reflected inertias
+    # (drive trains): those of q1 and q2 regroup with link inertias about the same axes, the other four are new
+    par = hapticgen.parameterize(derived("puma560"), space="joint", hand=False, friction=False)
+    assert par.p == 40
+    assert sum(s.name.startswith("Ia_") for s in par.theta) == 4
 
 
 @pytest.mark.parametrize("name", BUILTINS)

@@ -133,8 +133,9 @@ def test_link_one_edit_changes_no_dynamics():
 
 
 def test_the_builtin_matches_the_independent_model_at_random_states(puma, joint_numeric):
+    """With the motors' reflected inertia (the built-in's drive trains) as Pinocchio's armature."""
     f = joint_numeric(puma)
-    model = published_model()
+    model = published_model(rotors=True)
     rng = np.random.default_rng(17)
     for _ in range(20):
         q = rng.uniform(-4.7, 4.7, 6)
@@ -144,6 +145,17 @@ def test_the_builtin_matches_the_independent_model_at_random_states(puma, joint_
         assert np.max(np.abs(f.M(q) - M)) / scale < 1e-9
         assert np.max(np.abs(f.C(q, qd) @ qd - Cqd)) / (scale * np.max(np.abs(qd)) ** 2) < 1e-9
         assert np.max(np.abs(f.G(q) - G)) / np.max(np.abs(G)) < 1e-9
+
+
+def test_the_drive_trains_add_the_reflected_motor_inertia_to_the_diagonal(puma, joint_numeric):
+    f = joint_numeric(puma)
+    rigid = published_model()
+    reflected = np.array([row[6] * row[7] ** 2 for row in TABLE])
+    np.testing.assert_allclose(reflected, [0.784, 2.325, 0.577, 0.191, 0.171, 0.194], atol=1e-3)   # the issue's
+    for q in (QN, QR, QS):
+        np.testing.assert_allclose(f.M(q) - pin_dynamics(rigid, q, np.zeros(6))[0], np.diag(reflected), atol=1e-12)
+    lam = min(np.linalg.eigvalsh(f.M(q)).min() for q in np.random.default_rng(5).uniform(-3, 3, (50, 6)))
+    assert lam > 0.15   # 3.9e-5 without the motors (the last link alone)
 
 
 def test_the_published_gravity_torques_at_the_ready_and_nominal_poses(puma, joint_numeric):
