@@ -55,7 +55,8 @@ def _run(built, numeric, device, bound: int, tol: float = 0.1) -> list:
     return out
 
 
-@pytest.mark.parametrize("device", ["pantograph", "planar2r", "phantom3"])
+@pytest.mark.parametrize("device", ["pantograph", pytest.param("planar2r", marks=pytest.mark.slow),
+                                    pytest.param("phantom3", marks=pytest.mark.slow)])
 def test_the_rendered_mass_stays_within_the_tolerance(built, numeric, device):
     par = built(device, "admittance")[1]
     th0 = np.array(par.theta_nominal, dtype=float)
@@ -66,7 +67,7 @@ def test_the_rendered_mass_stays_within_the_tolerance(built, numeric, device):
     assert sum(r > 0.1 for r in free) > 20, max(free)
 
 
-@pytest.mark.parametrize("device", ["pantograph", "phantom3"])
+@pytest.mark.parametrize("device", ["pantograph", pytest.param("phantom3", marks=pytest.mark.slow)])
 def test_the_compiled_bound_matches_the_reference(built, numeric, device):
     c, par = built(device, "admittance")
     f = numeric(par)
