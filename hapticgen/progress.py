@@ -334,9 +334,10 @@ class Progress:
         self._loud = True
         left = self.remaining()
         groups = ", ".join(self.groups)
-        if self._done:
-            self._emit(f"hapticgen: {self.device}: {self.joints} movable joints, longer than {self.after:g} s: "
-                       f"about {format_duration(left)} left ({groups})")
+        if self._done:   # found long on the way (after the last predicted stage: nothing is left to estimate)
+            rest = f": about {format_duration(left)} left" if left >= 0.05 else ""
+            self._emit(f"hapticgen: {self.device}: {self.joints} movable joints, longer than {self.after:g} s"
+                       f"{rest} ({groups})")
         else:
             _, mb = estimate(self.joints, self.groups)
             self._emit(f"hapticgen: {self.device}: {self.joints} movable joints, estimated "

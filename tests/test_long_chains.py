@@ -277,3 +277,18 @@ def test_the_scaling_benchmark_runs():
     assert set(r["groups"]) == set(GENERATE) | {"verify", "property III"}
     assert {"kinematics", "tree inertia and gravity", "dM/dq", "regrouping", "codegen (CSE)"} <= set(r["stages"])
     assert r["M_terms"] > 0 and r["peak_mb"]["all"] > 0
+
+
+def test_a_run_found_long_at_its_last_stage_does_not_promise_time_left():
+    lines = []
+    p = Progress(sink=lines.append, after=0.05)
+
+    class Dev:
+        name = source = "one"
+        movable_joints = (None,)
+
+    p.begin(Dev(), ("derive",))
+    time.sleep(0.06)
+    for stage in list(p._predicted):
+        p(stage, 0.0)
+    assert lines and "longer than 0.05 s (derive)" in lines[0] and "left" not in lines[0], lines
