@@ -1,41 +1,42 @@
-r"""Rotor inertia adapted in simulation (issue 17, check: "the rotor parameters are identified by the regressor
-... and adapted in simulation").
+r"""Rotor inertia adapted in simulation (issue 17, check: "the rotor parameters are identified by the regressor ... and
+adapted in simulation").
 
-A planar 2R arm driven through capstans (ratio ``N = 10``) whose reflected rotor inertias ``N^2 I_m`` are 56 %
-and 82 % of the diagonal of ``M`` (``Ia_q1 = 0.02``, ``Ia_q2 = 0.01`` kg m^2 against ``M = [[0.0354, 0.0028],
-[0.0028, 0.0122]]`` at ``q2 = 1.4``).  Base parameters (``model="device"``: the device's own, no hand, no
-``f_h*``): ``Ia_q1`` regroups into ``ZZ_link1R`` (joint 1 turns about a base-fixed axis), ``Ia_q2`` is a base
-parameter of its own.  The plant's rotors are off by -30 % (``Ia_q1``) and +40 % (``Ia_q2``) from the
-controller's nominal ``theta0``; every other physical parameter is the nominal one.  Parameter bounds
-``uncertainty=0.5`` (+-50 % of nominal), so that the projection does not stop the estimate before the true value
-(with the default 0.2 the +40 % rotor lies outside its bounds).
+A planar 2R arm driven through capstans (ratio ``N = 10``) whose reflected rotor inertias ``N^2 I_m`` are 56 % and 82 %
+of the diagonal of ``M`` (``Ia_q1 = 0.02``, ``Ia_q2 = 0.01`` kg m^2 against ``M = [[0.0354, 0.0028], [0.0028, 0.0122]]``
+at ``q2 = 1.4``). Base parameters (``model="device"``: the device's own, no hand, no ``f_h*``): ``Ia_q1`` regroups into
+``ZZ_link1R`` (joint 1 turns about a base-fixed axis), ``Ia_q2`` is a base parameter of its own. The plant's rotors are
+off by -30 % (``Ia_q1``) and +40 % (``Ia_q2``) from the controller's nominal ``theta0``; every other physical parameter
+is the nominal one. Parameter bounds ``uncertainty=0.5`` (+-50 % of nominal), so that the projection does not stop the
+estimate before the true value (with the default 0.2 the +40 % rotor lies outside its bounds).
 
-The loop: the generated controller-only entry ``<prefix>_control`` with an external VE trajectory (``ve = [x_e,
-xd_e, xdd_e]``) and ``f_h = 0``, the exact joint velocity, and the generated plant ``<prefix>_forward_dynamics_theta``
-with the true physical parameters, integrated by RK4 over each sample (zero-order hold, no delay, no sensor
-effects: the identification claim, not the sensing; free motion, so ``adapt_contact`` never acts).  The trajectory is designed in joint space (two sinusoids
-per joint, q1 in [-0.9, 0.9], q2 in [0.70, 2.30] rad; a common period of 10 s) so that ``cos q2`` and ``sin q2``
-vary enough to tell the inertia terms apart, and mapped to the task space by the hand-written 2R kinematics.
+The loop: the generated controller-only entry ``<prefix>_control`` with an external VE trajectory (``ve = [x_e, xd_e,
+xdd_e]``) and ``f_h = 0``, the exact joint velocity, and the generated plant ``<prefix>_forward_dynamics_theta`` with
+the true physical parameters, integrated by RK4 over each sample (zero-order hold, no delay, no sensor effects: the
+identification claim, not the sensing; free motion, so ``adapt_contact`` never acts). The trajectory is designed in
+joint space (two sinusoids per joint, q1 in [-0.9, 0.9], q2 in [0.70, 2.30] rad; a common period of 10 s) so that ``cos
+q2`` and ``sin q2`` vary enough to tell the inertia terms apart, and mapped to the task space by the hand-written 2R
+kinematics.
 
-Independent of the code under test: the 2R mass matrix written by hand (``M = M_links + diag(Ia)``; the compiled
-plant must carry the true rotor inertias), the true base parameters from the hand derivation (a rotor inertia only
-adds a constant to its joint's diagonal: ``ZZ_link1R`` moves by ``Delta Ia_q1``, ``Ia_q2`` by ``Delta Ia_q2``,
-nothing else moves), and the tracking error from the hand-written kinematics of the plant's joints.
+Independent of the code under test: the 2R mass matrix written by hand (``M = M_links + diag(Ia)``; the compiled plant
+must carry the true rotor inertias), the true base parameters from the hand derivation (a rotor inertia only adds a
+constant to its joint's diagonal: ``ZZ_link1R`` moves by ``Delta Ia_q1``, ``Ia_q2`` by ``Delta Ia_q2``, nothing else
+moves), and the tracking error from the hand-written kinematics of the plant's joints.
 
-Measured (T = 1/2048 s, 20 s of the excitation; rotor error = ``|theta_hat - theta_true|``, initial -> mean
-(largest) over the last 10 s, one period; tracking: RMS of ``|x - x_e|`` over the last 10 s):
+Measured (T = 1/2048 s, 20 s of the excitation; rotor error = ``|theta_hat - theta_true|``, initial -> mean (largest)
+over the last 10 s, one period; tracking: RMS of ``|x - x_e|`` over the last 10 s):
 
-- robust modifications off (``adapt_deadzone = 0``, ``adapt_sigma = 0``): ``ZZ_link1R`` 6.0e-3 -> 8.4e-4
-  (1.2e-3), ``Ia_q2`` 4.0e-3 -> 9.7e-4 (1.2e-3), -86 % and -76 %; tracking 0.13 mm.  The other base parameters
-  move too (``MY_link2`` 0 -> 2e-3 at 20 s, ``ZZ_link2R`` -4.3e-3 -> -3.5e-3): the slowest direction of the
-  excitation (time constant about 7 s, estimated from the trajectory's mean ``Gamma^1/2 Y^T Y Gamma^1/2 / K_d``) mixes ``Ia_q2`` with ``ZZ_link2R``, ``MY_link2`` and ``ZZ_link1R``;
+- robust modifications off (``adapt_deadzone = 0``, ``adapt_sigma = 0``): ``ZZ_link1R`` 6.0e-3 -> 8.4e-4 (1.2e-3),
+  ``Ia_q2`` 4.0e-3 -> 9.7e-4 (1.2e-3), -86 % and -76 %; tracking 0.13 mm. The other base parameters move too
+  (``MY_link2`` 0 -> 2e-3 at 20 s, ``ZZ_link2R`` -4.3e-3 -> -3.5e-3): the slowest direction of the excitation (time
+  constant about 7 s, estimated from the trajectory's mean ``Gamma^1/2 Y^T Y Gamma^1/2 / K_d``) mixes ``Ia_q2`` with
+  ``ZZ_link2R``, ``MY_link2`` and ``ZZ_link1R``;
 - defaults (dead zone 0.03 m/s, sigma 1/s): ``ZZ_link1R`` 6.0e-3 -> 4.4e-3 (6.3e-3), ``Ia_q2`` 4.0e-3 -> 3.4e-3
-  (3.8e-3), -26 % and -15 %; tracking 2.75 mm (adaptation stops once ``|s| < 0.03 m/s``, ``|e| ~ dz / Lambda =
-  5.3 mm``, and the leak pulls toward theta0; the estimate follows a periodic orbit);
+  (3.8e-3), -26 % and -15 %; tracking 2.75 mm (adaptation stops once ``|s| < 0.03 m/s``, ``|e| ~ dz / Lambda = 5.3
+  mm``, and the leak pulls toward theta0; the estimate follows a periodic orbit);
 - adaptation off (``Gamma = 0``, ``theta_hat = theta0``): tracking 5.9 mm.
 
-The same holds with the plant's rotors at (+30 %, -40 %), (+40 %, +40 %) and (-30 %, -30 %) (not run here:
-off -75 ... -90 %, largest error at most 0.31 of the initial one; defaults -14 ... -49 %).
+The same holds with the plant's rotors at (+30 %, -40 %), (+40 %, +40 %) and (-30 %, -30 %) (not run here: off -75 ...
+-90 %, largest error at most 0.31 of the initial one; defaults -14 ... -49 %).
 
 Run ``python -m pytest -q -s tests/test_rotor_adaptation.py`` to print the table.
 """
