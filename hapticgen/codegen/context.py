@@ -21,12 +21,14 @@ from ..control.options import (
     state_fields,
 )
 from ..control.validity import NEWTON_ITER_MAX, RANGES
+from ..device.coupled import actuator_matrix
 from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
 from .params_check import STRIDE, check_rows, param_codes
 
 if TYPE_CHECKING:
+    from ..device.model import Device
     from ..identification.regressor import Parameterization
     from ..model.dynamics import Dynamics
 
@@ -125,6 +127,38 @@ def _plant_context(dyn, lit) -> dict:
     }
 
 
+def transmission_context(dev: Device, scalar: str) -> dict | None:
+    r"""The transmission's part of the context (None without one, and the templates print nothing of it).
+
+    ``to_motor``: the rows of ``A^{-T}`` (the law's joint torques -> the actuator torques the step outputs),
+    ``from_motor``: the rows of ``A^T`` (actuator -> joint torques, ``<prefix>_joint_torques``), both ``n x n``
+    lists of C literals of ``scalar`` type (the exact rationals' nearest doubles, full precision);
+    ``actuators``: one line per output naming its motor or joint.  ``A`` is
+    :func:`~hapticgen.device.coupled.actuator_matrix` (``G`` on the transmission's joints, the identity
+    elsewhere).
+    """
+    A = actuator_matrix(dev)
+    if A is None:
+        return None
+    tr = dev.transmission
+    suffix = "f" if scalar == "float" else ""
+
+    def rows(X):
+        return [[repr(float(X[i, j])) + suffix for j in range(X.cols)] for i in range(X.rows)]
+
+    slots = dict(zip(dev.motor_slots, range(len(tr.motors))))
+    lines = []
+    for i, q in enumerate(dev.independent):
+        if i not in slots:
+            lines.append(f"joint {q} (no transmission)")
+            continue
+        r = slots[i]
+        combo = " + ".join(("" if g == 1 else "-" if g == -1 else f"{g} ") + j
+                           for g, j in zip(tr.matrix[r], tr.joints) if g != 0).replace("+ -", "- ")
+        lines.append(f"motor {tr.motors[r]} (theta_{tr.motors[r]} = {combo})")
+    return {"to_motor": rows(A.T.inv()), "from_motor": rows(A.T), "actuators": lines}
+
+
 def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
     kin = dyn.kinematics
     ind = [kin.tree.index(q) for q in kin.independent]
@@ -221,4 +255,5 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "version": __version__,
         "start": [float(f"{float(v):.9g}") for v in start_q],
         "start_passive": [float(f"{float(v):.9g}") for v in start_passive],
+        "transmission": transmission_context(dev, scalar),
     }

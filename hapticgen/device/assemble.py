@@ -13,10 +13,12 @@ from dataclasses import replace
 import sympy as sp
 
 from ..errors import DeviceError
+from .coupled import transmission_problems
 from .drives import drive_problems, fold_drives
 from .model import Device, HandModel, Joint, Mimic, TaskSpace, Workspace
 from .reserved import reserved_name_problems
 from .schema import URDF_JOINT_TYPES, suggest
+from .transmission import Transmission
 from .values import check_inertial
 
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2}
@@ -64,6 +66,7 @@ def assemble(
     parameters: tuple = (),
     assembly: tuple = (),
     description: str = "",
+    transmission: Transmission | None = None,
 ) -> Device:
     """Check structure and physics, then build the device.
 
@@ -195,6 +198,7 @@ def assemble(
     axes = ["xyz"[a] for a in task.axes] if task is not None else list(independent)
     problems += reserved_name_problems([p.name for p in parameters], bodies, ordered, axes)
     problems += drive_problems(ordered, tuple(independent), [p.name for p in parameters])
+    problems += transmission_problems(transmission, ordered, tuple(independent), [p.name for p in parameters])
 
     if problems:
         raise DeviceError(source, problems)
@@ -213,6 +217,7 @@ def assemble(
         parameters=tuple(parameters),
         assembly=tuple(assembly),
         description=description,
+        transmission=transmission,
     )
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .transmission import Drive
+from .transmission import Drive, Transmission
 
 JOINT_TYPES = ("revolute", "prismatic", "fixed")
 
@@ -281,6 +281,8 @@ class Device:
     assembly : tuple of (joint name, float)
         Initial guess of every coordinate for closing the loops.
     description : str
+    transmission : Transmission or None
+        A coupled transmission between motors and actuated joints (``theta_m = G q``), if declared.
     """
 
     name: str
@@ -297,6 +299,8 @@ class Device:
     parameters: tuple = ()
     assembly: tuple = ()
     description: str = ""
+    # not in repr: Device.fingerprint adds it explicitly, only when declared
+    transmission: Transmission | None = field(default=None, repr=False)
     _extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     # -- convenience -----------------------------------------------------------
@@ -323,8 +327,23 @@ class Device:
     def drive_tau_max(self) -> dict:
         """Independent joint name -> the joint-side torque limit ``|N| k_t i_max`` of its drive, where declared."""
         by_name = {j.name: j for j in self.drive_joints}
-        return {q: by_name[q].drive.tau_max for q in self.independent
-                if q in by_name and by_name[q].drive.tau_max is not None}
+        out = {q: by_name[q].drive.tau_max for q in self.independent
+               if q in by_name and by_name[q].drive.tau_max is not None}
+        limits = self.transmission.tau_max if self.transmission is not None else None
+        if limits is not None:        # a transmission's motor r takes the output slot of motor_slots()[r]
+            out.update({self.independent[i]: limits[r] for r, i in enumerate(self.motor_slots)})
+        return out
+
+    @property
+    def motor_slots(self) -> tuple:
+        """Per motor of the transmission (in its order): the index of the controller's torque output it takes.
+
+        The outputs are in the order of :attr:`independent`; the transmission's motors take the positions of its
+        joints there, in increasing order (motor 0 the first of them).  Empty without a transmission.
+        """
+        if self.transmission is None:
+            return ()
+        return tuple(sorted(self.independent.index(q) for q in self.transmission.joints))
 
     def hand_mass_range(self, n_axes: int) -> tuple:
         """``(mass_min, mass_max)`` per task axis: the declared hand range, else :data:`HAND_MASS_RANGE`."""
@@ -365,4 +384,6 @@ class Device:
                   for j in self.mimic_joints]
         # only with drives, likewise
         parts += [f"drive {j.name}: {j.drive.describe()}" for j in self.joints if j.drive is not None]
+        if self.transmission is not None:
+            parts.append(f"transmission: {self.transmission.describe()}")
         return hashlib.sha256("\n".join(parts).encode()).hexdigest()

@@ -33,6 +33,7 @@ TOP = {
     "name": NAME, "description": TEXT, "gravity": VALUES, "parameters": MAPPING, "urdf": NAME, "dh": LIST,
     "mdh": LIST, "base": NAME, "links": LIST, "joints": LIST, "loops": LIST, "actuated": NAMES,
     "assembly": MAPPING, "task": MAPPING, "workspace": MAPPING, "hand": MAPPING, "drives": MAPPING,
+    "transmission": MAPPING,
 }
 LINK = {"name": NAME, **INERTIAL}
 JOINT = {"name": NAME, "type": NAME, "parent": NAME, "child": NAME, "xyz": VALUES, "rpy": VALUES, "axis": VALUES,

@@ -1,4 +1,5 @@
-"""The drive train of a joint (:class:`Drive`), as the device model holds it (read by :mod:`.drives`)."""
+"""The drive train of a joint (:class:`Drive`, read by :mod:`.drives`) and a coupled transmission between motors and
+joints (:class:`Transmission`, read by :mod:`.coupled`), as the device model holds them."""
 
 from __future__ import annotations
 
@@ -57,4 +58,57 @@ class Drive:
                 f"{self.damping!r} friction {self.friction!r} kt {self.torque_constant!r} imax {self.current_max!r}")
 
 
-__all__ = ["Drive"]
+@dataclass(frozen=True)
+class Transmission:
+    r"""A coupled transmission: motor angles ``theta_m = G q`` on some actuated joints, ``G`` constant.
+
+    One motor may drive a combination of joints (a capstan-driven parallelogram, ``G = [[1, 0], [1, 1]]``;
+    a differential, ``G = [[1, 1], [1, -1]] / 2``).  The rotors add the kinetic energy
+    ``1/2 qd^T G^T diag(I_m) G qd`` (each motor's ``I_m`` its own parameter ``Im_<motor>`` with the constant
+    mass-matrix coefficient ``g_k^T g_k``, ``g_k`` row ``k`` of ``G``: :mod:`hapticgen.model.armature`), and by
+    virtual work the joint torques are ``tau = G^T tau_m``: the generated controller outputs ``tau_m =
+    G^{-T} tau`` on these joints.
+
+    Attributes
+    ----------
+    motors : tuple of str, shape (k,)
+        Motor names, in the order of ``G``'s rows.
+    joints : tuple of str, shape (k,)
+        Joint names (actuated, distinct), in the order of ``G``'s columns.
+    matrix : tuple of tuple of sympy.Rational, shape (k, k)
+        ``G``, exact and invertible.
+    rotor_inertia : tuple of sympy.Rational or None, shape (k,)
+        ``I_m`` per motor [kg m^2], exact, non-negative; None: the rotors are not modelled.
+    torque_constant, current_max : tuple of float or None, shape (k,)
+        ``k_t`` [N m/A] and ``i_max`` [A] per motor, both or neither: the motor-side torque limits ``k_t i_max``.
+    """
+
+    motors: tuple
+    joints: tuple
+    matrix: tuple
+    rotor_inertia: tuple | None = None
+    torque_constant: tuple | None = None
+    current_max: tuple | None = None
+
+    @property
+    def G(self) -> sp.Matrix:
+        """``G`` as an exact sympy matrix, shape (k, k)."""
+        return sp.Matrix([list(row) for row in self.matrix])
+
+    @property
+    def tau_max(self) -> tuple | None:
+        """The motor-side torque limits ``k_t i_max`` [N m] per motor, or None."""
+        if self.torque_constant is None or self.current_max is None:
+            return None
+        return tuple(k * i for k, i in zip(self.torque_constant, self.current_max))
+
+    def describe(self) -> str:
+        """A deterministic one-line text of every field (for the device fingerprint)."""
+        def ex(seq):
+            return "-" if seq is None else " ".join(sp.srepr(x) if isinstance(x, sp.Basic) else repr(x) for x in seq)
+        rows = "; ".join(ex(r) for r in self.matrix)
+        return (f"motors {' '.join(self.motors)} joints {' '.join(self.joints)} matrix {rows} rotor "
+                f"{ex(self.rotor_inertia)} kt {ex(self.torque_constant)} imax {ex(self.current_max)}")
+
+
+__all__ = ["Drive", "Transmission"]

@@ -13,6 +13,7 @@ import re
 
 from ..errors import DeviceError
 from .assemble import AXIS_NAMES, assemble, check_joint_type
+from .coupled import read_transmission
 from .drives import joint_drive, merge_drives
 from .expression import FUNCTIONS, NONFINITE
 from .model import (
@@ -373,6 +374,7 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
         name=name, source=source, bodies=bodies, joints=joints, problems=problems, loops=tuple(loops),
         independent=independent, gravity=gravity, task=task, hand=hand, workspace=workspace,
         parameters=tuple(params), assembly=assembly, description=description,
+        transmission=read_transmission(spec.get("transmission"), symbols, problems),
     )
 
 

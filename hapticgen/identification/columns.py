@@ -1,7 +1,8 @@
 """Identification stage 1: the physical parameters (regressor columns) of a model, with nominal values and bounds.
 
 Rigid-body parameters per body in :data:`COLUMN_ORDER` (barycentric: mass, first moments, inertia about
-the link frame), the drives' reflected inertias ``Ia_<joint>`` (kind ``rigid``: an inertia like the links'),
+the link frame), the drives' reflected inertias ``Ia_<joint>`` and a transmission's rotor inertias ``Im_<motor>``
+(kind ``rigid``: an inertia like the links'),
 joint viscous and Coulomb friction, the hand's ``M_H``, ``F_dH``, ``K_H`` and the
 exogenous force ``f_h*`` per task axis, or the lumped model's per-axis ``M``, ``B``, ``f_h*``.
 """
@@ -14,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
-from ..model.armature import armature_joints
+from ..model.armature import inertia_matrices
 from ..model.workspace import workspace_samples
 
 if TYPE_CHECKING:
@@ -122,7 +123,7 @@ def rigid_columns(dyn: Dynamics, uncertainty: float) -> list:
     body (mass; first moments; inertia), so that a parameter that is nominally zero still has a range.
     """
     by_body: dict = {}
-    armature = armature_joints(dyn.device)
+    armature = inertia_matrices(dyn.device)
     for s in dyn.theta:
         if s.name.startswith("fv_") or s in armature:
             continue
@@ -151,14 +152,15 @@ def rigid_columns(dyn: Dynamics, uncertainty: float) -> list:
 
 
 def armature_columns(dyn: Dynamics, uncertainty: float) -> list:
-    """The drives' reflected inertias ``Ia_<joint>`` (:mod:`hapticgen.model.armature`), after the bodies' columns.
+    """The drives' reflected inertias ``Ia_<joint>`` and a transmission's rotor inertias ``Im_<motor>``
+    (:mod:`hapticgen.model.armature`), after the bodies' columns.
 
     Kind ``rigid`` (an inertia: it enters ``M`` only, and is adapted, bounded and regrouped as the links' are;
     the first joint's regroups with the first link's inertia about the same axis).  Bounds ``nominal +-
     uncertainty * nominal``, not below 0 (``[0, 1e-9]`` if nominally 0).
     """
     cols = []
-    for s in armature_joints(dyn.device):
+    for s in inertia_matrices(dyn.device):
         if s in dyn.theta_nominal:
             nom = dyn.theta_nominal[s]
             half = max(uncertainty * abs(nom), 1e-9)

@@ -15,6 +15,19 @@ barycentric parameter does (the loop-closure congruence ``S^T M_tree S``, the re
 bounds and the simulated plant).  The rotor is taken as turning about an axis fixed in the base: the
 gyroscopic coupling of a rotor carried by a moving link is neglected (the standard reflected-inertia model,
 as Pinocchio's ``armature``).
+
+A coupled transmission (:class:`~hapticgen.device.transmission.Transmission`, ``theta_m = G q`` on some actuated
+joints) adds one parameter ``Im_<motor>`` per motor with a declared rotor inertia, with the kinetic energy
+
+.. math::
+
+    T = \tfrac12 \dot q^T G^T \operatorname{diag}(I_m) G \dot q
+      = \sum_k \tfrac12 I_{m,k} (g_k \dot q)^2,
+
+``g_k`` row ``k`` of ``G``: the tree mass matrix gains the constant symmetric ``Im_k A_k``, ``A_k = g_k^T g_k``
+(placed on the tree coordinates of the transmission's joints, off-diagonal entries included), and the
+regressor's column is ``A_k qdd_r``.  A drive's ``Ia_j`` is the special case ``A = E_tt``; both are given by
+:func:`inertia_matrices`.
 """
 
 from __future__ import annotations
@@ -23,13 +36,15 @@ from typing import TYPE_CHECKING
 
 import sympy as sp
 
+from ..device.coupled import ROTOR_PREFIX
 from ..device.drives import ARMATURE_PREFIX
 
 if TYPE_CHECKING:
     from ..device.model import Device
     from .kinematics import Kinematics
 
-__all__ = ["ARMATURE_PREFIX", "armature_symbol", "armature_joints", "add_armature"]
+__all__ = ["ARMATURE_PREFIX", "ROTOR_PREFIX", "armature_symbol", "rotor_symbol", "armature_joints",
+           "inertia_matrices", "apply_inertia", "add_armature"]
 
 
 def armature_symbol(joint: str) -> sp.Symbol:
@@ -44,8 +59,42 @@ def armature_joints(device: Device) -> dict:
             if j.drive is not None and j.drive.inertia is not None}
 
 
+def rotor_symbol(motor: str) -> sp.Symbol:
+    """The rotor-inertia parameter ``Im_<motor>`` of a transmission's motor."""
+    return sp.Symbol(f"{ROTOR_PREFIX}_{motor}", real=True)
+
+
+def inertia_matrices(device: Device) -> dict:
+    """Every constant drive-train inertia parameter -> ``(A, nominal)``: the sparse constant symmetric matrix
+    ``A`` of its tree mass-matrix coefficient (``{(a, b): exact rational}`` over tree coordinates, no zeros) and
+    its exact nominal value.
+
+    The drives' ``Ia_<joint>`` first (``A = E_tt``, tree order), then the transmission's ``Im_<motor>`` (``A =
+    g_k^T g_k``, motor order) when it declares ``rotor_inertia``.
+    """
+    out = {sym: ({(t, t): sp.Integer(1)}, inertia) for sym, (t, inertia) in armature_joints(device).items()}
+    tr = device.transmission
+    if tr is not None and tr.rotor_inertia is not None:
+        tree = [j.name for j in device.movable_joints]
+        cols = [tree.index(q) for q in tr.joints]
+        for motor, row, inertia in zip(tr.motors, tr.matrix, tr.rotor_inertia):
+            A = {(cols[a], cols[b]): row[a] * row[b] for a in range(len(cols)) for b in range(len(cols))
+                 if row[a] * row[b] != 0}
+            out[rotor_symbol(motor)] = (A, inertia)
+    return out
+
+
+def apply_inertia(A: dict, acc: list, zero: object) -> list:
+    """``A acc`` for a sparse constant matrix ``A`` (:func:`inertia_matrices`), shape (n_tree,)."""
+    out = [zero] * len(acc)
+    for (a, b), g in A.items():
+        out[a] = out[a] + g * acc[b]
+    return out
+
+
 def add_armature(device: Device, kin: Kinematics, theta: list, nominal: dict, Mtree: dict, Gtree: dict) -> None:
-    """Append the armature parameters to the tree terms of :func:`~hapticgen.model.dynamics.derive_dynamics`.
+    """Append the drive-train inertia parameters (:func:`inertia_matrices`) to the tree terms of
+    :func:`~hapticgen.model.dynamics.derive_dynamics`.
 
     Parameters
     ----------
@@ -60,8 +109,9 @@ def add_armature(device: Device, kin: Kinematics, theta: list, nominal: dict, Mt
     """
     ring = kin.ring
     ntree = len(kin.tree)
-    for sym, (t, inertia) in armature_joints(device).items():
+    for sym, (A, inertia) in inertia_matrices(device).items():
         theta.append(sym)
         nominal[sym] = float(inertia)
-        Mtree[sym] = [[ring.one if (a == t and b == t) else ring.zero for b in range(ntree)] for a in range(ntree)]
+        Mtree[sym] = [[ring.const(A[a, b]) if (a, b) in A else ring.zero for b in range(ntree)]
+                      for a in range(ntree)]
         Gtree[sym] = [ring.zero] * ntree

@@ -39,7 +39,8 @@ The force of body ``i`` is linear in its barycentric parameters
 ``(m, MX, MY, MZ, XX, XY, XZ, YY, YZ, ZZ)`` (inertia about the link-frame
 origin), so each column is obtained by setting one parameter to 1 and the
 others to 0 before the backward pass.  A drive's reflected inertia ``Ia_j`` (:mod:`.armature`, the rotor on
-a base-fixed axis) adds ``Ia_j qdd_r[j]`` on its own coordinate only.
+a base-fixed axis) adds ``Ia_j qdd_r[j]`` on its own coordinate only, a transmission motor's ``Im_k`` the
+constant ``Im_k g_k^T g_k qdd_r`` on the transmission's joints.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from .armature import armature_joints
+from .armature import apply_inertia, inertia_matrices
 from .dynamics import INERTIAL_NAMES, Dynamics
 from .kinematics import coordinate_symbols, mimic_trig
 
@@ -209,11 +210,12 @@ def tree_regressor(dyn: Dynamics, columns: Sequence[sp.Symbol], qd: Sequence[sp.
     for b in dev.bodies:
         for nm in INERTIAL_NAMES:
             params[sp.Symbol(f"{nm}_{b.name}", real=True)] = (b.name, INERTIAL_NAMES.index(nm))
-    armature = armature_joints(dev)
+    armature = inertia_matrices(dev)
     out = [[zero] * len(columns) for _ in range(len(tree))]
     for cidx, sym in enumerate(columns):
-        if sym in armature:      # a drive's reflected inertia: Ia qdd_r on its own coordinate
-            out[armature[sym][0]][cidx] = qddr[armature[sym][0]]
+        if sym in armature:      # a drive-train inertia (Ia_j, Im_k): the constant A qdd_r
+            for t, e in enumerate(apply_inertia(armature[sym][0], list(qddr), zero)):
+                out[t][cidx] = e
             continue
         if sym not in params:
             raise ValueError(f"tree_regressor: {sym} is not a rigid-body (barycentric) or drive inertia parameter")
@@ -248,7 +250,9 @@ def tree_torques(dyn: Dynamics, theta: dict, qd: Sequence[sp.Expr], qdr: Sequenc
         f = _body_force(phi, v[b.name], vr[b.name], ar[b.name])
         for k, axis in axes[b.name]:
             tau[k] += sum((axis[a] * f[a] for a in range(6) if axis[a] != 0), zero)
-    for sym, (t, _) in armature_joints(dev).items():
+    for sym, (A, _) in inertia_matrices(dev).items():
         if sp.sympify(theta.get(sym, 0)) != 0:
-            tau[t] += theta[sym] * qddr[t]
+            for t, e in enumerate(apply_inertia(A, list(qddr), zero)):
+                if e != 0:
+                    tau[t] += theta[sym] * e
     return tau
