@@ -287,6 +287,20 @@ def test_a_wall_through_the_transmission_is_stable_and_holds_f_over_k(tmp_path):
     assert np.max(np.abs(tau_joint - expected)) <= 0.02 * np.max(np.abs(expected))
 
 
+def test_the_linearized_loop_through_the_transmission_agrees_with_the_simulation(tmp_path):
+    """The sampled loop linearized (analysis, the certificate's model) feeds the plant A^T tau: stable where the
+    nonlinear run above is (fed the motor torques as joint torques, its spectral radius was 1.003)."""
+    from hapticgen.control.options import options_for
+    from hapticgen.sim.certificate import certify
+
+    path = planar2r_with_transmission(tmp_path, PARALLELOGRAM)
+    dyn, o = hapticgen.derive(path), options_for("admittance")
+    lo, hi = dyn.device.hand_mass_range(dyn.n)
+    cert = certify(_simulator(path, "admittance"), dyn, n_points=4, hand_masses=(min(lo), max(hi)), n_hands=2,
+                   delays=(1,), stiffnesses=(float(o.k_wall),), b_wall=float(o.b_wall))
+    assert max(p.rho for p in cert.points) < 1.0, [p.rho for p in cert.points]
+
+
 def test_the_coupler_through_the_transmission_renders_the_same_wall_as_the_rigid_arm(tmp_path):
     """The coupler (tau = J^T f_wall, no adaptation to hide a wrong torque map): the parallelogram-driven 2R
     renders the wall as the built-in planar2r does (its rotors only add inertia; without the simulator's motor ->

@@ -302,12 +302,16 @@ def plant_jacobians(sim: Simulator, op: dict, effects: PlantEffects, plant_theta
     x0 = x_start  # the hand's rest position: the run's start (as in the simulator)
 
     kin = _geometry(c, theta)
+    # the controller's outputs are motor torques where a transmission is declared: the plant takes A^T tau
+    tr = sim.ctx.get("transmission")
+    from_motor = (np.array([[float(x.rstrip("f")) for x in row] for row in tr["from_motor"]]) if tr
+                  else np.eye(nq))
 
     def accel(q, qd, tau, fstar):
         """qdd and the measured hand force, the hand attached rigidly (J-dot qd neglected: qd = 0 at the op)."""
         x, J, P = kin(q)
         fk = fstar - BH * (J @ qd) - KH * (x - x0)
-        rc, a0 = c.forward_dynamics(q, qd, tau, np.zeros(nx), theta=theta)
+        rc, a0 = c.forward_dynamics(q, qd, from_motor @ tau, np.zeros(nx), theta=theta)
         # (I + P M_H J) qdd = a0 + P fk
         qdd = np.linalg.solve(np.eye(nq) + P @ (MH[:, None] * J), a0 + P @ fk)
         fh = fk - MH * (J @ qdd)

@@ -163,28 +163,6 @@ def _log_type():
         ("q", p), ("qd", p), ("s", p), ("rc", ctypes.POINTER(ctypes.c_int))]})
 
 
-def _with_transmission(sim_files: dict, ctx: dict) -> dict:
-    """The simulator driver, with a declared transmission's conversion of the controller's motor torques to the
-    plant's joint torques, ``tau = A^T tau_out`` (``<prefix>_joint_torques``), right after each step.
-
-    The plant (``<prefix>_plant_terms``, ``<prefix>_forward_dynamics``) takes joint torques; the step outputs
-    motor torques where a transmission is declared (:func:`~hapticgen.codegen.context.transmission_context`).  The
-    driver then logs the joint torques applied to the plant; :meth:`Simulator.run` maps them back, so that
-    ``SimResult.tau`` is the controller's (motor-side) output as for every device.  Without a transmission the
-    files are returned unchanged.
-    """
-    if not ctx.get("transmission"):
-        return sim_files
-    p = ctx["prefix"]
-    call = f"const int rc = {p}_step(s, p, qm, qdm, fm, tau);"
-    name = f"{p}_sim.c"
-    text = sim_files[name]
-    if text.count(call) != 1:
-        raise RuntimeError(f"{name}: the step call {call!r} not found once; cannot apply the transmission")
-    return {**sim_files, name: text.replace(call, f"{call}\n        {p}_joint_torques(tau, tau);"
-                                                  "   /* the transmission: motor -> joint torques */")}
-
-
 class Simulator:
     """A compiled controller with its simulator driver.
 
@@ -198,7 +176,7 @@ class Simulator:
         self.ctx = ctx
         #: how to rebuild this simulator in another process (set by :func:`~hapticgen.sim.experiments.simulator`)
         self.spec = None
-        sim_files = _with_transmission(render_sim(ctx), ctx)
+        sim_files = render_sim(ctx)
         self.controller = build({**files, **sim_files}, ctx, extra_sources=list(sim_files))
         self._run = getattr(self.controller.lib, f"{ctx['prefix']}_simulate")
         self._run.restype = ctypes.c_int
