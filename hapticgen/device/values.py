@@ -10,13 +10,21 @@ import sympy as sp
 
 from .expression import NONFINITE, ExpressionError, UndeclaredNames, parse_expression
 from .model import Inertial, Parameter, Transform
+from .rational import NotRounded, circle_point, is_rational_polynomial, rationalize, sphere_point
 from .schema import int_text
 from .schema import shown as _shown
 
-_SNAP = 1e-15
 _MAX_INT = 10**300
 #: A plain decimal literal, read by ``float`` exactly as before.
 _LITERAL = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d{1,3})?")
+#: The keys (as the loaders name them in ``where``) whose values are angles: kept exact by :func:`exact`, their
+#: cosine and sine made a rational point of the unit circle by :func:`exact_trig`.
+_ANGLE_KEY = re.compile(r"(?:^|[.\s])(?:rpy|com_rpy|alpha|theta)(?:\[\d+\])?$")
+#: The keys whose values enter the derivation's polynomial ring (lengths, points): with parameters, they must be
+#: polynomials in them.  A link's mass, centre of mass and inertia are evaluated numerically, and may be any
+#: expression.
+_RING_KEY = re.compile(r"(?:^|[.\s])(?:xyz|a|d|point)(?:\[\d+\])?$")
+_INERTIAL_KEY = re.compile(r"inertial origin xyz(?:\[\d+\])?$")
 
 
 def _reject_nonfinite_text(text: str) -> bool:
@@ -91,8 +99,12 @@ def nominal_problem(expr: sp.Expr, nominal: dict, where: str, text: object) -> s
             f"{_shown(text, 80)}, which is {_text(at, 40)} there ({why})")
 
 
-def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
-    """Convert a number or expression to an exact sympy expression.
+def exact(value: object, symbols: dict, where: str, problems: list, angle: bool | None = None) -> sp.Expr:
+    """Convert a number or expression to an exact sympy expression with rational constants.
+
+    Every irrational constant is replaced by a rational by the one rule of :mod:`hapticgen.device.rational`
+    (relative distance at most 1e-17, docs/derivation.md#irrational-constants), except in an angle, which stays
+    exact until :func:`exact_trig` turns its cosine and sine into an exact rational point of the unit circle.
 
     Parameters
     ----------
@@ -110,12 +122,45 @@ def exact(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
         Element description for error messages.
     problems : list of str
         Problems are appended here instead of raising.
+    angle : bool, optional
+        Whether the value is an angle (kept exact); by default, whether ``where`` names an angle key (``rpy``,
+        ``com_rpy``, ``alpha``, ``theta``).
 
     Returns
     -------
     sympy.Expr
-        The value, or ``0`` after a problem was reported.
+        The value, or ``0`` after a problem was reported.  A value of a key that enters the polynomial ring (a
+        length ``xyz``, ``a``, ``d`` or a ``point``) that uses parameters must be a polynomial in them.
     """
+    before = len(problems)
+    expr = _read(value, symbols, where, problems)
+    if len(problems) > before:
+        return expr
+    if angle if angle is not None else _ANGLE_KEY.search(where):
+        return expr
+    return _honoured(expr, value, where, problems)
+
+
+def _honoured(expr: sp.Expr, value: object, where: str, problems: list) -> sp.Expr:
+    """``expr`` with its irrational constants rounded (:func:`~hapticgen.device.rational.rationalize`); a ring
+    key's value must then be a polynomial in the parameters.  ``0`` after a problem (appended)."""
+    try:
+        out = rationalize(expr)
+    except NotRounded as exc:
+        problems.append(f"{where}: cannot round {_shown(value)} to an exact rational: {exc}")
+        return sp.Integer(0)
+    if (out.free_symbols and _RING_KEY.search(where) and not _INERTIAL_KEY.search(where)
+            and not is_rational_polynomial(out)):
+        names = ", ".join(sorted(map(str, out.free_symbols)))
+        problems.append(f"{where}: expected a polynomial in the parameters ({names}) with numeric coefficients "
+                        f"(the derivation is exact in them; no division by a parameter, no root or function of "
+                        f"one), found {_shown(value)}")
+        return sp.Integer(0)
+    return out
+
+
+def _read(value: object, symbols: dict, where: str, problems: list) -> sp.Expr:
+    """The exact value of :func:`exact` before its constants are rounded (``0`` after a problem)."""
     if isinstance(value, bool) or value is None:
         problems.append(f"{where}: expected a number, found {value!r}")
         return sp.Integer(0)
@@ -188,7 +233,7 @@ def real(value: object, where: str, problems: list, default: float = 0.0) -> flo
         return default
     if isinstance(value, str) and not _reject_nonfinite_text(value.strip()):
         mine: list = []
-        expr = exact(value, {}, where, mine)
+        expr = _read(value, {}, where, mine)
         if mine and not any("undeclared name" in m for m in mine):
             problems.extend(mine)
             return default
@@ -215,12 +260,13 @@ def nonnegative(value: object, where: str, problems: list, joint: str | None = N
     return out
 
 
-def exact_vector(values: object, n: int, symbols: dict, where: str, problems: list) -> tuple:
-    """A list of ``n`` exact expressions (see :func:`exact`)."""
+def exact_vector(values: object, n: int, symbols: dict, where: str, problems: list,
+                 angle: bool | None = None) -> tuple:
+    """A list of ``n`` exact expressions (see :func:`exact`; ``angle`` likewise)."""
     if not isinstance(values, (list, tuple)) or len(values) != n:
         problems.append(f"{where}: expected a list of {n} numbers, found {_found(values)}")
         return tuple(sp.Integer(0) for _ in range(n))
-    return tuple(exact(v, symbols, f"{where}[{i}]", problems) for i, v in enumerate(values))
+    return tuple(exact(v, symbols, f"{where}[{i}]", problems, angle) for i, v in enumerate(values))
 
 
 def _found(value: object) -> str:
@@ -231,21 +277,16 @@ def _found(value: object) -> str:
 
 
 def exact_trig(angle: sp.Expr) -> tuple:
-    """``(cos, sin)`` of a numeric angle: exact where sympy knows them rationally, else the rational of the
-    float (snapped to 0 and +-1 within 1e-15)."""
+    """``(cos, sin)`` of a numeric angle, exactly on the unit circle.
+
+    Exact where sympy knows both rationally (multiples of ``pi/2``, ``atan2(3, 4)``); otherwise the rational point
+    of the unit circle of :func:`~hapticgen.device.rational.circle_point` (``cos^2 + sin^2 = 1`` exactly, within
+    1e-17 of the exact values; an angle within 1e-15 of a multiple of ``pi/2`` is that multiple).
+    """
     c, s = sp.cos(angle), sp.sin(angle)
     if c.is_Rational and s.is_Rational:
         return c, s
-    cf, sf = float(c), float(s)
-    out = []
-    for v in (cf, sf):
-        if abs(v) < _SNAP:
-            out.append(sp.Integer(0))
-        elif abs(abs(v) - 1.0) < _SNAP:
-            out.append(sp.Integer(int(np.sign(v))))
-        else:
-            out.append(sp.Rational(v))
-    return tuple(out)
+    return circle_point(angle)
 
 
 def rot_axis(k: int, angle: sp.Expr) -> sp.Matrix:
@@ -273,7 +314,8 @@ def transform(xyz: tuple, R: sp.Matrix) -> Transform:
 
 
 def unit_axis(axis: tuple, where: str, problems: list) -> tuple:
-    """Normalize a joint axis; exact if its norm is rational."""
+    """Normalize a joint axis: exact if it and its norm are rational, else the rational unit vector of
+    :func:`~hapticgen.device.rational.sphere_point` (exactly of norm 1, within 1.3e-17 of the direction)."""
     if any(a.free_symbols for a in axis):
         problems.append(f"{where}: joint axis must be numeric, found {axis}")
         return (0, 0, 1)
@@ -282,9 +324,9 @@ def unit_axis(axis: tuple, where: str, problems: list) -> tuple:
         problems.append(f"{where}: joint axis must be non-zero, found {tuple(axis)}")
         return (0, 0, 1)
     norm = sp.sqrt(n2)
-    if norm.is_Rational:
+    if norm.is_Rational and all(a.is_Rational for a in axis):
         return tuple(a / norm for a in axis)
-    return tuple(sp.Rational(float(a) / float(norm)) for a in axis)
+    return sphere_point(axis)
 
 
 def check_inertial(inertial: Inertial, where: str, problems: list, nominal: dict) -> None:

@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
+from sympy.polys.matrices import DomainMatrix
+from sympy.polys.matrices.exceptions import DMNonInvertibleMatrixError
 
 from .columns import HAND_KINDS, Column
 
@@ -133,11 +135,43 @@ def exact_beta(dyn: Dynamics, cols: list, j: int, support: list, nominal_values:
             break
     if len(rows) < len(support):
         return None
-    sol = A.extract(rows, list(range(len(support)))).LUsolve(b.extract(rows, [0]))
-    sol = sp.Matrix([sp.cancel(x) for x in sol])
-    if any(sp.cancel(x) != 0 for x in (A * sol - b)):
+    sol = _solve_exactly(A, b, rows)
+    if sol is None:
         return None
     return {i: sol[k] for k, i in enumerate(support) if sol[k] != 0}
+
+
+def _solve_exactly(A: sp.Matrix, b: sp.Matrix, rows: list) -> list | None:
+    r"""The solution of ``A[rows] x = b[rows]`` if it solves every row of ``A x = b`` exactly, else None.
+
+    Computed in sympy's dense domain matrices over ``Q`` (or the field ``Q(geometry)`` where the coefficients
+    use geometric parameters), not on expression trees: the coefficients of a device with irrational geometry
+    are rationals with large, unrelated denominators, on which ``cancel`` of expressions took minutes.  The
+    solution is returned in the form ``sympy.cancel`` gives it (``p/q``, expanded), as before.
+
+    Parameters
+    ----------
+    A : sympy.Matrix, shape (k, m)
+    b : sympy.Matrix, shape (k, 1)
+    rows : list of int
+        ``m`` rows of ``A`` that are independent (numerically, at the nominal geometry).
+
+    Returns
+    -------
+    list of sympy.Expr or None
+        ``x``, of length ``m``; None if the square system is singular or another row does not hold.
+    """
+    syms = sorted(A.free_symbols | b.free_symbols, key=str)
+    K = sp.QQ.frac_field(*syms) if syms else sp.QQ
+    dA = DomainMatrix([[K.from_sympy(x) for x in row] for row in A.tolist()], A.shape, K)
+    db = DomainMatrix([[K.from_sympy(x)] for x in b], b.shape, K)
+    try:
+        x = dA.extract(rows, list(range(A.shape[1]))).lu_solve(db.extract(rows, [0]))
+    except (ZeroDivisionError, DMNonInvertibleMatrixError):
+        return None
+    if not (dA * x - db).is_zero_matrix:
+        return None
+    return [sp.cancel(v) if syms else v for v in x.to_Matrix()]
 
 
 
