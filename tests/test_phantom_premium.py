@@ -158,9 +158,8 @@ def derived_numeric(derived, joint_numeric):
 @pytest.mark.slow
 def test_derived_model_matches_pinocchio_and_the_paper(derived_numeric, oracle, rng):
     dyn, f = derived_numeric
-    tn = dyn.task.numeric()
     for q in samples(rng, 6):
-        np.testing.assert_allclose(tn.x(q), paper_x(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(f.x(q), paper_x(q), rtol=0, atol=1e-12)
         M_ref = oracle.M(q)
         assert np.max(np.abs(f.M(q) - M_ref)) / np.max(np.abs(M_ref)) < 1e-9
         assert np.max(np.abs(f.M(q) - paper_M(q))) / np.max(np.abs(M_ref)) < 1e-12
