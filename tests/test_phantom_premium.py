@@ -1,6 +1,10 @@
-"""The built-in ``phantom_premium`` (PHANToM Premium 1.5 type, parallelogram closed loop) against the published model.
+"""`tests/devices/phantom_premium.yaml` (PHANToM Premium 1.5 type, parallelogram loop) against the published model.
 
-References, written out here independently of the device file (hapticgen/devices/phantom_premium.yaml):
+Not a built-in yet: its derivation takes 6.5 minutes here (dM/dq of the reduced closed chain), ``generate``'s
+certificate rejects it at a workspace corner, and the 10 kN/m wall saturates its drives (issue 17).  The checks
+that derive it are marked ``long`` (``python -m pytest -m long``, about 25 minutes; not in .ci/run).
+
+References, written out here independently of the device file (tests/devices/phantom_premium.yaml):
 
 - the paper's forward kinematics (Cavusoglu, Feygin and Tendick 2002, Presence 11(6)), base frame y up, origin at
   the tip at q = 0: ``x = s1 (l1 c2 + l2 s3)``, ``y = l2 - l2 c3 + l1 s2``, ``z = -l1 + c1 (l1 c2 + l2 s3)``;
@@ -15,6 +19,8 @@ minutes) check hapticgen's derived model against Pinocchio, ``verify``, and the 
 controller holding a 10 000 N/m wall with a 0.1 kg hand.
 """
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -23,7 +29,7 @@ from hapticgen.device import TreeFK, load_device
 pin = pytest.importorskip("pinocchio")
 from test_closed_chain import Oracle  # noqa: E402  (the pantograph's Pinocchio-tree oracle, reused)
 
-DEVICE = "phantom_premium"
+DEVICE = str(pathlib.Path(__file__).resolve().parent / "devices" / "phantom_premium.yaml")
 G0 = 9.81
 #: the paper's lengths [m], masses [kg] and inertias [kg m^2]
 L1, L2, L3, L5, L6 = 0.215, 0.170, 0.0325, -0.0368, 0.0527
@@ -155,7 +161,7 @@ def derived_numeric(derived, joint_numeric):
     return dyn, joint_numeric(dyn)
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_derived_model_matches_pinocchio_and_the_paper(derived_numeric, oracle, rng):
     dyn, f = derived_numeric
     for q in samples(rng, 6):
@@ -171,7 +177,7 @@ def test_derived_model_matches_pinocchio_and_the_paper(derived_numeric, oracle, 
         assert np.max(np.abs(f.C(q, qd) @ qd - lagrange_Cqd(paper_M, q, qd))) / scale < 1e-8
 
 
-@pytest.mark.slow
+@pytest.mark.long
 def test_verify_passes(derived, capsys):
     from hapticgen.cli import main
 
@@ -179,7 +185,7 @@ def test_verify_passes(derived, capsys):
     assert main(["verify", DEVICE]) == 0, capsys.readouterr().out
 
 
-@pytest.mark.slow
+@pytest.mark.long
 @pytest.mark.xfail(strict=True, reason=(
     "seen: stable, no faults, but saturated_fraction 0.0098 at the drives' peak torque |N| k_t i_max "
     "(1.72, 1.45, 1.45 N m) under the 5 N push; generate's certificate fails at the workspace corner (0, 0.35, 0.5)"))
