@@ -303,9 +303,7 @@ def plant_jacobians(sim: Simulator, op: dict, effects: PlantEffects, plant_theta
 
     kin = _geometry(c, theta)
     # the controller's outputs are motor torques where a transmission is declared: the plant takes A^T tau
-    tr = sim.ctx.get("transmission")
-    from_motor = (np.array([[float(x.rstrip("f")) for x in row] for row in tr["from_motor"]]) if tr
-                  else np.eye(nq))
+    from_motor = sim.from_motor if sim.from_motor is not None else np.eye(nq)
 
     def accel(q, qd, tau, fstar):
         """qdd and the measured hand force, the hand attached rigidly (J-dot qd neglected: qd = 0 at the op)."""

@@ -163,6 +163,13 @@ def _log_type():
         ("q", p), ("qd", p), ("s", p), ("rc", ctypes.POINTER(ctypes.c_int))]})
 
 
+def _literals(values) -> np.ndarray:
+    """The numbers of C literals printed into the generated code (``"0.5"``, ``"0.5f"``; nested lists too)."""
+    if isinstance(values, str):
+        return np.array(float(values.rstrip("f")))
+    return np.array([_literals(v) for v in values], dtype=float)
+
+
 class Simulator:
     """A compiled controller with its simulator driver.
 
@@ -183,7 +190,12 @@ class Simulator:
         self.Config = _config_type(ctx)
         self.Log = _log_type()
         #: nominal physical parameters of the plant (NTHETA), as printed in the generated code
-        self.nominal_theta = np.array([float(v.rstrip("f")) for v in ctx["plant_theta_nominal"]])
+        self.nominal_theta = _literals(ctx["plant_theta_nominal"])
+        tr = ctx.get("transmission")
+        #: a declared transmission's maps (None without one): the step's outputs -> the plant's joint torques
+        #: (``A^T``) and back (``A^-T``), as printed in the generated code
+        self.from_motor = _literals(tr["from_motor"]) if tr else None
+        self.to_motor = _literals(tr["to_motor"]) if tr else None
 
     def run(self, fstar: np.ndarray, q0: ArrayLike, plant_theta: ArrayLike | None = None, hand: Hand = Hand(),
             sensors: Sensors = Sensors(), substeps: int = 4, qd0: ArrayLike | None = None,
@@ -237,9 +249,8 @@ class Simulator:
         status = self._run(ctypes.byref(cfg), ctypes.byref(c.params), ctypes.byref(c.state), ctypes.byref(log))
         if status:
             raise RuntimeError("simulation stopped: the plant could not be evaluated (left the assembly?)")
-        if ctx.get("transmission"):   # the driver logs the plant's joint torques: back to the controller's outputs
-            to_motor = np.array([[float(x.rstrip("f")) for x in row] for row in ctx["transmission"]["to_motor"]])
-            out["tau"] = out["tau"] @ to_motor.T
+        if self.to_motor is not None:   # the driver logs the plant's joint torques: back to the step's outputs
+            out["tau"] = out["tau"] @ self.to_motor.T
         T = float(c.params.T)
         return SimResult(t=np.arange(n) * T, rc=rcs, info={"substeps": substeps, "sensors": sensors, "hand": hand,
                                                            "effects": effects},
