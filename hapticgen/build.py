@@ -260,8 +260,20 @@ def build(files: dict, ctx: dict, out_dir: str | None = None, extra_flags: list 
     """Write (to ``out_dir`` or a temporary directory), compile and load a generated controller.
 
     ``extra_sources``: names in ``files`` compiled into the same library (e.g. the simulator driver).
+    Without ``out_dir`` the temporary directory is removed once the library is loaded (the loaded
+    library stays mapped), also when compiling or loading fails; ``Controller.workdir`` is then None.
     """
-    workdir = out_dir or tempfile.mkdtemp(prefix="hapticgen-build-")
+    if out_dir is not None:
+        return _build_in(files, ctx, out_dir, extra_flags, extra_sources)
+    with tempfile.TemporaryDirectory(prefix="hapticgen-build-") as tmp:
+        ctrl = _build_in(files, ctx, tmp, extra_flags, extra_sources)
+    ctrl.workdir = None
+    return ctrl
+
+
+def _build_in(files: dict, ctx: dict, workdir: str, extra_flags: list | None,
+              extra_sources: list | None) -> Controller:
+    """Write, compile and load in ``workdir`` (see :func:`build`)."""
     write_files(files, workdir)
     srcs = [os.path.join(workdir, f"{ctx['prefix']}.c")] + [os.path.join(workdir, f) for f in (extra_sources or [])]
     lib = compile_shared(srcs, os.path.join(workdir, f"lib{ctx['prefix']}.so"), extra_flags, include=workdir)

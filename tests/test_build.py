@@ -66,3 +66,28 @@ def test_write_files_into_a_new_directory_leaves_nothing_on_failure(tmp_path, mo
         write_files({"a.txt": "a", "b.txt": "b"}, str(tmp_path / "new"))
     monkeypatch.setattr(os, "replace", real_replace)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_build_without_out_dir_leaves_no_temporary_directory(tmp_path, monkeypatch):
+    """A controller built for the tests or the simulator (no out_dir) is loaded and still callable after its
+    temporary directory is gone; neither a success nor a compile error leaves a directory behind (the suite used
+    to leave one per build: thousands in /tmp)."""
+    import tempfile
+
+    import numpy as np
+
+    from hapticgen.build import build
+    from hapticgen.pipeline import generate
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    import hapticgen
+
+    files, ctx, _ = generate(hapticgen.derive("hapkit"))
+    ctrl = build(files, ctx)
+    assert list(tmp_path.iterdir()) == [] and ctrl.workdir is None
+    assert ctrl.init() == 0
+    rc, tau = ctrl.step([0.01], [0.0], [0.0])
+    assert rc == 0 and np.isfinite(tau).all()
+    with pytest.raises(BuildError):
+        build({**files, f"{ctx['prefix']}.c": files[f"{ctx['prefix']}.c"] + "\nint broken(void) { return x; }\n"}, ctx)
+    assert list(tmp_path.iterdir()) == []
