@@ -190,3 +190,87 @@ def test_print_block_rounds_huge_rationals_and_integers():
     assert block.lines == ("y[0] = HG_R(0.3333333333333333)*q[0];",
                            "y[1] = HG_R(1.152921504606847e+18)*q[1] + HG_R(5.0);")
     assert block.outputs == tuple(outputs)
+
+
+# ------------------------------------------------------------------------------------------------
+# expressions that are DAGs: shared subexpressions along exponentially many paths
+
+
+def _dag(depth):
+    """An expression of ``depth`` nested levels, each using the level below twice: a DAG of O(depth) distinct
+    nodes that is a tree of about 2**depth nodes (a closed chain's control law has this shape)."""
+    e = a
+    for i in range(depth):
+        e = (e + sp.Rational(1, i + 3)) * (e - b) + sp.Rational(i + 1, 7)
+    return e
+
+
+def test_tree_size_counts_every_path_like_a_tree_walk():
+    from hapticgen.codegen.printer import tree_size
+
+    for e in (a, a + b, (a + 1) * (a + 1), _dag(3), _dag(6)):
+        assert tree_size([e]) == sum(1 for _ in sp.preorder_traversal(e))   # sympy's own tree walk
+    assert tree_size([_dag(6), a * b]) == tree_size([_dag(6)]) + 3
+    assert tree_size([_dag(200)]) > 2**200        # the DAG way: instant, where the tree walk would never end
+
+
+def test_float_coefficients_is_xreplace_of_every_rational_walked_once():
+    """The DAG walk gives exactly what sympy's atoms + xreplace give (the tree walk it replaced)."""
+    from hapticgen.model.expressions import float_coefficients
+
+    for e in (_dag(5), sp.Rational(10**400 + 1, 3 * 10**400) * a + 2**60 * b + 5 + sp.sqrt(a) / 3, a * b + 2, a):
+        rep = {r: sp.Float(int(r.p) / int(r.q), 17) for r in e.atoms(sp.Rational)
+               if not r.is_Integer or abs(int(r)) > 2**53}
+        assert float_coefficients(e) == e.xreplace(rep)
+    float_coefficients(_dag(300))                  # returns at once (the tree walk would not)
+
+
+@pytest.mark.parametrize("depth", [4, 7])
+def test_print_block_beyond_the_canonical_size_is_correct(depth, monkeypatch):
+    """Above CANONICAL_ORDER_MAX_NODES the CSE keeps construction order: the printed C still evaluates to the
+    expression (checked in Python with C's operator rules, as above)."""
+    import hapticgen.codegen.printer as printer
+
+    monkeypatch.setattr(printer, "CANONICAL_ORDER_MAX_NODES", 10)
+    e = _dag(depth)
+    block = print_block([(Slot("y", 0), e), (Slot("y", 1), e * a - 1)], Q)
+    env = {}
+    vals = [0.37, -1.3]
+    for line in block.lines:
+        lhs, rhs = line.rstrip(";").split(" = ", 1)
+        v = eval(rhs.replace("HG_R", ""), {"__builtins__": {}}, {"q": vals, **env})
+        env[lhs.replace("const hg_real ", "")] = v
+    want = float(e.subs({a: sp.Float(0.37), b: sp.Float(-1.3)}))
+    y = [env["y[0]"], env["y[1]"]] if "y[0]" in env else None
+    assert y is not None
+    assert y[0] == pytest.approx(want, rel=1e-12) and y[1] == pytest.approx(want * 0.37 - 1, rel=1e-12)
+
+
+_SEED_SCRIPT = """
+import sympy as sp
+import hapticgen.codegen.printer as printer
+from hapticgen.model.expressions import Slot
+a, b = sp.symbols("a b", real=True)
+e = a
+for i in range(8):
+    e = (e + sp.Rational(1, i + 3)) * (e - b) + sp.Rational(i + 1, 7)
+printer.CANONICAL_ORDER_MAX_NODES = 10   # sympy's "basic" CSE optimizations walk trees too: a small DAG
+block = printer.print_block([(Slot("y", 0), e), (Slot("y", 1), e * b)], {a: Slot("q", 0), b: Slot("q", 1)})
+print("\\n".join(block.lines))
+"""
+
+
+def test_print_block_beyond_the_canonical_size_is_deterministic_under_any_hash_seed():
+    """The order CSE keeps there comes from sympy's Basic.compare, not from hashes: the same lines under two
+    hash seeds (the generated/ sync test checks the same for every built-in, which stays canonical)."""
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for seed in ("1", "4242"):
+        res = subprocess.run([sys.executable, "-c", _SEED_SCRIPT], capture_output=True, text=True,
+                             env={**os.environ, "PYTHONHASHSEED": seed})
+        assert res.returncode == 0, res.stderr
+        out.append(res.stdout)
+    assert out[0] == out[1] and out[0].count("\n") > 8

@@ -97,6 +97,33 @@ class HgPrinter(C99CodePrinter):
         return "HG_R(0.0)"
 
 
+#: Largest size, in nodes of the outputs walked as trees, that CSE orders canonically (see :func:`print_block`).
+CANONICAL_ORDER_MAX_NODES = 2_000_000
+
+
+def tree_size(exprs: list) -> int:
+    """Nodes of ``exprs`` counted as trees (a subexpression shared along k paths counts k times).
+
+    Computed on the DAG (each distinct subexpression visited once), so it is cheap even where the
+    number it returns is astronomically large.
+    """
+    memo: dict = {}
+    total = 0
+    for root in exprs:
+        stack = [(root, False)]
+        while stack:
+            e, ready = stack.pop()
+            if e in memo:
+                continue
+            if ready or not e.args:
+                memo[e] = 1 + sum(memo[a] for a in e.args)
+            else:
+                stack.append((e, True))
+                stack.extend((a, False) for a in e.args if a not in memo)
+        total += memo[root]
+    return total
+
+
 @dataclass(frozen=True)
 class PrintedBlock:
     """One printed function body.
@@ -138,7 +165,13 @@ def print_block(outputs: list, symbol_map: dict, prefix: str = "t",
     """
     exprs = [float_coefficients(e) for _, e in outputs]
     syms = sp.numbered_symbols(prefix)
-    repl, reduced = sp.cse(exprs, symbols=syms, optimizations=optimizations, order="canonical")
+    # "canonical" sorts the arguments of every sum and product it rebuilds by keys that sympy computes by walking
+    # each argument as a tree: on the DAG of a closed chain's law (a delta's: shared subexpressions along
+    # astronomically many paths) that took longer than 18 minutes.  Beyond CANONICAL_ORDER_MAX_NODES the arguments
+    # keep their construction order, which sympy fixes by Basic.compare, not by hashes: the output is just as
+    # deterministic (tests/test_generated_sync.py, tests/test_printer.py), only ordered differently.
+    order = "canonical" if tree_size(exprs) <= CANONICAL_ORDER_MAX_NODES else "none"
+    repl, reduced = sp.cse(exprs, symbols=syms, optimizations=optimizations, order=order)
     smap = dict(symbol_map)
     for s, _ in repl:
         smap[s] = s.name

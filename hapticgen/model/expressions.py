@@ -151,12 +151,34 @@ def float_coefficients(expr: sp.Expr) -> sp.Expr:
     Exact rationals with huge numerators and denominators (generic URDF rotations) would
     otherwise be factored by CSE into huge integers times tiny rationals, which overflow in
     double.  Small integers (exponents among them) stay exact.
+
+    The expression is walked as the DAG it is: each distinct node once (``Basic.atoms`` and
+    ``xreplace`` walk it as a tree, every shared subexpression once per path to it, which took
+    minutes on a delta's control law), rebuilt as ``xreplace`` would rebuild it.
     """
-    rep = {}
-    for r in expr.atoms(sp.Rational):
-        if not r.is_Integer or abs(int(r)) > 2**53:
-            rep[r] = sp.Float(int(r.p) / int(r.q), 17)
-    return expr.xreplace(rep) if rep else expr
+    done: dict = {}   # id(node) -> its image (the nodes stay alive in expr while this runs)
+    stack = [(expr, False)]
+    while stack:
+        e, expanded = stack.pop()
+        k = id(e)
+        if k in done:
+            continue
+        if not e.args:
+            done[k] = _float_rational(e) if e.is_Rational else e
+        elif not expanded:
+            stack.append((e, True))
+            stack.extend((a, False) for a in e.args if id(a) not in done)
+        else:
+            new = tuple(done[id(a)] for a in e.args)
+            done[k] = e if all(n is a for n, a in zip(new, e.args)) else e.func(*new)
+    return done[id(expr)]
+
+
+def _float_rational(r: sp.Rational) -> sp.Expr:
+    """A rational as a correctly rounded double, unless it is an integer a double holds exactly."""
+    if not r.is_Integer or abs(int(r)) > 2**53:
+        return sp.Float(int(r.p) / int(r.q), 17)
+    return r
 
 
 def cse_operation_count(exprs: list, optimizations: str | None = "basic") -> tuple:
