@@ -208,6 +208,18 @@ class Controller:
         rc = self._fn["kinematics"](pq, self._qp, px, pJ)
         return rc, x.astype(float), J.reshape(self.nx, self.nq).astype(float)
 
+    def motors(self, q: ArrayLike, qd: ArrayLike) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """``(rc, qa, qda, Ja)`` of ``PREFIX_motors`` at the coordinates (devices whose motors are other joints)."""
+        fn = getattr(self.lib, f"{self.ctx['prefix']}_motors")
+        fn.restype = ctypes.c_int
+        _, pq = self._arr(q, self.nq)
+        _, pqd = self._arr(qd, self.nq)
+        qa, pa = self._out(self.nq)
+        qda, pda = self._out(self.nq)
+        Ja, pJ = self._out(self.nq * self.nq)
+        rc = fn(pq, pqd, self._qp, pa, pda, pJ)
+        return rc, qa.astype(float), qda.astype(float), Ja.reshape(self.nq, self.nq).astype(float)
+
     def regressor(self, q: ArrayLike, qd: ArrayLike, xdr: ArrayLike, xddr: ArrayLike) -> tuple[int, np.ndarray]:
         """``Y_r(q, qd, xd_r, xdd_r)`` of ``PREFIX_regressor``, shape (nx, p)."""
         _, pq = self._arr(q, self.nq)

@@ -1052,6 +1052,83 @@ def test_closed_chain_dyad(kin):
     assert k.eval(np.array([np.pi, 0.0]))[0] == 3                       # out of reach
 
 
+
+# ---------------------------------------------------------------------------------------------------------------
+# hg_motors.h: a closed chain with coordinates (q0, q2) and motors (q1, q2); the closure
+# Phi = sin q1 - 0.5 sin q0 - 0.2 q0 - 0.3 sin q2 = 0 fixes q0 given the motors (fk_index = {0})
+
+MOTOR_MACROS = dict(NT=3, NQ=2, NX=2, ND=1, ND1=1, CLOSED=1, NDYAD=0, MOTORS=1, HG_DET_JA_REF="HG_R(2.0)")
+MOTOR_DEVICE = r"""
+#include <stddef.h>
+static const int is_revolute[NT] = { 1, 1, 1 };
+static const hg_real assembly[NT] = { HG_R(0.1), HG_R(0.2), HG_R(0.3) };
+static const int ind_index[NQ] = { 0, 2 };
+static const int motor_index[NQ] = { 1, 2 };
+static const int fk_index[ND1] = { 0 };
+static void dev_closure(const hg_real *qt, const hg_real *s, const hg_real *c, hg_real *phi, hg_real *phi_q)
+{
+    phi[0] = s[1] - HG_R(0.5) * s[0] - HG_R(0.2) * qt[0] - HG_R(0.3) * s[2];
+    phi_q[0] = -HG_R(0.5) * c[0] - HG_R(0.2);
+    phi_q[1] = c[1];
+    phi_q[2] = -HG_R(0.3) * c[2];
+}
+"""
+MOTOR_WRAPPERS = r"""
+int t_motor_coordinates(const hg_real *qa, hg_real *qfk, hg_real tol, int iter, hg_real *q)
+{ return motor_coordinates(qa, qfk, tol, iter, q); }
+int t_motor_jacobian(const hg_real *S, hg_real det_min, hg_real *Jainv)
+{
+    kin_t k = {0};
+    for (int i = 0; i < NT * NQ; ++i) k.S[i] = S[i];
+    return motor_jacobian(&k, det_min, Jainv);
+}
+void t_motor_velocities(const hg_real *Jainv, const hg_real *qda, hg_real *qd) { motor_velocities(Jainv, qda, qd); }
+void t_motor_torques_from(const hg_real *Jainv, hg_real *tau) { motor_torques_from(Jainv, tau); }
+double t_inverse_n(const hg_real *A, hg_real *Ainv) { return (double)inverse_n(1, A, Ainv); }   /* compiled: used */
+"""
+
+
+def _motors_source(real="double"):
+    return (_prelude(real, MOTOR_MACROS) + MOTOR_DEVICE
+            + _includes("hg_linalg.h", "hg_rotate.h", "hg_kin.h", "hg_motors.h") + MOTOR_WRAPPERS)
+
+
+@needs_cc
+def test_motors_closure_jacobian_and_virtual_work(tmp_path_factory):
+    """motor_coordinates against scipy's root of the closure; J_a^-1 against numpy's inverse of the motors' rows
+    of S (and its scaled singularity test); velocities and torques against J_a^-1 qd_a and J_a^-T tau, whose power
+    equals the motors' (virtual work)."""
+    lib = _compile(tmp_path_factory, "motors", _motors_source())
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        qa = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.5, 0.5)])   # q0 in the monotone part, |q0| < 1.9
+        def phi(q0, qa=qa):
+            return np.sin(qa[0]) - 0.5 * np.sin(q0) - 0.2 * q0 - 0.3 * np.sin(qa[1])
+
+        want = scipy.optimize.brentq(phi, -1.9, 1.9, xtol=1e-15)
+        qfk, q = _arr([0.1]), np.zeros(2)
+        assert lib.t_motor_coordinates(_p(_arr(qa)), _p(qfk), D(1e-13), I(50), _p(q)) == 0
+        assert q == pytest.approx([want, qa[1]], abs=1e-12) and qfk[0] == pytest.approx(want, abs=1e-12)
+        c0, c1, c2 = np.cos(want), np.cos(qa[0]), np.cos(qa[1])
+        S = np.array([[1.0, 0.0], [(0.5 * c0 + 0.2) / c1, 0.3 * c2 / c1], [0.0, 1.0]])   # d (q0, q1, q2) / d (q0, q2)
+        Jainv = np.zeros(4)
+        assert lib.t_motor_jacobian(_p(_arr(S.ravel())), D(0.0), _p(Jainv)) == 0
+        np.testing.assert_allclose(Jainv.reshape(2, 2), np.linalg.inv(S[[1, 2]]), rtol=1e-13, atol=1e-14)
+        det = abs(np.linalg.det(S[[1, 2]]))
+        assert lib.t_motor_jacobian(_p(_arr(S.ravel())), D(det / 2.0 * 1.001), _p(np.zeros(4))) == 3   # REF = 2
+        assert lib.t_motor_jacobian(_p(_arr(S.ravel())), D(float("nan")), _p(np.zeros(4))) == 3
+        qda, qd = rng.normal(size=2), np.zeros(2)
+        lib.t_motor_velocities(_p(Jainv), _p(_arr(qda)), _p(qd))
+        np.testing.assert_allclose(S[[1, 2]] @ qd, qda, rtol=1e-12, atol=1e-13)
+        tau = rng.normal(size=2)
+        tau_a = _arr(tau)
+        lib.t_motor_torques_from(_p(Jainv), _p(tau_a))
+        assert tau_a @ qda == pytest.approx(tau @ qd, rel=1e-12, abs=1e-13)
+    # no closure: sin q1 = 1 needs 0.5 sin q0 + 0.2 q0 = 1 - 0.3 sin q2, which Newton from 0.1 reaches; a NaN does not
+    assert lib.t_motor_coordinates(_p(_arr([np.nan, 0.0])), _p(_arr([0.1])), D(1e-13), I(50), _p(np.zeros(2))) == 3
+    assert lib.t_motor_coordinates(_p(_arr([0.3, 0.2])), _p(_arr([0.1])), D(1e-13), I(0), _p(np.zeros(2))) == 3
+
+
 # ---------------------------------------------------------------------------------------------------------------
 # every runtime file: compiles as float too, documents what it provides, and is what the generated source holds
 
@@ -1063,6 +1140,7 @@ SOURCES = {
     "hg_dyad.h": [_dyad_source],
     "hg_kin_eval.h": [lambda r, n=n: _kin_stack_source(n, r) for n in KIN_DEVICES],
     "hg_reference.h": [lambda r: _kin_stack_source("arm", r)],
+    "hg_motors.h": [_motors_source],
 }
 
 
@@ -1093,11 +1171,12 @@ def test_header_comment(name):
 
 def test_generated_source_holds_the_runtime_bodies():
     """The checked-in generated sources contain the runtime bodies verbatim (hg_dyad.h only for devices with
-    closed-form loops), in the order of the runtime files in source.c.j2."""
+    closed-form loops; hg_motors.h, inserted only where the motors are not the coordinates, in none of them), in
+    the order of the runtime files in source.c.j2."""
     gen = os.path.join(os.path.dirname(__file__), "..", "generated")
     order = ["hg_linalg.h", "hg_rotate.h", "hg_finite.h", "hg_kin.h", "hg_dyad.h", "hg_kin_eval.h", "hg_reference.h"]
     bodies = runtime_sources()
-    assert sorted(order) == sorted(bodies)
+    assert sorted(order + ["hg_motors.h"]) == sorted(bodies)
     for d in ("pantograph_admittance", "puma560_admittance", "hapkit_admittance"):
         c_file = [f for f in os.listdir(os.path.join(gen, d)) if f.endswith(".c") and f != "example_main.c"][0]
         with open(os.path.join(gen, d, c_file), encoding="utf-8") as fh:

@@ -7,8 +7,10 @@ flags (``closed``, ``has_task``, ``robust`` per projection run, ...) are passed,
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from .._version import __version__
 from ..control.options import (
@@ -22,6 +24,7 @@ from ..control.options import (
 )
 from ..control.validity import NEWTON_ITER_MAX, RANGES
 from ..device.coupled import actuator_matrix
+from ..model.motors import MotorMap
 from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
@@ -31,6 +34,7 @@ if TYPE_CHECKING:
     from ..device.model import Device
     from ..identification.regressor import Parameterization
     from ..model.dynamics import Dynamics
+    from ..model.numeric import JointNumeric
 
 #: Base-parameter kinds of the hand and lumped columns -> the code of the signal they multiply in the
 #: exported regressor (0: acceleration, 1: velocity, 2: position, 3: constant -1).
@@ -159,6 +163,24 @@ def transmission_context(dev: Device, scalar: str) -> dict | None:
     return {"to_motor": rows(A.T.inv()), "from_motor": rows(A.T), "actuators": lines}
 
 
+def motors_context(dyn: Dynamics, f: JointNumeric, start_q: Sequence[float]) -> dict | None:
+    """The motors' part of the context (None where the coordinates are the actuated joints).
+
+    ``motor_index``, ``fk_index``: tree indices of the motors and of every other tree coordinate (the unknowns of
+    the motors' loop closure, :mod:`hapticgen.model.motors`); ``det_ref``: ``|det J_a|`` at the start
+    configuration (the scale ``det_min`` is relative to); ``names``, ``coordinates``: for the header.
+    """
+    dev = dyn.device
+    if not dev.motors:
+        return None
+    tree = [q.name for q in dyn.kinematics.tree]
+    det = abs(float(np.linalg.det(MotorMap(dyn, f).Ja(start_q))))
+    return {"motor_index": [tree.index(m) for m in dev.motors],
+            "fk_index": [i for i, q in enumerate(tree) if q not in dev.motors],
+            "det_ref": repr(det), "names": list(dev.motors), "coordinates": list(dev.independent),
+            "revolute": [1 if dyn.kinematics.tree[tree.index(m)] in dyn.ring.revolute else 0 for m in dev.motors]}
+
+
 def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
     kin = dyn.kinematics
     ind = [kin.tree.index(q) for q in kin.independent]
@@ -210,7 +232,7 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
     origin = "prefix" if prefix else f"the device name of {dev.source}; choose another with --prefix"
     prefix = prefix or dev.name
     _check_choices(controller, scalar, prefix, origin)
-    gen = device_functions(dyn, par, closed_form)
+    gen = device_functions(dyn, par, closed_form and not dev.motors)   # the motors' closure needs Newton's
     f = dyn.joint.numeric()
     start_q, start_passive = start_configuration(dyn, f)
     lit = literal(scalar)
@@ -256,4 +278,5 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "start": [float(f"{float(v):.9g}") for v in start_q],
         "start_passive": [float(f"{float(v):.9g}") for v in start_passive],
         "transmission": transmission_context(dev, scalar),
+        "motors": motors_context(dyn, f, start_q),
     }

@@ -340,6 +340,9 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) 
           None),
         F("po_dissipated", "real", 0, "J", "passivity controller: energy it dissipated since init", None),
     ]
+    if nd and dyn.device.motors:
+        out.insert(0, F("qfk", "real", nd, "rad", "the tree coordinates that are not motors (warm start of the "
+                        "motors' loop closure)", None))
     if nd and warm_start:   # closed-form loops need none
         out.insert(0, F("qpd", "real", nd, "rad/s", "passive joint velocities (predictor of the warm start)", None))
         out.insert(0, F("qp", "real", nd, "rad", "passive joint angles (warm start of Newton's method)", None))

@@ -36,6 +36,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..model.motors import MotorMap
+
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
@@ -68,6 +70,8 @@ class ReferenceController:
         #: the device's own base parameters (not the hand's, the lumped model's or f_h*): the rendered-mass bound's
         self.device = np.array([not kind.startswith(("hand_", "lumped_")) and kind != "exogenous"
                                 for kind in par.base_kinds], dtype=bool)
+        #: motors other than the coordinates: the step reads and drives them (hapticgen.model.motors)
+        self.motors = MotorMap(self.dyn, self.f) if self.dyn.device.motors else None
         self.init()
 
     def init(self) -> None:
@@ -245,6 +249,10 @@ class ReferenceController:
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(fh))):
             return self._fault(1)
         try:
+            if self.motors is not None:   # motor angles and velocities in, the coordinates' from them
+                q = self.motors.coordinates(q)
+                Ja = self.motors.Ja(q)
+                qd = np.linalg.solve(Ja, qd)
             x, J = self._kin(q)
         except (ValueError, np.linalg.LinAlgError):
             return self._fault(3)
@@ -303,6 +311,8 @@ class ReferenceController:
             fe = self._wall(x, xd) if ve is None else np.asarray(ve, dtype=float)
             tau = J.T @ fe + self.f.G(q)
             w["f_e"], w["f_fb"], w["f_ff"], w["x"] = fe, fe, np.zeros(self.n), x
+        if self.motors is not None:
+            tau = np.linalg.solve(Ja.T, tau)   # tau_a = J_a^-T tau, motor-side before the saturation
         tau = np.clip(tau, -p["tau_max"], p["tau_max"])
         if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(w["theta_hat"]))):
             return self._fault(4)

@@ -13,6 +13,7 @@ from dataclasses import replace
 import sympy as sp
 
 from ..errors import DeviceError
+from .actuation import motor_problems, motors_or_none
 from .coupled import transmission_problems
 from .drives import drive_problems, fold_drives
 from .model import Device, HandModel, Joint, Mimic, TaskSpace, Workspace
@@ -67,8 +68,12 @@ def assemble(
     assembly: tuple = (),
     description: str = "",
     transmission: Transmission | None = None,
+    motors: tuple | None = None,
 ) -> Device:
     """Check structure and physics, then build the device.
+
+    ``motors``: the ``actuated:`` joints where the file also declares ``coordinates:`` (which are then
+    ``independent``); None otherwise (:mod:`~hapticgen.device.actuation`).
 
     Raises
     ------
@@ -77,6 +82,7 @@ def assemble(
         in ``problems``).
     """
     problems = list(problems)
+    key = "actuated" if motors is None else "coordinates"   # the key that lists the independent coordinates
     joints = resolve_mimics(fold_drives(list(joints), problems), bool(loops), problems)
     check_limits(joints, problems)
     body_names = [b.name for b in bodies]
@@ -136,16 +142,17 @@ def assemble(
         independent = tuple(movable)
     else:
         for q in sorted({q for q in independent if independent.count(q) > 1}):
-            problems.append(f"actuated: joint '{q}' is listed {independent.count(q)} times (each actuated joint once)")
+            what = "actuated joint" if motors is None else "coordinate"
+            problems.append(f"{key}: joint '{q}' is listed {independent.count(q)} times (each {what} once)")
         independent = tuple(dict.fromkeys(independent))
         mimics = {j.name: j.mimic.joint for j in ordered if j.mimic is not None}
         for q in independent:
             if q in mimics:
-                problems.append(f"actuated: '{q}' is a mimic joint (it moves with '{mimics[q]}'): not an independent "
-                                "coordinate, it cannot be actuated")
+                problems.append(f"{key}: '{q}' is a mimic joint (it moves with '{mimics[q]}'): not an independent "
+                                "coordinate" + (", it cannot be actuated" if motors is None else ""))
             elif q not in movable:
                 problems.append(
-                    f"actuated: '{q}' is not a movable joint{suggest(q, movable)} "
+                    f"{key}: '{q}' is not a movable joint{suggest(q, movable)} "
                     f"(movable joints: {', '.join(movable)})"
                 )
         independent = tuple(q for q in independent if q not in mimics)
@@ -199,6 +206,8 @@ def assemble(
     problems += reserved_name_problems([p.name for p in parameters], bodies, ordered, axes)
     problems += drive_problems(ordered, tuple(independent), [p.name for p in parameters])
     problems += transmission_problems(transmission, ordered, tuple(independent), [p.name for p in parameters])
+    if motors is not None:
+        problems += motor_problems(tuple(motors), ordered, tuple(independent), bool(loops), transmission)
 
     if problems:
         raise DeviceError(source, problems)
@@ -218,6 +227,7 @@ def assemble(
         assembly=tuple(assembly),
         description=description,
         transmission=transmission,
+        motors=motors_or_none(tuple(motors), tuple(independent)) if motors is not None else (),
     )
 
 

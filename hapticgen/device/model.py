@@ -301,6 +301,9 @@ class Device:
     description: str = ""
     # not in repr: Device.fingerprint adds it explicitly, only when declared
     transmission: Transmission | None = field(default=None, repr=False)
+    #: the motors (``actuated:``) where ``coordinates:`` declares other independent coordinates; empty: the
+    #: coordinates are the actuated joints (:mod:`~hapticgen.device.actuation`); not in repr, like transmission
+    motors: tuple = field(default=(), repr=False)
     _extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     # -- convenience -----------------------------------------------------------
@@ -320,6 +323,11 @@ class Device:
         return tuple(j.name for j in self.movable_joints if j.name not in self.independent)
 
     @property
+    def actuated(self) -> tuple:
+        """The actuated joints (the controller's outputs, in order): :attr:`motors`, else :attr:`independent`."""
+        return self.motors or self.independent
+
+    @property
     def drive_joints(self) -> tuple:
         """The movable joints that declare a drive, in tree order."""
         return tuple(j for j in self.movable_joints if j.drive is not None)
@@ -327,7 +335,7 @@ class Device:
     def drive_tau_max(self) -> dict:
         """Independent joint name -> the joint-side torque limit ``|N| k_t i_max`` of its drive, where declared."""
         by_name = {j.name: j for j in self.drive_joints}
-        out = {q: by_name[q].drive.tau_max for q in self.independent
+        out = {q: by_name[q].drive.tau_max for q in self.actuated
                if q in by_name and by_name[q].drive.tau_max is not None}
         limits = self.transmission.tau_max if self.transmission is not None else None
         if limits is not None:        # a transmission's motor r takes the output slot of motor_slots()[r]
@@ -386,4 +394,6 @@ class Device:
         parts += [f"drive {j.name}: {j.drive.describe()}" for j in self.joints if j.drive is not None]
         if self.transmission is not None:
             parts.append(f"transmission: {self.transmission.describe()}")
+        if self.motors:
+            parts.append(f"motors: {', '.join(self.motors)}")
         return hashlib.sha256("\n".join(parts).encode()).hexdigest()

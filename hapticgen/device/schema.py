@@ -32,6 +32,7 @@ FRICTION = {"damping": VALUE, "friction": VALUE, "limits": VALUES, "mimic": MAPP
 TOP = {
     "name": NAME, "description": TEXT, "gravity": VALUES, "parameters": MAPPING, "urdf": NAME, "dh": LIST,
     "mdh": LIST, "base": NAME, "links": LIST, "joints": LIST, "loops": LIST, "actuated": NAMES,
+    "coordinates": NAMES,
     "assembly": MAPPING, "task": MAPPING, "workspace": MAPPING, "hand": MAPPING, "drives": MAPPING,
     "transmission": MAPPING,
 }

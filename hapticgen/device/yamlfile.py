@@ -12,6 +12,7 @@ import os
 import re
 
 from ..errors import DeviceError
+from .actuation import names_or_none
 from .assemble import AXIS_NAMES, assemble, check_joint_type
 from .coupled import read_transmission
 from .drives import joint_drive, merge_drives
@@ -347,13 +348,16 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
     joints = merge_drives(spec.get("drives"), joints, symbols, problems)
 
     loops = _loops(spec, symbols, problems)
-    independent = spec.get("actuated")
+    independent = spec.get("coordinates", spec.get("actuated"))
+    motors = names_or_none(spec.get("actuated")) if "coordinates" in spec else None
     if isinstance(independent, list) and all(isinstance(q, str) for q in independent):
         independent = tuple(independent)
     elif independent is not None:
         independent = None        # reported by the top-level check
     elif loops:
         problems.append("actuated: a device with loops must list its actuated (independent) joints")
+    if "coordinates" in spec and motors is None:
+        problems.append("actuated: with coordinates: declared, list the actuated joints (the motors) too")
 
     task = _task(spec, symbols, problems)
     ntask = len(task.axes) if task else len(independent or [j for j in joints if j.movable])
@@ -374,7 +378,7 @@ def parse_yaml(text: str, source: str, base_dir: str = ".") -> Device:
         name=name, source=source, bodies=bodies, joints=joints, problems=problems, loops=tuple(loops),
         independent=independent, gravity=gravity, task=task, hand=hand, workspace=workspace,
         parameters=tuple(params), assembly=assembly, description=description,
-        transmission=read_transmission(spec.get("transmission"), symbols, problems),
+        transmission=read_transmission(spec.get("transmission"), symbols, problems), motors=motors,
     )
 
 

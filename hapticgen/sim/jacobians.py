@@ -9,7 +9,7 @@ operating point they are taken at (:func:`operating_point`) is the end of simula
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -220,10 +220,12 @@ def controller_jacobians(c: Controller, op: dict, overrides: dict, reduce: bool 
     args = (ctypes.byref(c.state), ctypes.byref(c.params), yin[:nq].ctypes.data_as(ptr),
             yin[nq:2 * nq].ctypes.data_as(ptr), yin[2 * nq:].ctypes.data_as(ptr), tau_out.ctypes.data_as(ptr))
 
+    sensed = _sensed(c)
+
     def step(z, y):
         ctypes.memmove(ctypes.addressof(c.state), base_state, len(base_state))
         write_z(z)
-        yin[:] = y
+        yin[:] = sensed(y)
         rc = fn(*args)
         if rc:
             raise RuntimeError(f"linearization: the controller step faulted (rc {rc}) near the operating point")
@@ -269,6 +271,22 @@ def controller_jacobians(c: Controller, op: dict, overrides: dict, reduce: bool 
 
 
 
+def _sensed(c: Controller) -> Callable[[np.ndarray], np.ndarray]:
+    """``y -> y``, or, where the motors are not the coordinates, ``[q, qd, fh] -> [q_a(q), J_a(q) qd, fh]``: what the
+    step reads (hapticgen.model.motors)."""
+    if not c.ctx.get("motors"):
+        return lambda y: y
+    nq = c.nq
+
+    def motors(y: np.ndarray) -> np.ndarray:
+        rc, qa, qda, _ = c.motors(y[:nq], y[nq:2 * nq])
+        if rc:
+            raise RuntimeError(f"linearization: the motors' closure failed (rc {rc}) near the operating point")
+        return np.concatenate([qa, qda, y[2 * nq:]])
+
+    return motors
+
+
 def _geometry(c: Controller, theta: np.ndarray):
     """``kin(q) -> (x, J, P)`` with ``P = M^-1 J^T`` (qdd is affine in the external force), once per configuration."""
     nq, nx = c.nq, c.nx
@@ -302,14 +320,21 @@ def plant_jacobians(sim: Simulator, op: dict, effects: PlantEffects, plant_theta
     x0 = x_start  # the hand's rest position: the run's start (as in the simulator)
 
     kin = _geometry(c, theta)
-    # the controller's outputs are motor torques where a transmission is declared: the plant takes A^T tau
+    # the controller's outputs are motor torques where a transmission is declared (the plant takes A^T tau) or
+    # where the motors are other joints than the coordinates (J_a(q)^T tau, differentiated with q below)
     from_motor = sim.from_motor if sim.from_motor is not None else np.eye(nq)
+    motors = bool(c.ctx.get("motors"))
+
+    def to_plant(q, tau):
+        if motors:
+            return c.motors(q, np.zeros(nq))[3].T @ tau
+        return from_motor @ tau
 
     def accel(q, qd, tau, fstar):
         """qdd and the measured hand force, the hand attached rigidly (J-dot qd neglected: qd = 0 at the op)."""
         x, J, P = kin(q)
         fk = fstar - BH * (J @ qd) - KH * (x - x0)
-        rc, a0 = c.forward_dynamics(q, qd, from_motor @ tau, np.zeros(nx), theta=theta)
+        rc, a0 = c.forward_dynamics(q, qd, to_plant(q, tau), np.zeros(nx), theta=theta)
         # (I + P M_H J) qdd = a0 + P fk
         qdd = np.linalg.solve(np.eye(nq) + P @ (MH[:, None] * J), a0 + P @ fk)
         fh = fk - MH * (J @ qdd)
