@@ -273,3 +273,25 @@ def test_kinematics_rotations_are_orthonormal_in_the_normal_form(name):
         for i in range(3):
             for j in range(3):
                 assert r.reduce(RRt[i][j] - (1 if i == j else 0)) == 0, (body, i, j)
+
+
+def test_reduce_is_the_remainder_by_the_trigonometric_basis():
+    """The term rewriting of TrigRing.reduce gives exactly sympy's multivariate division remainder by
+    {s_i^2 + c_i^2 - 1} (a Groebner basis: the normal form is unique), on random polynomials with high powers of
+    every generator, prismatic coordinates and parameters among them."""
+    import random
+
+    qs = sp.symbols("r1:4", real=True)
+    lin, par = sp.Symbol("z", real=True), sp.Symbol("a", real=True)
+    ring = TrigRing(qs, [lin], [par])
+    rng = random.Random(7)
+    for _ in range(200):
+        p = ring.R.zero
+        for _ in range(rng.randint(1, 10)):
+            mon = ring.R.one
+            for g in ring.R.gens:
+                mon *= g ** rng.randint(0, 5)
+            p += sp.Rational(rng.randint(-9, 9), rng.randint(1, 7)) * mon
+        assert ring.reduce(p) == p.rem(ring.basis)
+    s1 = ring.s(qs[0])
+    assert ring.reduce(s1 ** 3) == s1 - s1 * ring.c(qs[0]) ** 2 and ring.reduce(s1) is s1

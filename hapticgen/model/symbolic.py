@@ -18,6 +18,7 @@ basis and division by them yields the unique normal form.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from math import comb as _binomial
 
 import sympy as sp
 from sympy import QQ
@@ -54,6 +55,8 @@ class TrigRing:
         self.R = PolyRing(gens, QQ, "lex")
         self._gen = dict(zip(gens, self.R.gens))
         self.basis = [self._gen[self.sin[q]] ** 2 + self._gen[self.cos[q]] ** 2 - 1 for q in self.revolute]
+        #: (index of s_i, index of c_i) in the generators, s_i first (the leading term of the basis is s_i^2)
+        self._pairs = tuple((2 * i, 2 * i + 1) for i in range(len(self.revolute)))
         self.zero = self.R.zero
         self.one = self.R.one
 
@@ -98,10 +101,35 @@ class TrigRing:
 
     # -- normal form and calculus ------------------------------------------------
     def reduce(self, p: PolyElement) -> PolyElement:
-        """Normal form modulo ``s_i**2 + c_i**2 - 1``."""
+        """Normal form modulo ``s_i**2 + c_i**2 - 1``: every ``s_i`` to the power 0 or 1.
+
+        The polynomials ``s_i**2 + c_i**2 - 1`` are a Groebner basis (their leading terms ``s_i**2``, in
+        the lex order with ``s_i`` before ``c_i``, are pairwise coprime), so the normal form is unique: it
+        is ``p.rem(basis)``.  It is computed here by rewriting each term, ``s**e = s**(e mod 2) (1 -
+        c**2)**(e // 2)`` (binomially expanded), which gives the same polynomial many times faster than
+        sympy's general multivariate division (``tests/test_ring.py`` compares the two).
+        """
         if not self.basis or p == 0:
             return p
-        return p.rem(self.basis)
+        pairs = self._pairs
+        if all(m[i] < 2 for m in p.itermonoms() for i, _ in pairs):
+            return p
+        out: dict = {}
+        for mon, coeff in p.items():
+            terms = [(mon, coeff)]
+            for i, j in pairs:
+                e = mon[i]
+                if e < 2:
+                    continue
+                k, new = e // 2, []
+                for m, cf in terms:
+                    for r in range(k + 1):   # (1 - c^2)^k = sum_r binom(k, r) (-1)^r c^(2r)
+                        m2 = m[:i] + (e % 2,) + m[i + 1:j] + (m[j] + 2 * r,) + m[j + 1:]
+                        new.append((m2, cf * (_binomial(k, r) * (-1) ** r)))
+                terms = new
+            for m, cf in terms:
+                out[m] = out.get(m, 0) + cf
+        return self.R.from_dict({m: c for m, c in out.items() if c})
 
     def diff(self, p: PolyElement, q: sp.Symbol) -> PolyElement:
         """Partial derivative with respect to coordinate ``q``.
