@@ -1,8 +1,9 @@
 """`tests/devices/phantom_premium.yaml` (PHANToM Premium 1.5 type, parallelogram loop) against the published model.
 
-Not a built-in yet: its derivation takes 6.5 minutes here (dM/dq of the reduced closed chain), ``generate``'s
-certificate rejects it at a workspace corner, and the 10 kN/m wall saturates its drives (issue 17).  The checks
-that derive it are marked ``long`` (``python -m pytest -m long``, about 25 minutes; not in .ci/run).
+Not a built-in yet: ``generate``'s certificate rejects it at a workspace corner, and the 10 kN/m wall saturates
+its drives (issue 17).  Its derivation took 6.5 minutes until TrigRing.reduce stopped using sympy's general
+division (22 December 2026); it now takes about 10 s, and the checks that derive it are marked ``slow`` (about
+1 minute, in .ci/run; they were ``long``, 25 minutes, outside it).
 
 References, written out here independently of the device file (tests/devices/phantom_premium.yaml):
 
@@ -161,7 +162,7 @@ def derived_numeric(derived, joint_numeric):
     return dyn, joint_numeric(dyn)
 
 
-@pytest.mark.long
+@pytest.mark.slow
 def test_derived_model_matches_pinocchio_and_the_paper(derived_numeric, oracle, rng):
     dyn, f = derived_numeric
     for q in samples(rng, 6):
@@ -177,7 +178,7 @@ def test_derived_model_matches_pinocchio_and_the_paper(derived_numeric, oracle, 
         assert np.max(np.abs(f.C(q, qd) @ qd - lagrange_Cqd(paper_M, q, qd))) / scale < 1e-8
 
 
-@pytest.mark.long
+@pytest.mark.slow
 def test_verify_passes(derived, capsys):
     from hapticgen.cli import main
 
@@ -185,7 +186,7 @@ def test_verify_passes(derived, capsys):
     assert main(["verify", DEVICE]) == 0, capsys.readouterr().out
 
 
-@pytest.mark.long
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
     "seen: stable, no faults, but saturated_fraction 0.0098 at the drives' peak torque |N| k_t i_max "
     "(1.72, 1.45, 1.45 N m) under the 5 N push; generate's certificate fails at the workspace corner (0, 0.35, 0.5)"))
