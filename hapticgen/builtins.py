@@ -22,6 +22,7 @@ VARIANTS = (
     ("phantom3_admittance", "phantom3", "admittance", "full", "double"),
     ("hapkit_admittance", "hapkit", "admittance", "full", "double"),
     ("puma560_admittance", "puma560", "admittance", "full", "double"),
+    ("delta3_admittance", "delta3", "admittance", "full", "double"),
 )
 
 

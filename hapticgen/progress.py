@@ -196,12 +196,17 @@ class DerivationLimits:
     def check_device(self, device: Device) -> None:
         """Raise :class:`~hapticgen.errors.DerivationLimitError` if ``device`` has more than :attr:`max_joints`.
 
+        Built-in devices pass whatever their size: their derivation times are measured (``delta3`` has 12 tree
+        joints, three of each leg and the platform's three virtual prismatic joints, and derives in seconds;
+        the limit's estimate is that of a serial chain of as many joints).
+
         Parameters
         ----------
         device : Device
         """
         n = len(device.movable_joints)
-        if n <= self.max_joints:
+        # a built-in is measured (docs/benchmarks.md): the delta's 12 tree joints derive in about 10 s
+        if n <= self.max_joints or device.source.startswith("builtin:"):
             return
         seconds, mb = estimate(n)
         at_limit, _ = estimate(self.max_joints)

@@ -1,4 +1,5 @@
-"""`tests/devices/delta3.yaml` (a Novint Falcon type 3-DOF delta, issue 18) against independent oracles.
+"""The built-in ``delta3`` (hapticgen/devices/delta3.yaml, a Novint Falcon type 3-DOF delta, issue 18) against
+independent oracles.
 
 The device's independent coordinates are the platform position (three virtual prismatic joints px, py, pz);
 the hips, knees and parallelogram angles are passive, closed by three point loops.  Oracles, written out here
@@ -36,7 +37,7 @@ from hapticgen.progress import DerivationLimits
 pin = pytest.importorskip("pinocchio")
 from oracle import pin_model_from_device  # noqa: E402
 
-DEVICE = str(pathlib.Path(__file__).resolve().parent / "devices" / "delta3.yaml")
+DEVICE = "delta3"   # the built-in (hapticgen/devices/delta3.yaml)
 LIMITS = DerivationLimits(max_joints=12)
 #: libnifalcon's FalconGeometry.h [m, rad]
 A, B, C_U, D, E, F_V = 0.060, 0.1025, 0.014, 0.01125, 0.01125, -0.025
@@ -313,3 +314,39 @@ def test_generated_full_model_controller_compiles_and_its_plant_matches(derived_
         rc, qdd = c.forward_dynamics(p, qd, tau, fext)
         ref = np.linalg.solve(f.M(p), tau + fext - f.C(p, qd) @ qd - f.F(p) @ qd - f.G(p))
         assert rc == 0 and np.max(np.abs(qdd - ref)) <= 1e-9 * max(np.max(np.abs(ref)), 1.0)
+
+
+@pytest.mark.slow
+def test_the_step_drives_the_hips_by_virtual_work(derived_delta, rng):
+    """The generated step reads the hips and outputs hip torques: against J_a^-T f, with J_a = d theta_hips / d x
+    by central differences of the closed-form inverse kinematics above and f the task-space force of the Python
+    reference run in platform coordinates (the same law without the motors' map): measured 7e-11 of a 0.15 N m
+    peak (the finite differences of the closed form limit it), asserted to 1e-7."""
+    from hapticgen.build import build
+    from hapticgen.control.reference import ReferenceController, params_dict
+    from hapticgen.pipeline import generate
+
+    dyn, _ = derived_delta
+    files, ctx, par = generate(dyn)
+    c = build(files, ctx)
+    c.params.tau_max[:] = [1e3] * 3     # no saturation on either side
+    assert c.init() == 0
+    ref = ReferenceController(par, "admittance", params_dict(c))
+    ref.motors = None                   # the reference in the coordinates: platform position in, force out
+
+    def hips(x):
+        return np.array([closed_form_leg(x, phi)[0] for phi in PHI])
+
+    worst, peak = 0.0, 0.0
+    for k in range(60):
+        t = k / 2048.0
+        x = np.array([0.01 * np.sin(6 * t), 0.005 * np.cos(4 * t), 0.11 + 0.01 * np.sin(5 * t)])
+        xd = np.array([0.06 * np.cos(6 * t), -0.02 * np.sin(4 * t), 0.05 * np.cos(5 * t)])
+        Ja = np.column_stack([(hips(x + e) - hips(x - e)) / 2e-7 for e in np.eye(3) * 1e-7])
+        fh = np.array([0.2, -0.1, 0.3])
+        rc, tau_a = c.step(hips(x), Ja @ xd, fh)
+        rr, f = ref.step(x, xd, fh)
+        assert rc == 0 and rr == 0, k
+        want = np.linalg.solve(Ja.T, f)
+        worst, peak = max(worst, float(np.max(np.abs(tau_a - want)))), max(peak, float(np.max(np.abs(want))))
+    assert peak > 1e-3 and worst <= 1e-7 * peak   # the finite differences of the closed form limit it

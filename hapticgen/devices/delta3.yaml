@@ -1,6 +1,6 @@
 name: delta3
 description: |
-  Three-DOF delta of the Novint Falcon type (test device; GitHub issue 18, parallel haptic devices).
+  Three-DOF delta of the Novint Falcon type, driven at its three hips (issue 18, parallel haptic devices).
   Geometry: the published Falcon constants of libnifalcon's FalconGeometry.h (after R. E. Stamper,
   "A three degree of freedom parallel manipulator with only translational degrees of freedom", PhD
   thesis, University of Maryland, 1997), also used by S. Martin and N. Hillier, "Characterisation of
@@ -25,9 +25,10 @@ description: |
   differs from Stamper's kinematics by at most 0.03 rad in the hip angle (1.4 mm in L) over the
   workspace box; tests/test_delta.py checks both.  The effector attachment of leg i is the point
   Rz(phi_i) (c, f, 0) of the platform.  The platform hangs on three virtual massless prismatic
-  joints px, py, pz, declared actuated so that the platform position is the independent
-  coordinate (the controller's inputs and outputs are the platform position and the forces along
-  those joints, not the Falcon's motor torques).  Masses, centres of mass, inertias and damping are
+  joints px, py, pz, the derivation's coordinates (`coordinates:`), which keeps it small; the motors
+  are the hips (`actuated:`): the generated step reads the hip angles and velocities and outputs
+  the hip torques (tau_a = J_a^-T tau, docs/device-format.md, motors other than the coordinates).
+  Masses, centres of mass, inertias and damping are
   illustrative estimates (plastic/aluminium parts of the sizes above), NOT published values; the
   motors' rotors and capstan drives are not modelled.
 gravity: [0, -9.81, 0]   # libnifalcon's y axis points up
@@ -74,7 +75,8 @@ loops:
      b: {link: platform, point: ["0.014*cos(-pi/12) + 0.025*sin(-pi/12)", "0.014*sin(-pi/12) - 0.025*cos(-pi/12)", 0]}}
   - {name: leg2, a: {link: shin2, point: [0.125, 0, 0]}, axes: [x, y, z],
      b: {link: platform, point: ["0.014*cos(-3*pi/4) + 0.025*sin(-3*pi/4)", "0.014*sin(-3*pi/4) - 0.025*cos(-3*pi/4)", 0]}}
-actuated: [px, py, pz]
+coordinates: [px, py, pz]   # the platform position: the derivation's coordinates
+actuated: [hip0, hip1, hip2]   # the motors: the step's inputs and outputs
 # home pose: platform at (0, 0, 0.11) m, knees outward (libnifalcon's branch)
 assembly: {px: 0.0, py: 0.0, pz: 0.11, hip0: 0.254146, kb0: 2.024978, kc0: 0.018648, hip1: 0.254146, kb1: 2.024978,
            kc1: 0.018648, hip2: 0.254146, kb2: 2.024978, kc2: 0.018648}
