@@ -28,7 +28,9 @@ from the same state for 2048 steps and the largest relative torque difference is
 the baseline is known to compute the same thing.  CasADi's version has no finite/workspace checks,
 no fault handling and, for closed chains that need Newton's method, a fixed number of Newton updates
 (hapticgen's has all of them); for loops that hapticgen solves in closed form (planar dyads, the
-pantograph) CasADi gets the same closed form from the same printed expressions.
+pantograph) CasADi gets the same closed form from the same printed expressions.  Where the motors are not the
+coordinates (``delta3``) the step's inputs are the motors' angles (the sine about their start angles) and the
+CasADi baseline is not built: its law is in the coordinates.
 """
 
 from __future__ import annotations
@@ -232,6 +234,8 @@ def casadi_law_ns(variant: str, repeats: int, n: int) -> dict | None:
         return None
     prefix = info["device"]
     dyn = derive(prefix)
+    if dyn.device.motors:   # the CasADi law is in the coordinates; ours reads and drives the motors: not the same
+        return None
     files, ctx, par = pipeline.generate(dyn, "admittance", info["model"], info["scalar"])
     if ctx["scalar"] != "double":
         return None
@@ -288,7 +292,12 @@ def _start_q(info: dict):
     from hapticgen.pipeline import derive
 
     dyn = derive(info["device"])
-    return _start(dyn, dyn.joint.numeric())[0]
+    f = dyn.joint.numeric()
+    q0 = _start(dyn, f)[0]
+    if not dyn.device.motors:
+        return q0
+    tree, names = f.tree(q0), [q.name for q in dyn.kinematics.tree]   # the step reads the motors: their angles there
+    return [tree[names.index(m)] for m in dyn.device.motors]
 
 
 def time_step(variant: str, repeats: int, n: int) -> dict:
@@ -327,7 +336,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--n", type=int, default=200000)
     ap.add_argument("variants", nargs="*", default=["pantograph_admittance", "pantograph_lumped", "planar2r_admittance",
-                                                    "phantom3_admittance", "hapkit_admittance", "puma560_admittance"])
+                                                    "phantom3_admittance", "hapkit_admittance", "puma560_admittance",
+                                                    "delta3_admittance"])
     ap.add_argument("--against", help="a generated/ tree to compare the step with (e.g. a worktree of an earlier "
                                       "commit: git worktree add /tmp/base <commit>; --against /tmp/base/generated)")
     ap.add_argument("--rounds", type=int, default=15, help="--against: alternating runs of each executable")
