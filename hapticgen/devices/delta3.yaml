@@ -1,6 +1,6 @@
 name: delta3
 description: |
-  Three-DOF delta of the Novint Falcon type, driven at its three hips (issue 18, parallel haptic devices).
+  Three-DOF delta of the Novint Falcon type (published geometry), derived in its platform position, driven at its hips.
   Geometry: the published Falcon constants of libnifalcon's FalconGeometry.h (after R. E. Stamper,
   "A three degree of freedom parallel manipulator with only translational degrees of freedom", PhD
   thesis, University of Maryland, 1997), also used by S. Martin and N. Hillier, "Characterisation of
