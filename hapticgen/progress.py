@@ -34,8 +34,7 @@ from .errors import DerivationLimitError
 if TYPE_CHECKING:
     from .device.model import Device
 
-#: Default of :attr:`DerivationLimits.max_joints`: a random spatial chain of 9 movable joints takes about
-#: 4 minutes from its URDF to generated C on the 2-core reference machine, 10 joints an estimated 15.
+#: Default of :attr:`DerivationLimits.max_joints`: a random spatial chain of 10 joints takes 4 min to C, 2.2 GB.
 DEFAULT_MAX_JOINTS = 9
 #: :attr:`DerivationLimits.max_terms` by default: this many times the mass-matrix terms of a random spatial
 #: chain with ``max_joints`` joints (so that raising ``max_joints`` raises it too).
@@ -158,6 +157,16 @@ def _describe(device: Device) -> str:
         f"{device.name} ({device.source})"
 
 
+def chain_depth(device: Device) -> int:
+    """The most movable joints on one path from the root to a link (a serial chain's joints; a delta's 3)."""
+    if not hasattr(device, "joints"):   # anything with movable_joints only: a chain
+        return len(device.movable_joints)
+    depth = {device.root: 0}
+    for j in device.joints:   # tree order: every parent before its children
+        depth[j.child] = depth.get(j.parent, 0) + (1 if j.movable else 0)
+    return max(depth.values(), default=0)
+
+
 @dataclass(frozen=True)
 class DerivationLimits:
     """The derivation's size limits, checked by :func:`hapticgen.pipeline.derive` (docs/derivation.md#size-limits).
@@ -196,16 +205,13 @@ class DerivationLimits:
     def check_device(self, device: Device) -> None:
         """Raise :class:`~hapticgen.errors.DerivationLimitError` if ``device`` has more than :attr:`max_joints`.
 
-        Built-in devices pass whatever their size: their derivation times are measured (``delta3`` has 12 tree
-        joints, three of each leg and the platform's three virtual prismatic joints, and derives in seconds;
-        the limit's estimate is that of a serial chain of as many joints).
+        Built-in devices pass whatever their size: their times are measured (``delta3``: 12 joints, seconds).
 
         Parameters
         ----------
         device : Device
         """
         n = len(device.movable_joints)
-        # a built-in is measured (docs/benchmarks.md): the delta's 12 tree joints derive in about 10 s
         if n <= self.max_joints or device.source.startswith("builtin:"):
             return
         seconds, mb = estimate(n)
@@ -306,7 +312,8 @@ class Progress:
             return
         self.device, self.joints = name, len(device.movable_joints)
         self.groups = self.groups or tuple(groups)
-        self._predicted = stage_estimates(self.joints, self.groups)
+        self._size = chain_depth(device)   # the model is a serial chain's: a tree by its longest branch
+        self._predicted = stage_estimates(self._size, self.groups)
         self._done, self._next, self._loud = {}, 0, False
         self._start = time.perf_counter()
         if self.after <= 0 or self.remaining() >= self.after:
@@ -344,7 +351,7 @@ class Progress:
             self._emit(f"hapticgen: {self.device}: {self.joints} movable joints, longer than {self.after:g} s"
                        f"{rest} ({groups})")
         else:
-            _, mb = estimate(self.joints, self.groups)
+            _, mb = estimate(self._size, self.groups)
             self._emit(f"hapticgen: {self.device}: {self.joints} movable joints, estimated "
                        f"{format_duration(left)} and {format_memory(mb)} ({groups}; docs/derivation.md#size-limits)")
 

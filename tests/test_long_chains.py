@@ -292,3 +292,17 @@ def test_a_run_found_long_at_its_last_stage_does_not_promise_time_left():
     for stage in list(p._predicted):
         p(stage, 0.0)
     assert lines and "longer than 0.05 s (derive)" in lines[0] and "left" not in lines[0], lines
+
+
+def test_a_tree_is_estimated_by_its_longest_branch():
+    """The progress model is a serial chain's: a closed chain's tree (the delta's legs of three joints, its
+    platform on three prismatic joints) is estimated as a chain of its longest branch, not of all its joints
+    (the delta's 12 joints were announced at 6 hours; it derives in seconds)."""
+    from hapticgen.device import load_device
+    from hapticgen.progress import Progress, chain_depth
+
+    assert [chain_depth(load_device(d)) for d in ("delta3", "pantograph", "puma560", "hapkit")] == [3, 2, 6, 1]
+    lines = []
+    p = Progress(sink=lines.append)
+    p.begin(load_device("delta3"), ("derive", "parameterize", "codegen"))
+    assert not lines and p.remaining() < 20.0
