@@ -26,8 +26,6 @@ closed form and against Pinocchio's kinematics.
 
 from __future__ import annotations
 
-import pathlib
-
 import numpy as np
 import pytest
 
