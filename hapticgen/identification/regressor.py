@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 
 from ..model.dynamics import Dynamics
-from ..model.numeric import JointNumeric, PolyEvaluator, flatten
+from ..model.numeric import JointNumeric, stacked_evaluator
 from ..model.symbolic import christoffel_C
 
 if TYPE_CHECKING:
@@ -114,25 +114,13 @@ class _ColumnEvaluator:
     """Evaluates ``M_k, dM_k, G_k, F_k`` of every physical rigid/friction column at once."""
 
     def __init__(self, dyn: Dynamics, symbols: list):
-        ring = dyn.ring
         n = dyn.n
-        ng = len(ring.symbols)
-        zero = ring.zero
-        zM = [[zero] * n for _ in range(n)]
-        zG = [zero] * n
-        flatM, flatD, flatG, flatF = [], [], [], []
-        for s in symbols:
-            flatM += flatten(dyn.M.terms.get(s, zM))[0]
-            for k in range(n):
-                flatD += flatten(dyn.dM[k].terms.get(s, zM))[0]
-            flatG += list(dyn.G.terms.get(s, zG))
-            flatF += flatten(dyn.F.terms.get(s, zM))[0]
         P = len(symbols)
         self.P, self.n = P, n
-        self.M = (PolyEvaluator(flatM, ng, (P, n, n)), dyn.M.power)
-        self.D = (PolyEvaluator(flatD, ng, (P, n, n, n)), dyn.dM[0].power if n else 0)
-        self.G = (PolyEvaluator(flatG, ng, (P, n)), dyn.G.power)
-        self.F = (PolyEvaluator(flatF, ng, (P, n, n)), dyn.F.power)
+        self.M = (stacked_evaluator(dyn, [dyn.M], symbols, (P, n, n)), dyn.M.power)
+        self.D = (stacked_evaluator(dyn, list(dyn.dM), symbols, (P, n, n, n)), dyn.dM[0].power if n else 0)
+        self.G = (stacked_evaluator(dyn, [dyn.G], symbols, (P, n)), dyn.G.power)
+        self.F = (stacked_evaluator(dyn, [dyn.F], symbols, (P, n, n)), dyn.F.power)
 
     def Yq(self, jn: JointNumeric, g, qd, qd_r, qdd_r) -> np.ndarray:
         """(n, P) joint-space columns at generator values ``g``."""

@@ -8,11 +8,10 @@ dynamics ``M_x = J^{-T} M J^{-1}`` etc.
 
 from __future__ import annotations
 
+import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
-from sympy import QQ
 
 from ..device.numeric import TreeFK
 
@@ -22,40 +21,86 @@ if TYPE_CHECKING:
     from .dynamics import Dynamics, Quantity
 
 
-def _qq(v: float):
-    return QQ.convert(sp.Rational(repr(float(v))))
+class _TermTable:
+    """Every term of a :class:`Quantity` as arrays, built once and shared by all weightings.
+
+    Rows ``t`` hold the monomial exponents ``E[t]`` (over the ring generators), the float
+    coefficient ``coef[t]``, the flat entry ``entry[t]`` and the position ``param[t]`` of the
+    term's parameter in ``symbols``.  ``merged`` maps each row to its (entry, monomial) class, so
+    that ``sum_k w_k X_k`` is one ``bincount``.
+    """
+
+    def __init__(self, quantity: Quantity, ngens: int) -> None:
+        E, coef, entry, param = [], [], [], []
+        self.symbols = list(quantity.terms)
+        self.shape = ()
+        for k, X in enumerate(quantity.terms.values()):
+            flat, self.shape = flatten(X)
+            for e, p in enumerate(flat):
+                for mono, c in p.terms():
+                    E.append(mono)
+                    coef.append(int(c.numerator) / int(c.denominator))
+                    entry.append(e)
+                    param.append(k)
+        self.size = int(np.prod(self.shape)) if self.shape else 1
+        self.E = np.array(E, dtype=np.int64).reshape(-1, ngens)
+        self.coef = np.array(coef, dtype=float)
+        self.entry = np.array(entry, dtype=np.int64)
+        self.param = np.array(param, dtype=np.int64)
+        keys, self.merged = np.unique(np.column_stack([self.entry, self.E]), axis=0, return_inverse=True)
+        self.merged = self.merged.reshape(-1)
+        self.keys_entry, self.keys_E = keys[:, 0], keys[:, 1:]
+
+    def weighted(self, weights: dict, ngens: int) -> PolyEvaluator:
+        """Evaluator of ``sum_k w_k X_k`` (the term without a parameter, if any, has weight 1)."""
+        w = np.array([1.0 if s is None else float(weights.get(s, 0.0)) for s in self.symbols])
+        c = np.bincount(self.merged, weights=self.coef * w[self.param] if self.coef.size else None,
+                        minlength=len(self.keys_entry))
+        keep = c != 0
+        return PolyEvaluator.from_arrays(self.keys_E[keep], c[keep], self.keys_entry[keep], self.size,
+                                         self.shape, ngens)
 
 
-
-def combine(dyn: Dynamics, quantity: Quantity, weights: dict) -> list | None:
-    """``sum_k w_k X_k`` of a Quantity's terms as nested lists of ring elements."""
-    ring = dyn.ring
-    out = None
-    for sym, X in quantity.terms.items():
-        w = weights.get(sym, None) if sym is not None else 1
-        if w is None or w == 0:
-            continue
-        wq = ring.R.one * (_qq(w) if not isinstance(w, int) else w)
-
-        def scale(x, wq=wq):
-            return [scale(y) for y in x] if isinstance(x, list) else x * wq
-
-        Xs = scale(X)
-        out = Xs if out is None else _add(out, Xs)
-    return out
+_TABLES: dict = {}
 
 
+def term_table(quantity: Quantity, ngens: int) -> _TermTable:
+    """The (cached) :class:`_TermTable` of ``quantity``; dropped with the quantity."""
+    key = id(quantity)
+    hit = _TABLES.get(key)
+    if hit is not None and hit[0]() is quantity:
+        return hit[1]
+    table = _TermTable(quantity, ngens)
+    _TABLES[key] = (weakref.ref(quantity, lambda _ref, key=key: _TABLES.pop(key, None)), table)
+    return table
 
-def _add(a, b):
-    return [_add(x, y) for x, y in zip(a, b)] if isinstance(a, list) else a + b
+
+def weighted_evaluator(dyn: Dynamics, quantity: Quantity, weights: dict) -> PolyEvaluator:
+    """Evaluator of ``sum_k w_k X_k`` over a Quantity's terms (shape of the quantity)."""
+    ngens = len(dyn.ring.symbols)
+    return term_table(quantity, ngens).weighted(weights, ngens)
 
 
+def stacked_evaluator(dyn: Dynamics, quantities: list, symbols: list, shape: tuple) -> PolyEvaluator:
+    """Evaluator of the terms ``X_k`` of ``symbols`` (rows) for each quantity (next axis), unweighted.
 
-def _shape_zero(dyn, quantity):
-    X = next(iter(quantity.terms.values()))
-    z = dyn.ring.zero
-    return [[z for _ in row] for row in X] if isinstance(X[0], list) else [z for _ in X]
-
+    The output has ``shape = (len(symbols), len(quantities)) + entry shape`` flattened in that order
+    (``len(quantities)`` may be omitted from ``shape`` when it is 1).
+    """
+    ngens = len(dyn.ring.symbols)
+    E, c, idx = [np.zeros((0, ngens), dtype=np.int64)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
+    nq = len(quantities)
+    for qi, quantity in enumerate(quantities):
+        t = term_table(quantity, ngens)
+        pos = {s: i for i, s in enumerate(t.symbols)}
+        for si, s in enumerate(symbols):
+            if s in pos:
+                rows = t.param == pos[s]
+                E.append(t.E[rows])
+                c.append(t.coef[rows])
+                idx.append(t.entry[rows] + (si * nq + qi) * t.size)
+    return PolyEvaluator.from_arrays(np.concatenate(E), np.concatenate(c), np.concatenate(idx),
+                                     int(np.prod(shape)), shape, ngens)
 
 
 class PolyEvaluator:
@@ -73,23 +118,37 @@ class PolyEvaluator:
                 E.append(mono)
                 c.append(int(coef.numerator) / int(coef.denominator))
                 idx.append(e)
-        self.E = np.array(E, dtype=np.int64).reshape(-1, ngens)
-        self.c = np.array(c, dtype=float)
-        self.idx = np.array(idx, dtype=np.int64)
-        self.size = len(polys)
-        self.shape = shape
-        self._cols = [g for g in range(ngens) if self.E.size and self.E[:, g].any()]
-        self._maxexp = {g: int(self.E[:, g].max()) for g in self._cols}
-        self._Ecols = {g: np.ascontiguousarray(self.E[:, g]) for g in self._cols}
+        self._setup(np.array(E, dtype=np.int64).reshape(-1, ngens), np.array(c, dtype=float),
+                    np.array(idx, dtype=np.int64), len(polys), shape)
+
+    @classmethod
+    def from_arrays(cls, E: np.ndarray, c: np.ndarray, idx: np.ndarray, size: int, shape: tuple,
+                    ngens: int) -> PolyEvaluator:
+        """An evaluator from exponent rows ``E`` (T, ngens), coefficients ``c`` and flat entries ``idx``."""
+        self = cls.__new__(cls)
+        self._setup(np.asarray(E, dtype=np.int64).reshape(-1, ngens), np.asarray(c, dtype=float),
+                    np.asarray(idx, dtype=np.int64), size, shape)
+        return self
+
+    def _setup(self, E, c, idx, size, shape):
+        self.E, self.c, self.idx, self.size, self.shape = E, c, idx, size, shape
+        self._cols = [g for g in range(E.shape[1]) if self.E.size and self.E[:, g].any()]
+        self._colarr = np.array(self._cols, dtype=np.int64)
+        self._kmax = int(self.E.max()) if self.E.size else 0
+        # flat indices into the power table of every used generator: row j of the table is x_g ** k
+        self._Ecols = [np.ascontiguousarray(self.E[:, g]) + j * (self._kmax + 1) for j, g in enumerate(self._cols)]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if not self.c.size:
             return np.zeros(self.shape)
+        # one table of x_g ** k for all used generators (cheaper than a float power per term)
+        table = np.empty((len(self._cols), self._kmax + 1))
+        table[:, 0] = 1.0
+        table[:, 1:] = np.asarray(x, dtype=float)[self._colarr, None]
+        table = np.cumprod(table, axis=1).ravel()
         terms = self.c.copy()
-        for g in self._cols:
-            # table of x_g ** k, indexed by the exponents (cheaper than a float power per term)
-            table = np.cumprod(np.concatenate(([1.0], np.full(self._maxexp[g], x[g]))))
-            terms *= table[self._Ecols[g]]
+        for e in self._Ecols:
+            terms *= table[e]
         return np.bincount(self.idx, weights=terms, minlength=self.size).reshape(self.shape)
 
 
@@ -123,11 +182,7 @@ class JointNumeric:
         ng = len(ring.symbols)
 
         def ev(quantity):
-            X = combine(dyn, quantity, weights)
-            if X is None:
-                X = _shape_zero(dyn, quantity)
-            flat, shape = flatten(X)
-            return PolyEvaluator(flat, ng, shape), quantity.power
+            return weighted_evaluator(dyn, quantity, weights), quantity.power
 
         self._M = ev(dyn.M)
         self._G = ev(dyn.G)
@@ -178,13 +233,15 @@ class JointNumeric:
     def _newton(self, q, full):
         """Newton's method on the passive joints with the exact closure Jacobian."""
         full[self._ind_index] = q
-        res = np.inf
+        res = prev = np.inf
         for _ in range(30):
             g = self._gens_tree(full)
             r = self._closure(g)
             res = float(np.max(np.abs(r)))
-            if res < 2e-16 or not np.isfinite(res):
+            # converged, diverged, or at the rounding floor (quadratic convergence stalled)
+            if res < 2e-16 or not np.isfinite(res) or (res < 1e-13 and res > 0.25 * prev):
                 break
+            prev = res
             try:
                 full[self._dep_index] -= np.linalg.solve(self._closure_jac(g), r)
             except np.linalg.LinAlgError:
