@@ -1,7 +1,7 @@
 """Where the time goes for serial chains of n joints, stage by stage, and the fit behind the derivation's estimate.
 
 Usage: python benchmarks/derive_scaling.py [--n 4,5,6,7,8,9] [--kinds spatial,planar] [--timeout 1800]
-                                          [--json benchmarks/results_derive_scaling.json] [--fit]
+                                          [--devices delta3,random-delta] [--json benchmarks/results_derive_scaling.json] [--fit]
        python benchmarks/derive_scaling.py --fit-only --json benchmarks/results_derive_scaling.json
 
 The random chains of scaling.py (``scaling.chain_urdf``: spatial, each joint frame turned by a random multiple
@@ -13,7 +13,9 @@ parameterize (columns, independent set, regrouping, base parameters, gains, grou
 admittance controller's template context, whose CSE is most of it, and the rendered files), in CPU seconds
 (the wall seconds too); also the terms of the mass matrix and the process's peak memory.  ``--fit`` fits ``log t = a + b n`` per stage over the
 spatial chains with n >= 5 (a stage under 0.05 s at the largest n gets ``a = -inf``) and prints the tables
-of ``hapticgen/progress.py`` (``STAGE_MODEL``, ``MEMORY_MODEL``, ``TERMS_MODEL``).
+of ``hapticgen/progress.py`` (``STAGE_MODEL``, ``MEMORY_MODEL``, ``TERMS_MODEL``).  ``--devices`` times whole
+devices the same way (a built-in's name, a device file, or ``random-delta``: the perturbed delta of
+``tests/deltas.py``, seed 1); their rows carry ``device`` and stay out of the fit.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.join(HERE, "..")
 sys.path.insert(0, HERE)
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, "tests"))
+from deltas import write_random_delta  # noqa: E402  (the perturbed delta of the tests)
 from scaling import chain_urdf  # noqa: E402  (the same random chains as the scaling study)
 
 CHILD = r"""
@@ -70,6 +74,28 @@ print(json.dumps({"stages": cpu, "wall": wall, "peak_mb": mb, "M_terms": count_t
 """
 
 
+def run_device(name: str, timeout: float) -> dict:
+    """One device (built-in name, file, or ``random-delta``) in a fresh process, as :func:`run_one`."""
+    from hapticgen.device import load_device
+    from hapticgen.progress import STAGE_MODEL, chain_depth
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_random_delta(tmp, 1) if name == "random-delta" else name
+        row = {"device": name, "n": chain_depth(load_device(path)), "spatial": True}
+        try:
+            res = subprocess.run([sys.executable, "-c", CHILD % {"root": ROOT, "path": path}], capture_output=True,
+                                 text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return {**row, "timeout": timeout}
+    if res.returncode:
+        return {**row, "error": res.stderr[-2000:]}
+    r = {**row, **json.loads(res.stdout.strip().splitlines()[-1])}
+    r["groups"] = {}
+    for g, stage, _, _ in STAGE_MODEL:
+        r["groups"][g] = r["groups"].get(g, 0.0) + r["stages"].get(stage, 0.0)
+    return r
+
+
 def run_one(n: int, spatial: bool, timeout: float) -> dict:
     """One chain in a fresh process: its stage times, or ``{"timeout": ...}`` / ``{"error": ...}``.
 
@@ -102,7 +128,8 @@ def fit(rows: list, n_min: int = 5) -> dict:
     """``log y = a + b n`` per stage, for the memory above 80 MB and for the mass-matrix terms (spatial rows)."""
     from hapticgen.progress import STAGE_MODEL
 
-    ok = sorted((r for r in rows if r["spatial"] and "stages" in r and r["n"] >= n_min), key=lambda r: r["n"])
+    ok = sorted((r for r in rows if r["spatial"] and "stages" in r and r["n"] >= n_min and "device" not in r),
+                key=lambda r: r["n"])
     ns = np.array([r["n"] for r in ok], dtype=float)
 
     def line(ys, floor=0.05):
@@ -133,6 +160,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", default="4,5,6,7,8,9", help="comma-separated joint counts")
     ap.add_argument("--kinds", default="spatial", help="comma-separated: spatial, planar")
+    ap.add_argument("--devices", default="", help="comma-separated devices (built-in, file or random-delta)")
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--json", help="write (or, with --fit-only, read) the results here")
     ap.add_argument("--fit", action="store_true", help="print the tables of hapticgen/progress.py")
@@ -145,18 +173,20 @@ def main() -> None:
     rows = []
     print(f"{'chain':8s} {'n':>2s} {'derive':>7s} {'verify':>7s} {'prop.III':>8s} {'param.':>7s} {'codegen':>7s} "
           f"{'total':>7s} {'MB':>6s} {'M terms':>8s}")
-    for kind in [k.strip() for k in args.kinds.split(",")]:
-        for n in [int(x) for x in args.n.split(",")]:
-            r = run_one(n, kind == "spatial", args.timeout)
-            rows.append(r)
-            if "groups" not in r:
-                print(f"{kind:8s} {n:2d} " + ("timeout" if "timeout" in r else "error: " + r["error"][-300:]), flush=True)
-                continue
-            g = r["groups"]
-            total = g["derive"] + g["parameterize"] + g["codegen"]
-            print(f"{kind:8s} {n:2d} {g['derive']:7.2f} {g['verify']:7.2f} {g['property III']:8.2f} "
-                  f"{g['parameterize']:7.2f} {g['codegen']:7.2f} {total:7.2f} {r['peak_mb']['all']:6.0f} "
-                  f"{r['M_terms']:8d}", flush=True)
+    jobs = [(kind, n) for kind in args.kinds.split(",") if kind.strip() for n in [int(x) for x in args.n.split(",")]]
+    jobs += [(d.strip(), None) for d in args.devices.split(",") if d.strip()]
+    for kind, n in jobs:
+        r = run_device(kind, args.timeout) if n is None else run_one(n, kind.strip() == "spatial", args.timeout)
+        rows.append(r)
+        kind, n = kind.strip()[:8], r["n"]
+        if "groups" not in r:
+            print(f"{kind:8s} {n:2d} " + ("timeout" if "timeout" in r else "error: " + r["error"][-300:]), flush=True)
+            continue
+        g = r["groups"]
+        total = g["derive"] + g["parameterize"] + g["codegen"]
+        print(f"{kind:8s} {n:2d} {g['derive']:7.2f} {g['verify']:7.2f} {g['property III']:8.2f} "
+              f"{g['parameterize']:7.2f} {g['codegen']:7.2f} {total:7.2f} {r['peak_mb']['all']:6.0f} "
+              f"{r['M_terms']:8d}", flush=True)
     result = {"rows": rows, "fit": fit(rows)}
     if args.fit:
         print_fit(result["fit"])

@@ -174,8 +174,8 @@ class DerivationLimits:
     Attributes
     ----------
     max_joints : int
-        Most movable joints (the tree's coordinates, passive joints of closed chains included), checked before
-        any work; command line ``--max-joints``.  Default :data:`DEFAULT_MAX_JOINTS`.
+        Most movable joints on one path from the root (:func:`chain_depth`; passive joints of closed chains
+        included), checked before any work; command line ``--max-joints``.  Default :data:`DEFAULT_MAX_JOINTS`.
     max_terms : int or None
         Most terms of the mass matrix (over every parameter and entry, before ``dM/dq``, the parameterization
         and the code generation, which grow with it), checked after the tree's inertia is derived; command
@@ -203,21 +203,21 @@ class DerivationLimits:
         return int(TERMS_MARGIN * math.exp(min(a + b * self.max_joints, 700.0)))
 
     def check_device(self, device: Device) -> None:
-        """Raise :class:`~hapticgen.errors.DerivationLimitError` if ``device`` has more than :attr:`max_joints`.
-
-        Built-in devices pass whatever their size: their times are measured (``delta3``: 12 joints, seconds).
+        """Raise :class:`~hapticgen.errors.DerivationLimitError` if ``device`` has more than :attr:`max_joints`
+        movable joints on one path from the root (:func:`chain_depth`: a chain's joints, a delta's 3).
 
         Parameters
         ----------
         device : Device
         """
-        n = len(device.movable_joints)
-        if n <= self.max_joints or device.source.startswith("builtin:"):
+        n, total = chain_depth(device), len(device.movable_joints)
+        if n <= self.max_joints:
             return
         seconds, mb = estimate(n)
         at_limit, _ = estimate(self.max_joints)
+        found = f"{n} movable joints" + (f" on its longest branch ({total} in all)" if total != n else "")
         raise DerivationLimitError(
-            _describe(device), f"{n} movable joints", f"{self.max_joints} (DerivationLimits.max_joints)",
+            _describe(device), found, f"{self.max_joints} (DerivationLimits.max_joints)",
             f"From its URDF to generated C, a random spatial chain of {n} joints is estimated to take "
             f"{format_duration(seconds)} and {format_memory(mb)} on the 2-core reference machine ({self.max_joints} "
             f"joints: {format_duration(at_limit)}; docs/derivation.md#size-limits).",

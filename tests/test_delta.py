@@ -30,13 +30,12 @@ import numpy as np
 import pytest
 
 from hapticgen.device import TreeFK, load_device
-from hapticgen.progress import DerivationLimits
 
 pin = pytest.importorskip("pinocchio")
 from oracle import pin_model_from_device  # noqa: E402
 
 DEVICE = "delta3"   # the built-in (hapticgen/devices/delta3.yaml)
-LIMITS = DerivationLimits(max_joints=12)
+
 #: libnifalcon's FalconGeometry.h [m, rad]
 A, B, C_U, D, E, F_V = 0.060, 0.1025, 0.014, 0.01125, 0.01125, -0.025
 R_U, S_V = 0.037233758, -0.027330909
@@ -256,7 +255,7 @@ def test_the_workspace_box_is_far_from_singular(device):
 def derived_delta(device):
     import hapticgen
 
-    dyn = hapticgen.derive(DEVICE, limits=LIMITS, progress=False)
+    dyn = hapticgen.derive(DEVICE, progress=False)
     return dyn, dyn.joint.numeric()
 
 

@@ -297,6 +297,16 @@ def _exact(v):
     return sp.Rational(str(v))
 
 
+def _matches(loaded, v) -> bool:
+    """``loaded`` is the literal ``v``: exactly, or for an irrational constant (delta3's
+    ``"0.037233758*cos(7*pi/12) + ..."``, evaluated here by sympy from the trusted built-in text) the rational
+    within the documented rounding, ``1e-17`` relative (hapticgen/device/rational.py)."""
+    if isinstance(v, str) and v not in ("pi/2", "-pi/2", "a", "b"):
+        exact = sp.sympify(v, rational=True).evalf(40)   # decimals exact, as the device format reads them
+        return sp.Rational(loaded).q > 1 and abs(sp.Rational(loaded) - exact) <= sp.Rational(1, 10**17) * abs(exact)
+    return loaded == _exact(v)
+
+
 @pytest.mark.parametrize("name", sorted(p.stem for p in DEVICES.glob("*.yaml")))
 def test_builtin_devices_read_the_literal_values(name):
     spec = yaml.safe_load(builtin_text(name))
@@ -316,7 +326,7 @@ def test_builtin_devices_read_the_literal_values(name):
         j = joints[row.get("name", row.get("joint"))]
         assert j.damping == float(row.get("damping", 0.0))
         if "xyz" in row:
-            assert j.origin.p == tuple(_exact(v) for v in row["xyz"])
+            assert all(_matches(got, v) for got, v in zip(j.origin.p, row["xyz"], strict=True)), (j.name, j.origin.p)
         if "alpha" in row:       # standard DH: post = Tz(d) Tx(a) Rx(alpha)
             al = _exact(row["alpha"])
             assert j.post.p == (_exact(row["a"]), 0, _exact(row["d"]))

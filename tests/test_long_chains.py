@@ -306,3 +306,23 @@ def test_a_tree_is_estimated_by_its_longest_branch():
     p = Progress(sink=lines.append)
     p.begin(load_device("delta3"), ("derive", "parameterize", "codegen"))
     assert not lines and p.remaining() < 20.0
+
+
+def test_the_joint_limit_counts_the_longest_branch(tmp_path):
+    """A user's delta (12 tree joints, 3 on each branch) passes the default limit as the built-in does; a tree
+    over a lowered limit is refused with its branch and its total named."""
+    import yaml
+
+    from hapticgen.device import load_device
+
+    data = yaml.safe_load((pathlib.Path(hapticgen.__file__).parent / "devices" / "delta3.yaml").read_text())
+    data["name"] = "my_delta"
+    path = tmp_path / "my_delta.yaml"
+    path.write_text(yaml.safe_dump(data))
+    dev = load_device(str(path))
+    assert len(dev.movable_joints) == 12
+    DerivationLimits().check_device(dev)   # no error
+    with pytest.raises(DerivationLimitError, match=r"3 movable joints on its longest branch \(12 in all\), more "
+                                                   r"than the derivation's size limit of 2") as info:
+        DerivationLimits(max_joints=2).check_device(dev)
+    assert "--max-joints 3" in str(info.value) and "my_delta.yaml" in str(info.value)
