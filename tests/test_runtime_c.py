@@ -82,18 +82,19 @@ def _well_conditioned(rng, n):
 # hg_linalg.h
 
 # (HAS_TASK, NX, CLOSED, ND): the LU family (lu_solve_T needs HAS_TASK && NX > 3), and the adjugate inverse_n
-LINALG_CONFIGS = {"lu": dict(HAS_TASK=1, NX=6, CLOSED=0, ND=1), "inverse": dict(HAS_TASK=1, NX=3, CLOSED=0, ND=1)}
+LINALG_CONFIGS = {"lu": dict(HAS_TASK=1, NX=6, CLOSED=0, ND=1, NBLK=1),
+                  "inverse": dict(HAS_TASK=1, NX=3, CLOSED=0, ND=1, NBLK=1)}
 
 LINALG_WRAPPERS = r"""
 double t_solve(int n, hg_real *A, hg_real *B, int m) { return (double)solve(n, A, B, m); }
-#if (HAS_TASK && NX > 3) || (CLOSED && ND > 3)
+#if (HAS_TASK && NX > 3) || (CLOSED && ND > 3 && NBLK == 1)
 double t_lu_factor(int n, hg_real *A, int *piv) { return (double)lu_factor(n, A, piv); }
 void t_lu_solve(int n, const hg_real *LU, const int *piv, hg_real *b) { lu_solve(n, LU, piv, b); }
 #endif
 #if HAS_TASK && NX > 3
 void t_lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b) { lu_solve_T(n, LU, piv, b); }
 #endif
-#if (HAS_TASK && NX <= 3) || (CLOSED && ND <= 3)
+#if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1))
 double t_inverse_n(int n, const hg_real *A, hg_real *Ainv) { return (double)inverse_n(n, A, Ainv); }
 #endif
 """
@@ -730,15 +731,23 @@ def _device(name):
         nd, rev = int(name.split("_")[1]), name.endswith("rev")
         stub = (NEWTON_DEVICE.replace("DEP_INDEX", _csv(range(1, nd + 1))).replace("REV_FLAGS", _csv([int(rev)] * nd))
                 .replace("ZEROS", _csv([0] * (nd + 1))))
-        return dict(NT=nd + 1, NQ=1, NX=1, ND=nd, ND1=nd, CLOSED=1, NDYAD=0, HAS_TASK=1, NPD=2, NPD1=2, NH=0,
-                    REV=int(rev)), stub
+        nblk = 1
+        if name.endswith("blk"):   # Phi_p block-diagonal: blocks of the generated arrays blk_start, blk_rows, blk_cols
+            order = [i for b in NEWTON_BLOCKS for i in b]
+            nblk = len(NEWTON_BLOCKS)
+            starts = np.cumsum([0] + [len(b) for b in NEWTON_BLOCKS]).tolist()
+            stub = (f"static const int blk_start[{nblk + 1}] = {{ {_csv(starts)} }};\n"
+                    f"static const int blk_rows[ND] = {{ {_csv(order)} }};\n"
+                    f"static const int blk_cols[ND] = {{ {_csv(order)} }};\n") + stub
+        return dict(NT=nd + 1, NQ=1, NX=1, ND=nd, ND1=nd, CLOSED=1, NDYAD=0, NBLK=nblk, HAS_TASK=1, NPD=2, NPD1=2,
+                    NH=0, REV=int(rev)), stub
     if name == "dyad":
-        return dict(DYAD_MACROS, CLOSED=1, HAS_TASK=1, NPD=2, NPD1=2, NH=0), DYADK_DEVICE
+        return dict(DYAD_MACROS, CLOSED=1, NBLK=1, HAS_TASK=1, NPD=2, NPD1=2, NH=0), DYADK_DEVICE
     raise KeyError(name)
 
 
 KIN_DEVICES = ["arm", "linear_1", "linear_2", "linear_3", "linear_4", "linear_6", "joint_3",
-               "newton_1_rev", "newton_2", "newton_4", "dyad"]
+               "newton_1_rev", "newton_2", "newton_4", "newton_5_blk", "dyad"]
 
 
 def _kin_stack_source(name, real="double"):
@@ -913,6 +922,10 @@ def test_joint_space_device_has_identity_solves(kin):
     assert np.all(k.j_solve(q, b) == b) and np.all(k.j_solve(q, b, transpose=True) == b)
 
 
+#: newton_5_blk: the equations and passive joints {0, 3} and {1, 2, 4} form the two blocks of Phi_p
+NEWTON_BLOCKS = ([0, 3], [1, 2, 4])
+
+
 def _newton_setup(name, rng):
     nd, rev = int(name.split("_")[1]), name.endswith("rev")
     if rev:
@@ -921,6 +934,11 @@ def _newton_setup(name, rng):
         B, K = rng.normal(size=(2, nd, nd))
         # symmetric part positive definite (one root), plus a skew part: Phi_p is not symmetric
         M, w = B @ B.T / nd + np.eye(nd) + 0.5 * (K - K.T), rng.uniform(0.3, 1.0, nd)
+        if name.endswith("blk"):   # zero outside the blocks (each diagonal block keeps its PD symmetric part)
+            mask = np.zeros((nd, nd), dtype=bool)
+            for b in NEWTON_BLOCKS:
+                mask[np.ix_(b, b)] = True
+            M = np.where(mask, M, 0.0)
     return nd, rev, M, w
 
 
@@ -942,10 +960,11 @@ def _newton_S(q0, M, w, rev):
 
 
 @needs_cc
-@pytest.mark.parametrize("name", ["newton_1_rev", "newton_2", "newton_4"])
+@pytest.mark.parametrize("name", ["newton_1_rev", "newton_2", "newton_4", "newton_5_blk"])
 def test_closed_chain_newton(kin, name):
-    """Newton's method on the closure (with rotate for the revolute passive joint), Phi_p inverted (ND <= 3)
-    or LU-factored (ND = 4), S, J, tree_vel, sdot and device_regressor, against scipy and finite differences."""
+    """Newton's method on the closure (with rotate for the revolute passive joint), Phi_p inverted (ND <= 3),
+    LU-factored (ND = 4) or inverted block by block (ND = 5, two blocks whose joints interleave), S, J,
+    tree_vel, sdot and device_regressor, against scipy and finite differences."""
     k, rng = kin(name), np.random.default_rng(1300 + len(name))
     nd, rev, M, w = _newton_setup(name, rng)
     k.lib.t_set_closure(_p(_arr(M)), _p(_arr(w)))

@@ -51,6 +51,7 @@ static const int ind_index[NQ] = { 0 };
 #if CLOSED
 static const int dep_index[ND1] = { 0 };
 #endif
+#define NBLK 1   /* Phi_p as one block */
 static const int is_revolute[NT] = { 1 };
 static const hg_real assembly[NT] = { 0.0 };
 static const int dev_index[NPD1] = { 0, 1, 2 };
@@ -178,7 +179,7 @@ static hg_real solve(int n, hg_real *A, hg_real *B, int m)
     return det;
 }
 
-#if (HAS_TASK && NX > 3) || (CLOSED && ND > 3)
+#if (HAS_TASK && NX > 3) || (CLOSED && ND > 3 && NBLK == 1)
 /* LU factorization with partial pivoting (in place); returns the product of |pivots| (0 if singular). */
 static hg_real lu_factor(int n, hg_real *A, int *piv)
 {
@@ -259,7 +260,7 @@ static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
 
 #endif
 
-#if (HAS_TASK && NX <= 3) || (CLOSED && ND <= 3)
+#if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1))
 /* Ainv = A^-1 for n <= 3 (J and Phi_p) by the adjugate (one division); returns |det A| (0: singular, Ainv unset) */
 static hg_real inverse_n(int n, const hg_real *A, hg_real *Ainv)
 {
@@ -359,15 +360,32 @@ static void trig(kin_t *k)
 
 
 #if CLOSED
+/* Phi_p^-1 kept explicitly (Phi_p small, or block-diagonal with small blocks): the solves are products */
+#define PINV_DIRECT (ND <= 3 || NBLK > 1)
 /* Phi_p (the passive columns of phi_q) inverted or factored into k; 3 if |det| <= det_min */
 static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
 {
+#if NBLK > 1
+    hg_real det = HG_R(1.0);   /* |det Phi_p| = the product of the blocks' */
+    for (int i = 0; i < ND * ND; ++i) k->Pinv[i] = HG_R(0.0);
+    for (int b = 0; b < NBLK; ++b) {
+        const int o = blk_start[b], n = blk_start[b + 1] - o;
+        hg_real A[9], Ai[9] = { 0 };
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) A[i * n + j] = phi_q[blk_rows[o + i] * NT + dep_index[blk_cols[o + j]]];
+        det *= inverse_n(n, A, Ai);
+        for (int i = 0; i < n; ++i)   /* rows of Phi_p^-1 are passive joints, its columns closure equations */
+            for (int j = 0; j < n; ++j) k->Pinv[blk_cols[o + i] * ND + blk_rows[o + j]] = Ai[i * n + j];
+    }
+    return !(det > det_min) ? 3 : 0;   /* a NaN det_min or entry faults */
+#else
     for (int i = 0; i < ND; ++i)
         for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
 #if ND <= 3
     return !(inverse_n(ND, k->phip, k->Pinv) > det_min) ? 3 : 0;   /* a NaN det_min faults */
 #else
     return !(lu_factor(ND, k->phip, k->phip_piv) > det_min) ? 3 : 0;
+#endif
 #endif
 }
 #endif
@@ -406,7 +424,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == iters) break;
-#if ND <= 3
+#if PINV_DIRECT
             for (int i = 0; i < ND; ++i) {
                 hg_real acc = HG_R(0.0);
                 for (int l = 0; l < ND; ++l) acc += k->Pinv[i * ND + l] * phi[l];
@@ -424,7 +442,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         }
         if (!ok) return 3;
 #endif
-#if ND > 3
+#if !PINV_DIRECT
         for (int j = 0; j < ND; ++j) {   /* Pinv from the factors at the solution */
             hg_real e[ND];
             for (int i = 0; i < ND; ++i) e[i] = i == j ? HG_R(1.0) : HG_R(0.0);
@@ -522,7 +540,7 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 #if CLOSED
     hg_real r[ND];
     dev_closure_dot(k->qt, k->s, k->c, qd_t, v_t, r);
-#if ND <= 3
+#if PINV_DIRECT
     for (int i = 0; i < ND; ++i) {
         hg_real acc = HG_R(0.0);
         for (int l = 0; l < ND; ++l) acc -= k->Pinv[i * ND + l] * r[l];

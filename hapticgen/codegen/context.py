@@ -181,6 +181,48 @@ def motors_context(dyn: Dynamics, f: JointNumeric, start_q: Sequence[float]) -> 
             "revolute": [1 if dyn.kinematics.tree[tree.index(m)] in dyn.ring.revolute else 0 for m in dev.motors]}
 
 
+def _blocks_context(blocks: list) -> dict | None:
+    """``start``, ``rows``, ``cols`` of the C arrays blk_start, blk_rows, blk_cols (None: one block)."""
+    if not blocks:
+        return None
+    start = [0]
+    for r, _ in blocks:
+        start.append(start[-1] + len(r))
+    return {"n": len(blocks), "start": start, "rows": [i for r, _ in blocks for i in r],
+            "cols": [j for _, c in blocks for j in c]}
+
+
+def closure_blocks(dyn: Dynamics) -> list:
+    """Independent blocks of ``Phi_p = d Phi / d q_passive``: ``[(rows, columns), ...]``, or ``[]`` for one block.
+
+    Equation ``i`` and passive joint ``j`` are linked where ``d Phi_i / d q_j`` is not identically zero; the
+    connected components of that graph are the blocks (a delta's three legs).  Kept only if there are at least
+    two and every one is square with at most 3 rows, so that the generated code inverts each by its adjugate
+    (``Phi_p^-1`` block-diagonal) instead of factoring the whole ``Phi_p``.  Columns index ``dep_index``.
+    """
+    kin, ring = dyn.kinematics, dyn.ring
+    nc, nd = len(kin.closure), len(kin.dependent)
+    parent = list(range(nc + nd))   # union-find over equations 0..nc-1 and passive joints nc..nc+nd-1
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for i, f in enumerate(kin.closure):
+        for j, q in enumerate(kin.dependent):
+            if ring.diff(f, q) != 0:
+                parent[root(i)] = root(nc + j)
+    groups: dict = {}
+    for a in range(nc + nd):
+        groups.setdefault(root(a), []).append(a)
+    blocks = sorted(([a for a in g if a < nc], [a - nc for a in g if a >= nc]) for g in groups.values())
+    if len(blocks) < 2 or any(len(r) != len(c) or not 1 <= len(r) <= 3 for r, c in blocks):
+        return []
+    return blocks
+
+
 def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
     kin = dyn.kinematics
     ind = [kin.tree.index(q) for q in kin.independent]
@@ -198,6 +240,7 @@ def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
         "closed": bool(dep),
         "gravity": any(e != 0 for column in dyn.G.terms.values() for e in column),
         "dyads": dyad_context(dyn, gen.dyads, gen.outputs["dyad"], q_tree, lit) if gen.dyads else [],
+        "blocks": [] if gen.dyads or not dep else _blocks_context(closure_blocks(dyn)),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": (["xyz"[a] for a in dyn.device.task.axes] if dyn.device.task is not None
                       else [q.name for q in kin.independent]),

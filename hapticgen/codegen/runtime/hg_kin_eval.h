@@ -1,8 +1,9 @@
 /* hg_kin_eval.h -- the kinematics at a configuration and the solves with its Jacobians (hapticgen runtime).
  *
  * Provides (static functions):
- *   passive_factor(phi_q, det_min, k)  Phi_p (the passive columns of phi_q) inverted (ND <= 3) or LU-factored
- *                                      into k; 3 if its |det| <= det_min; compiled if CLOSED;
+ *   passive_factor(phi_q, det_min, k)  Phi_p (the passive columns of phi_q) inverted (ND <= 3, or block by
+ *                                      block where NBLK > 1) or LU-factored into k; 3 if its |det| <= det_min;
+ *                                      compiled if CLOSED;
  *   kin_eval(q, qp, tol, iter, det_min, k)  tree coordinates, s, c, S, x, J_t, J and the inverse or factors of
  *                                      J at the independent coordinates q: the loop closure in closed form
  *                                      (NDYAD) or by Newton's method from the warm start qp, iterated until
@@ -18,9 +19,10 @@
  *                                      (d Phi_q / dt) v_t for the dependent ones; returns 0.
  *
  * The including file defines: <math.h> (isfinite); hg_real; HG_R(x), HG_FABS, HG_ATAN2; the integer macros NT,
- * NQ, NX, ND, ND1, CLOSED, NDYAD, HAS_TASK, NEWTON_ITER_MAX; the reals HG_DET_J_REF, HG_DET_PHI_REF (the scales of
+ * NQ, NX, ND, ND1, CLOSED, NDYAD, NBLK, HAS_TASK, NEWTON_ITER_MAX; the reals HG_DET_J_REF, HG_DET_PHI_REF (the scales of
  * |det J| and |det Phi_p| that det_min is relative to); static const hg_real assembly[NT] (the assembly configuration) and
- * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), is_revolute[NT]; the runtime files before this
+ * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), blk_start[NBLK + 1], blk_rows[ND], blk_cols[ND] (if
+ * NBLK > 1: the blocks of Phi_p, each at most 3 x 3), is_revolute[NT]; the runtime files before this
  * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h); and the generated device functions
  * dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or dev_closure_q (if NDYAD).
  *
@@ -32,15 +34,32 @@
  */
 /* HG_RUNTIME_BODY: the lines below are copied verbatim into the generated <prefix>.c */
 #if CLOSED
+/* Phi_p^-1 kept explicitly (Phi_p small, or block-diagonal with small blocks): the solves are products */
+#define PINV_DIRECT (ND <= 3 || NBLK > 1)
 /* Phi_p (the passive columns of phi_q) inverted or factored into k; 3 if |det| <= det_min */
 static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
 {
+#if NBLK > 1
+    hg_real det = HG_R(1.0);   /* |det Phi_p| = the product of the blocks' */
+    for (int i = 0; i < ND * ND; ++i) k->Pinv[i] = HG_R(0.0);
+    for (int b = 0; b < NBLK; ++b) {
+        const int o = blk_start[b], n = blk_start[b + 1] - o;
+        hg_real A[9], Ai[9] = { 0 };
+        for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) A[i * n + j] = phi_q[blk_rows[o + i] * NT + dep_index[blk_cols[o + j]]];
+        det *= inverse_n(n, A, Ai);
+        for (int i = 0; i < n; ++i)   /* rows of Phi_p^-1 are passive joints, its columns closure equations */
+            for (int j = 0; j < n; ++j) k->Pinv[blk_cols[o + i] * ND + blk_rows[o + j]] = Ai[i * n + j];
+    }
+    return !(det > det_min) ? 3 : 0;   /* a NaN det_min or entry faults */
+#else
     for (int i = 0; i < ND; ++i)
         for (int j = 0; j < ND; ++j) k->phip[i * ND + j] = phi_q[i * NT + dep_index[j]];
 #if ND <= 3
     return !(inverse_n(ND, k->phip, k->Pinv) > det_min) ? 3 : 0;   /* a NaN det_min faults */
 #else
     return !(lu_factor(ND, k->phip, k->phip_piv) > det_min) ? 3 : 0;
+#endif
 #endif
 }
 #endif
@@ -79,7 +98,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
             if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;
             if (res <= newton_tol) { ok = 1; break; }
             if (it == iters) break;
-#if ND <= 3
+#if PINV_DIRECT
             for (int i = 0; i < ND; ++i) {
                 hg_real acc = HG_R(0.0);
                 for (int l = 0; l < ND; ++l) acc += k->Pinv[i * ND + l] * phi[l];
@@ -97,7 +116,7 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         }
         if (!ok) return 3;
 #endif
-#if ND > 3
+#if !PINV_DIRECT
         for (int j = 0; j < ND; ++j) {   /* Pinv from the factors at the solution */
             hg_real e[ND];
             for (int i = 0; i < ND; ++i) e[i] = i == j ? HG_R(1.0) : HG_R(0.0);
@@ -195,7 +214,7 @@ static int sdot(const kin_t *k, const hg_real *qd_t, const hg_real *v_t, hg_real
 #if CLOSED
     hg_real r[ND];
     dev_closure_dot(k->qt, k->s, k->c, qd_t, v_t, r);
-#if ND <= 3
+#if PINV_DIRECT
     for (int i = 0; i < ND; ++i) {
         hg_real acc = HG_R(0.0);
         for (int l = 0; l < ND; ++l) acc -= k->Pinv[i * ND + l] * r[l];
