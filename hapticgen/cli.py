@@ -167,7 +167,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     theta = None
     if args.plant_mass_scale != 1.0:
         names = sim.ctx["plant_theta_names_flat"]
-        theta = [v if n.startswith("fv_") else v * args.plant_mass_scale for n, v in zip(names, sim.nominal_theta)]
+        friction = ("fv_", "bm_")   # joint and motor viscous friction: not masses
+        theta = [v if n.startswith(friction) else v * args.plant_mass_scale for n, v in zip(names, sim.nominal_theta)]
     res, m = ex.run(sc, sim, overrides=overrides, hand=hand, sensors=sensors, plant_theta=theta,
                     duration=args.duration, effects=PlantEffects(amplifier_tau=args.amplifier_tau))
     if progress:

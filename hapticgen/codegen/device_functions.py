@@ -52,6 +52,7 @@ import sympy as sp
 
 from ..control.laws import law_outputs
 from ..control.regressor import regressor_expanded, regressor_recursive
+from ..model.armature import viscous_matrices
 from ..model.expressions import Slot, by_array, geometry_values, ring_expr, second_derivative_terms, slots
 from ..model.kinematics import planar_dyads
 from ..model.newton_euler import tree_torques
@@ -231,11 +232,10 @@ def _plant_candidates(dyn, smap: dict, qd, geo) -> list:
     smap.update({x: Slot("theta", k) for k, x in enumerate(pth)})
     rigid = {sym: pth[k] for k, sym in enumerate(dyn.theta) if sym in dyn.tree_M.terms}
     b = tree_torques(dyn, rigid, qd, qd, [sp.Integer(0)] * nt, geo)
-    col = {q.name: i for i, q in enumerate(kin.tree)}
+    F_of = {sym: A for sym, (A, _) in viscous_matrices(dyn.device).items()}   # fv_<joint>, bm_<motor>
     for k, sym in enumerate(dyn.theta):
-        if sym.name.startswith("fv_"):
-            i = col[sym.name[3:]]
-            b[i] = b[i] + pth[k] * qd[i]
+        for (i, j), g in sorted(F_of.get(sym, {}).items()):
+            b[i] = b[i] + pth[k] * g * qd[j]
     b_outs = slots("b", b)
     zeros = [sp.Integer(0)] * nt
     mcols = [tree_torques(dyn, rigid, zeros, zeros, [sp.Integer(int(i == j)) for i in range(nt)], geo, gravity=False)

@@ -10,6 +10,7 @@ r"""Coupled transmissions of the device format: the top-level ``transmission:`` 
       rotor_inertia: [1.2e-5, 1.2e-5] # I_m per motor [kg m^2] (optional)
       torque_constant: [0.05, 0.05]   # k_t per motor [N m/A] (optional, with current_max)
       current_max: [3, 3]             # i_max per motor [A]: the motor-side tau_max k_t i_max
+      damping: [1e-4, 1e-4]           # motor-side viscous b_m per motor [N m s/rad] (optional)
 
 The motor angles are ``theta_m = G q``, the rotors' kinetic energy ``1/2 qd^T G^T diag(I_m) G qd``, and by
 virtual work ``tau = G^T tau_m``.  :func:`read_transmission` reads the mapping (numbers exact, ``G`` square and
@@ -35,12 +36,15 @@ if TYPE_CHECKING:
 
 #: The prefix of a motor's rotor-inertia parameter, ``Im_<motor>`` (:mod:`hapticgen.model.armature`).
 ROTOR_PREFIX = "Im"
-#: The keys of ``transmission:``.
+#: The prefix of a motor's viscous-friction parameter, ``bm_<motor>`` (:mod:`hapticgen.model.armature`).
+MOTOR_DAMPING_PREFIX = "bm"
+#: The keys of ``transmission:`` (``friction`` is known only to be refused with its reason).
 TRANSMISSION = {"motors": NAMES, "joints": NAMES, "matrix": "a list of rows of numbers", "rotor_inertia": VALUES,
-                "torque_constant": VALUES, "current_max": VALUES}
+                "torque_constant": VALUES, "current_max": VALUES, "damping": VALUES, "friction": VALUES}
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
-__all__ = ["read_transmission", "transmission_problems", "actuator_matrix", "ROTOR_PREFIX", "TRANSMISSION"]
+__all__ = ["read_transmission", "transmission_problems", "actuator_matrix", "ROTOR_PREFIX", "MOTOR_DAMPING_PREFIX",
+           "TRANSMISSION"]
 
 
 def _names(spec: dict, key: str, problems: list) -> list | None:
@@ -88,8 +92,10 @@ def _matrix(spec: dict, k: int, symbols: dict, problems: list) -> sp.Matrix | No
     return G
 
 
-def _per_motor(spec: dict, key: str, k: int, problems: list, exact: dict | None = None) -> tuple | None:
-    """``transmission.<key>``: k non-negative numbers (exact rationals with ``exact`` = symbols, else floats)."""
+def _per_motor(spec: dict, key: str, k: int, problems: list, exact: dict | None = None,
+               zero: bool = False) -> tuple | None:
+    """``transmission.<key>``: k numbers, exact non-negative rationals with ``exact`` = symbols, else positive
+    floats (non-negative with ``zero``)."""
     if key not in spec:
         return None
     value, where = spec[key], f"transmission.{key}"
@@ -105,8 +111,9 @@ def _per_motor(spec: dict, key: str, k: int, problems: list, exact: dict | None 
         out = tuple(real(x, f"{where}[{i}]", problems) for i, x in enumerate(value))
     if len(problems) == before:
         for i, x in enumerate(out):
-            if x < 0 or (exact is None and not x > 0):
-                problems.append(f"{where}[{i}]: expected a {'non-negative' if exact is not None else 'positive'} "
+            nonneg = exact is not None or zero
+            if x < 0 or not (nonneg or x > 0):
+                problems.append(f"{where}[{i}]: expected a {'non-negative' if nonneg else 'positive'} "
                                 f"number, found {shown(value[i])}")
     return out if len(problems) == before else None
 
@@ -138,6 +145,11 @@ def read_transmission(value: object, symbols: dict, problems: list) -> Transmiss
     inertia = _per_motor(value, "rotor_inertia", k, problems, exact=symbols)
     kt = _per_motor(value, "torque_constant", k, problems)
     imax = _per_motor(value, "current_max", k, problems)
+    damping = _per_motor(value, "damping", k, problems, zero=True)
+    if "friction" in value:
+        problems.append("transmission.friction: motor-side Coulomb friction of a coupled transmission is not "
+                        "modelled (its joint torque G^T diag(f_m) sign(G qd) is not a per-joint term); declare the "
+                        "joint-side friction of the joints instead (joints: friction), or remove the key")
     for key, other in (("torque_constant", "current_max"), ("current_max", "torque_constant")):
         if key in value and other not in value:
             problems.append(f"transmission: '{key}' given without '{other}' (the motor torque limit is "
@@ -146,7 +158,7 @@ def read_transmission(value: object, symbols: dict, problems: list) -> Transmiss
         return None
     return Transmission(motors=tuple(motors), joints=tuple(joints),
                         matrix=tuple(tuple(G[i, j] for j in range(k)) for i in range(k)),
-                        rotor_inertia=inertia, torque_constant=kt, current_max=imax)
+                        rotor_inertia=inertia, torque_constant=kt, current_max=imax, damping=damping)
 
 
 def transmission_problems(tr: Transmission | None, joints: list, independent: tuple, parameter_names: list) -> list:
@@ -170,12 +182,13 @@ def transmission_problems(tr: Transmission | None, joints: list, independent: tu
         elif j.drive is not None:
             problems.append(f"joint '{q}' drive: '{q}' is driven by the transmission; declare its motor there "
                             "(transmission.rotor_inertia, torque_constant, current_max), not as a drive:")
-    if tr.rotor_inertia is not None:
-        for m in tr.motors:
-            for name in (f"{ROTOR_PREFIX}_{m}", f"{ROTOR_PREFIX}_{m}R"):
+    for prefix, what, given in ((ROTOR_PREFIX, "rotor inertia", tr.rotor_inertia),
+                                (MOTOR_DAMPING_PREFIX, "viscous friction", tr.damping)):
+        for m in tr.motors if given is not None else ():
+            for name in (f"{prefix}_{m}", f"{prefix}_{m}R"):
                 if name in parameter_names:
                     problems.append(f"parameters.{name}: reserved name: the derivation's symbol '{name}' is the "
-                                    f"rotor inertia of motor '{m}' (transmission); rename the parameter")
+                                    f"{what} of motor '{m}' (transmission); rename the parameter")
     return problems
 
 

@@ -81,6 +81,10 @@ class Transmission:
         ``I_m`` per motor [kg m^2], exact, non-negative; None: the rotors are not modelled.
     torque_constant, current_max : tuple of float or None, shape (k,)
         ``k_t`` [N m/A] and ``i_max`` [A] per motor, both or neither: the motor-side torque limits ``k_t i_max``.
+    damping : tuple of float or None, shape (k,)
+        Motor-side viscous friction ``b_m`` [N m s/rad] per motor, non-negative: the joint torque
+        ``G^T diag(b_m) G qd`` (each motor's ``b_m`` its own parameter ``bm_<motor>`` with the constant
+        friction-matrix coefficient ``g_k^T g_k``); None: not modelled.
     """
 
     motors: tuple
@@ -89,6 +93,7 @@ class Transmission:
     rotor_inertia: tuple | None = None
     torque_constant: tuple | None = None
     current_max: tuple | None = None
+    damping: tuple | None = None
 
     @property
     def G(self) -> sp.Matrix:
@@ -108,7 +113,8 @@ class Transmission:
             return "-" if seq is None else " ".join(sp.srepr(x) if isinstance(x, sp.Basic) else repr(x) for x in seq)
         rows = "; ".join(ex(r) for r in self.matrix)
         return (f"motors {' '.join(self.motors)} joints {' '.join(self.joints)} matrix {rows} rotor "
-                f"{ex(self.rotor_inertia)} kt {ex(self.torque_constant)} imax {ex(self.current_max)}")
+                f"{ex(self.rotor_inertia)} kt {ex(self.torque_constant)} imax {ex(self.current_max)}"
+                + ("" if self.damping is None else f" damping {ex(self.damping)}"))
 
 
 __all__ = ["Drive", "Transmission"]

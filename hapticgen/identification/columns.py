@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import sympy as sp
 
-from ..model.armature import inertia_matrices
+from ..model.armature import inertia_matrices, viscous_matrices
 from ..model.workspace import workspace_samples
 
 if TYPE_CHECKING:
@@ -123,9 +123,9 @@ def rigid_columns(dyn: Dynamics, uncertainty: float) -> list:
     body (mass; first moments; inertia), so that a parameter that is nominally zero still has a range.
     """
     by_body: dict = {}
-    armature = inertia_matrices(dyn.device)
+    armature, viscous = inertia_matrices(dyn.device), viscous_matrices(dyn.device)
     for s in dyn.theta:
-        if s.name.startswith("fv_") or s in armature:
+        if s in viscous or s in armature:
             continue
         kind, body = s.name.split("_", 1)
         by_body.setdefault(body, {})[kind] = s
@@ -169,13 +169,15 @@ def armature_columns(dyn: Dynamics, uncertainty: float) -> list:
 
 
 def viscous_columns(dyn: Dynamics) -> list:
-    """Joint viscous friction ``fv_<joint>``, bounded by ``[0.5, 2] x nominal`` (``[0, 0.01]`` if nominally 0)."""
+    """Joint viscous friction ``fv_<joint>`` (axis: its tree index) and a transmission's motor-side ``bm_<motor>``
+    (axis -1: its tree matrix is ``g_k^T g_k``, :func:`~hapticgen.model.armature.viscous_matrices`), bounded by
+    ``[0.5, 2] x nominal`` (``[0, 0.01]`` if nominally 0)."""
     cols = []
-    for t, j in enumerate(dyn.device.movable_joints):
-        s = sp.Symbol(f"fv_{j.name}", real=True)
+    for s, (A, _) in viscous_matrices(dyn.device).items():
         if s in dyn.theta_nominal:
             nom = dyn.theta_nominal[s]
-            cols.append(Column(s, "viscous", nom, 0.5 * nom if nom > 0 else 0.0, 2 * nom if nom > 0 else 0.01, t))
+            axis = next(iter(A))[0] if s.name.startswith("fv_") else -1
+            cols.append(Column(s, "viscous", nom, 0.5 * nom if nom > 0 else 0.0, 2 * nom if nom > 0 else 0.01, axis))
     return cols
 
 

@@ -27,7 +27,9 @@ joints) adds one parameter ``Im_<motor>`` per motor with a declared rotor inerti
 ``g_k`` row ``k`` of ``G``: the tree mass matrix gains the constant symmetric ``Im_k A_k``, ``A_k = g_k^T g_k``
 (placed on the tree coordinates of the transmission's joints, off-diagonal entries included), and the
 regressor's column is ``A_k qdd_r``.  A drive's ``Ia_j`` is the special case ``A = E_tt``; both are given by
-:func:`inertia_matrices`.
+:func:`inertia_matrices`.  A motor's viscous friction ``b_m,k`` (``transmission.damping``) is likewise the
+parameter ``bm_<motor>`` with the tree friction-matrix coefficient ``A_k`` (the joint torque
+``G^T diag(b_m) G qd``), beside the joints' ``fv_<joint>`` (``A = E_tt``): :func:`viscous_matrices`.
 """
 
 from __future__ import annotations
@@ -36,15 +38,16 @@ from typing import TYPE_CHECKING
 
 import sympy as sp
 
-from ..device.coupled import ROTOR_PREFIX
+from ..device.coupled import MOTOR_DAMPING_PREFIX, ROTOR_PREFIX
 from ..device.drives import ARMATURE_PREFIX
 
 if TYPE_CHECKING:
     from ..device.model import Device
     from .kinematics import Kinematics
 
-__all__ = ["ARMATURE_PREFIX", "ROTOR_PREFIX", "armature_symbol", "rotor_symbol", "armature_joints",
-           "inertia_matrices", "apply_inertia", "add_armature"]
+__all__ = ["ARMATURE_PREFIX", "ROTOR_PREFIX", "MOTOR_DAMPING_PREFIX", "armature_symbol", "rotor_symbol",
+           "motor_damping_symbol", "armature_joints", "inertia_matrices", "motor_matrices", "viscous_matrices",
+           "apply_inertia", "add_armature"]
 
 
 def armature_symbol(joint: str) -> sp.Symbol:
@@ -75,12 +78,41 @@ def inertia_matrices(device: Device) -> dict:
     out = {sym: ({(t, t): sp.Integer(1)}, inertia) for sym, (t, inertia) in armature_joints(device).items()}
     tr = device.transmission
     if tr is not None and tr.rotor_inertia is not None:
-        tree = [j.name for j in device.movable_joints]
-        cols = [tree.index(q) for q in tr.joints]
-        for motor, row, inertia in zip(tr.motors, tr.matrix, tr.rotor_inertia):
-            A = {(cols[a], cols[b]): row[a] * row[b] for a in range(len(cols)) for b in range(len(cols))
-                 if row[a] * row[b] != 0}
+        for motor, A, inertia in zip(tr.motors, motor_matrices(device), tr.rotor_inertia):
             out[rotor_symbol(motor)] = (A, inertia)
+    return out
+
+
+def motor_matrices(device: Device) -> list:
+    """Per motor ``k`` of the transmission: ``g_k^T g_k`` over tree coordinates (``{(a, b): exact}``, no zeros)."""
+    tr = device.transmission
+    if tr is None:
+        return []
+    tree = [j.name for j in device.movable_joints]
+    cols = [tree.index(q) for q in tr.joints]
+    return [{(cols[a], cols[b]): row[a] * row[b] for a in range(len(cols)) for b in range(len(cols))
+             if row[a] * row[b] != 0} for row in tr.matrix]
+
+
+def motor_damping_symbol(motor: str) -> sp.Symbol:
+    """The motor-side viscous-friction parameter ``bm_<motor>`` of a transmission's motor."""
+    return sp.Symbol(f"{MOTOR_DAMPING_PREFIX}_{motor}", real=True)
+
+
+def viscous_matrices(device: Device) -> dict:
+    """Every viscous-friction parameter -> ``(A, nominal)``: its constant tree friction-matrix coefficient (as
+    :func:`inertia_matrices`) and nominal value [N m s/rad].
+
+    Each movable joint's ``fv_<joint>`` first (``A = E_tt``, tree order; nominal the joint's ``damping``, a
+    drive's ``N^2 b_m`` included), then the transmission's ``bm_<motor>`` (``A = g_k^T g_k``: the joint torque
+    ``G^T diag(b_m) G qd``) when it declares ``damping``.
+    """
+    out = {sp.Symbol(f"fv_{j.name}", real=True): ({(t, t): sp.Integer(1)}, float(j.damping))
+           for t, j in enumerate(device.movable_joints)}
+    tr = device.transmission
+    if tr is not None and tr.damping is not None:
+        for motor, A, b in zip(tr.motors, motor_matrices(device), tr.damping):
+            out[motor_damping_symbol(motor)] = (A, float(b))
     return out
 
 

@@ -43,7 +43,7 @@ from ..device.model import Device, Inertial
 from ..errors import DerivationError
 from ..progress import DerivationLimits
 from ..timing import StageTimer
-from .armature import add_armature
+from .armature import add_armature, viscous_matrices
 from .kinematics import Kinematics, derive_kinematics
 from .spaces import JointSpace, TaskSpaceDynamics
 from .symbolic import TrigRing, count_terms, det_adj, mat_is_zero, mat_mul, mat_T
@@ -358,11 +358,10 @@ def derive_dynamics(device: Device, progress: Callable[[str, float], None] | Non
     pM = 2 if reducer.closed else 0
     pG = 1 if reducer.closed else 0
     Ftree = {}
-    for t, j in enumerate(device.movable_joints):
-        sym = sp.Symbol(f"fv_{j.name}", real=True)
-        E = [[ring.one if (a == t and b == t) else ring.zero for b in range(ntree)] for a in range(ntree)]
+    for sym, (A, damping) in viscous_matrices(device).items():   # fv_<joint>, then a transmission's bm_<motor>
+        E = [[ring.const(A[a, b]) if (a, b) in A else ring.zero for b in range(ntree)] for a in range(ntree)]
         theta.append(sym)
-        nominal[sym] = float(j.damping)
+        nominal[sym] = damping
         Ftree[sym] = reducer.congruence(E)
     tick("reduced M")
     n = len(kin.independent)
