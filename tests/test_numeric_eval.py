@@ -58,3 +58,18 @@ def test_a_zero_weighting_and_a_missing_parameter_give_zeros(ring):
     np.testing.assert_array_equal(weighted_evaluator(dyn, quantity, {a: 0.0})(g), np.zeros(2))
     np.testing.assert_array_equal(stacked_evaluator(dyn, [quantity], [b], (1, 2))(g), np.zeros((1, 2)))
     np.testing.assert_allclose(weighted_evaluator(dyn, quantity, {a: 2.0})(g), [2.0, 1.0])
+
+
+@pytest.mark.parametrize("high", [3, 2**40], ids=["packed", "bytes"])
+def test_row_classes_groups_equal_rows(high):
+    """Both paths (rows packed into one integer key; rows too wide for 62 bits compared as bytes) against
+    Python's own set of tuples."""
+    from hapticgen.model.numeric import row_classes
+
+    rng = np.random.default_rng(4)
+    base = rng.integers(0, high, size=(7, 5))
+    X = base[rng.integers(0, 7, size=40)]
+    first, inverse = row_classes(X)
+    assert len(first) == len({tuple(r) for r in X.tolist()})
+    np.testing.assert_array_equal(X[first][inverse], X)
+    assert row_classes(np.zeros((0, 3), dtype=np.int64))[0].size == 0

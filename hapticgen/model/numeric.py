@@ -21,6 +21,27 @@ if TYPE_CHECKING:
     from .dynamics import Dynamics, Quantity
 
 
+def row_classes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Equal rows of a non-negative integer matrix ``X`` (T, m): ``(first, inverse)`` with ``X[first]`` the
+    distinct rows (in a fixed order) and ``X[first][inverse] == X``.
+
+    Rows are packed into one integer key per row (column ``j`` in ``bit_length(max X[:, j])`` bits) when the
+    widths fit in 62 bits, else compared as raw bytes; either way one 1-D sort instead of ``np.unique``'s
+    row-wise lexicographic one.
+    """
+    if not X.size:
+        return np.zeros(0, dtype=np.int64), np.zeros(X.shape[0], dtype=np.int64)
+    widths = [max(1, int(m).bit_length()) for m in X.max(axis=0)]
+    if sum(widths) <= 62 and X.min() >= 0:
+        shifts = np.concatenate(([0], np.cumsum(widths[:-1]))).astype(np.int64)
+        key = (X.astype(np.int64) << shifts).sum(axis=1)
+    else:
+        Xc = np.ascontiguousarray(X, dtype=np.int64)
+        key = Xc.view(np.dtype((np.void, Xc.dtype.itemsize * Xc.shape[1]))).ravel()
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    return first.astype(np.int64), inverse.reshape(-1).astype(np.int64)
+
+
 class _TermTable:
     """Every term of a :class:`Quantity` as arrays, built once and shared by all weightings.
 
@@ -47,9 +68,9 @@ class _TermTable:
         self.coef = np.array(coef, dtype=float)
         self.entry = np.array(entry, dtype=np.int64)
         self.param = np.array(param, dtype=np.int64)
-        keys, self.merged = np.unique(np.column_stack([self.entry, self.E]), axis=0, return_inverse=True)
-        self.merged = self.merged.reshape(-1)
-        self.keys_entry, self.keys_E = keys[:, 0], keys[:, 1:]
+        keys = np.column_stack([self.entry, self.E])
+        first, self.merged = row_classes(keys)
+        self.keys_entry, self.keys_E = keys[first, 0], keys[first, 1:]
 
     def weighted(self, weights: dict, ngens: int) -> PolyEvaluator:
         """Evaluator of ``sum_k w_k X_k`` (the term without a parameter, if any, has weight 1)."""
@@ -131,12 +152,16 @@ class PolyEvaluator:
         return self
 
     def _setup(self, E, c, idx, size, shape):
-        self.E, self.c, self.idx, self.size, self.shape = E, c, idx, size, shape
-        self._cols = [g for g in range(E.shape[1]) if self.E.size and self.E[:, g].any()]
+        self.c, self.idx, self.size, self.shape = c, idx, size, shape
+        # each distinct monomial is evaluated once (the delta's dM/dq: 70,551 terms, 8,343 monomials)
+        first, self._mono = row_classes(E)
+        monos = E[first]
+        self._cols = [g for g in range(E.shape[1]) if monos.size and monos[:, g].any()]
         self._colarr = np.array(self._cols, dtype=np.int64)
-        self._kmax = int(self.E.max()) if self.E.size else 0
+        self._kmax = int(monos.max()) if monos.size else 0
         # flat indices into the power table of every used generator: row j of the table is x_g ** k
-        self._Ecols = [np.ascontiguousarray(self.E[:, g]) + j * (self._kmax + 1) for j, g in enumerate(self._cols)]
+        self._Ecols = [np.ascontiguousarray(monos[:, g]) + j * (self._kmax + 1) for j, g in enumerate(self._cols)]
+        self._nmono = len(first)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         if not self.c.size:
@@ -146,9 +171,10 @@ class PolyEvaluator:
         table[:, 0] = 1.0
         table[:, 1:] = np.asarray(x, dtype=float)[self._colarr, None]
         table = np.cumprod(table, axis=1).ravel()
-        terms = self.c.copy()
+        values = np.ones(self._nmono)
         for e in self._Ecols:
-            terms *= table[e]
+            values *= table[e]
+        terms = self.c * values[self._mono]
         return np.bincount(self.idx, weights=terms, minlength=self.size).reshape(self.shape)
 
 
