@@ -59,7 +59,7 @@ static const int blk_rows[ND] = { 0, 1, 2, 3, 4, 5, 6, 7, 8 };
 static const int blk_cols[ND] = { 0, 1, 2, 3, 4, 5, 6, 7, 8 };
 /* the motors (the step's inputs and outputs) are tree joints other than the coordinates: hg_motors.h */
 #define MOTORS 1
-#define HG_DET_JA_REF HG_R(5332.203709382315)   /* |det J_a| at the start configuration: det_min is relative to it */
+#define HG_DET_JA_REF HG_R(5332.203709382305)   /* |det J_a| at the start configuration: det_min is relative to it */
 static const int motor_index[NQ] = { 3, 6, 9 };
 static const int fk_index[ND1] = { 0, 1, 2, 4, 5, 7, 8, 10, 11 };
 static const int is_revolute[NT] = { 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 1 };

@@ -137,14 +137,16 @@ class _Reducer:
         return ring.reduce(num), power + 2
 
     def D_matrix(self, X, power: int, k: int):
-        """Total derivative of every entry of ``X / delta**power`` along ``q_a[k]``: (matrix, new power)."""
-        out, new = [], power
-        for row in X:
-            r = []
-            for x in row:
-                v, new = self.D(x, power, k)
-                r.append(v)
-            out.append(r)
+        """Total derivative of every entry of ``X / delta**power`` along ``q_a[k]``: (matrix, new power); of a
+        symmetric ``X`` (every M term: normal forms are unique) the upper triangle, mirrored."""
+        n = len(X)
+        sym = all(len(row) == n for row in X) and all(X[i][j] == X[j][i] for i in range(n) for j in range(i))
+        out, new = [[None] * len(row) for row in X], power
+        for i, row in enumerate(X):
+            for j in range(i if sym else 0, len(row)):
+                out[i][j], new = self.D(row[j], power, k)
+                if sym:
+                    out[j][i] = out[i][j]
         return out, new
 
     def congruence(self, A):
