@@ -100,6 +100,27 @@ def test_the_continuation_settles_where_the_run_from_the_start_does(panto):
     assert abs(rho[0] - rho[1]) < 1e-5
 
 
+def test_an_operating_point_that_never_settles_says_why(panto):
+    """Drives too weak for the push (0.6 N m where the hold needs 0.67): every run is pushed through the wall and
+    out of the workspace box, and the error says so instead of only "no settled run".  The other reasons, from
+    the run's record: a held but saturated torque (the PHANToM Premium's corner: 79 % at its limits) and
+    motion."""
+    import types
+
+    from hapticgen.sim.jacobians import _why
+
+    sc, hand = ex.SCENARIOS["wall"], ce._hand(0.1, 2)
+    over = {"k_wall": 10000.0, "b_wall": 300.0, "tau_max": [0.6, 0.6]}
+    with pytest.raises(RuntimeError, match=r"no settled run .*the last: the step faulted \(2: outside the workspace "
+                                           r"box\)"):
+        operating_point(panto, sc, over, hand, sc.duration, q0=Q, substeps=1)
+    panto.controller.params.tau_max[:] = [1.5, 2.0]
+    res = types.SimpleNamespace(rc=np.zeros(4, dtype=int), qd=np.full((4, 2), 0.03))
+    assert _why(panto, res, 0.79, True) == "the torque at tau_max (1.5, 2) in 79 % of its last second"
+    assert _why(panto, res, 0.0, True) == "joint speeds 0.03 rad/s at its end or no contact"
+    panto.controller.default_params()
+
+
 def test_the_matrix_exponential_matches_scipy():
     rng = np.random.default_rng(3)
     for scale in (1e-4, 0.3, 5.0, 80.0):

@@ -24,9 +24,9 @@ if TYPE_CHECKING:
 
     from ..build import Controller
 
+_RC = {1: "non-finite input", 2: "outside the workspace box", 3: "singular", 4: "non-finite result", 5: "bad params"}
 #: Controller state fields that are not dynamics of the loop: frozen estimates and Newton warm starts.
 _NOT_STATE = ("theta_hat", "qp", "qpd")
-
 
 
 def _at_rest(sim: Simulator, res: SimResult, contact: bool, window: float = 1.0) -> tuple[bool, float]:
@@ -40,6 +40,15 @@ def _at_rest(sim: Simulator, res: SimResult, contact: bool, window: float = 1.0)
     pen = float(np.dot(c.get(c.params, "wall_normal"), res.x[-1]) - c.params.wall_offset)
     ok = not res.rc.any() and sat < 0.01 and np.max(np.abs(res.qd[-1])) < 0.02 and (not contact or pen > 0.0)
     return bool(ok), sat
+
+
+def _why(sim: Simulator, res: SimResult, sat: float, contact: bool) -> str:
+    """Why a run did not come to rest (for :func:`operating_point`'s message; the header's return codes)."""
+    rc = int(res.rc[res.rc != 0][0]) if res.rc.any() else 0
+    tm = ", ".join(f"{t:g}" for t in sim.controller.params.tau_max)
+    return (f"the step faulted ({rc}: {_RC.get(rc, 'fault')})" if rc else
+            f"the torque at tau_max ({tm}) in {100 * sat:.0f} % of its last second" if sat >= 0.01 else
+            f"joint speeds {np.max(np.abs(res.qd[-1])):.2g} rad/s at its end" + (" or no contact" if contact else ""))
 
 
 def _freeze(sim: Simulator, overrides: dict, th: np.ndarray) -> dict:
@@ -106,21 +115,19 @@ def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict
     """Simulate ``scenario`` with ideal sensing and return the state at its end.
 
     ``q0``: the start configuration (default the workspace centre), or ``q_contact``: where the wall is met
-    (see :func:`hapticgen.sim.experiments.run`).
-
-    The estimates theta_hat are frozen there.  With ``sensors`` (and ``effects``) given, they are
-    first taken from a run with those sensors (quantized encoders drive the mass estimates onto
-    their bounds, and the loop's stability depends on where they sit): its last sample, or with
-    ``estimates="window"`` their mean over its last second; the ideal-sensing run then settles with
+    (see :func:`hapticgen.sim.experiments.run`).  The estimates theta_hat are frozen there.  With ``sensors``
+    (and ``effects``) given, they are first taken from a run with those sensors (quantized encoders drive the
+    mass estimates onto their bounds, and the loop's stability depends on where they sit): its last sample,
+    or with ``estimates="window"`` their mean over its last second; the ideal-sensing run then settles with
     theta_hat fixed at those values.  With ``continuation`` > 0 the sensed run is first continued for so
     many seconds in its own loop without quantization (from its end state: no second impact transient to
     wait for); the ideal-sensing run from the start only if that does not come to rest.  A run from the start
     that does not come to rest is repeated with more wall damping (the equilibrium does not depend on it: at
     rest the wall's damper exerts no force).  ``substeps``: RK4 steps per sample of every run.
 
-    Returns a dict with the plant's ``q``, ``qd``, the applied torque ``tau``, the measured
-    force ``fh``, the constant exogenous force ``fstar``, the controller state (bytes of the
-    struct) and the hand.  Raises RuntimeError when no run settles.
+    Returns a dict with the plant's ``q``, ``qd``, the applied torque ``tau``, the measured force ``fh``, the
+    constant exogenous force ``fstar``, the controller state (bytes of the struct) and the hand.  Raises
+    RuntimeError when no run settles, naming why the last did not (a fault, the torque at ``tau_max``, motion).
     """
     sc = ex.SCENARIOS[scenario] if isinstance(scenario, str) else scenario
     ideal = Sensors(counts_per_rev=0, exact_velocity=True, delay=0)
@@ -129,7 +136,7 @@ def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict
     # a push against a wall in reach must end in contact
     contact = (sc.force == "push" and sc.amplitude > 0 and sc.params.get("ve_mode", 1) != 0
                and sc.params.get("wall_offset", 0.0) < 1.0)
-    res, settled, sat = None, False, 0.0
+    res, settled, sat, why = None, False, 0.0, "none ran"   # why: why the last run did not come to rest
     if sensors is not None and c.np:
         overrides, res, settled, sat = _settle_from_sensed(sim, sc, overrides, hand, sensors, duration, q0,
                                                            plant_theta, effects, estimates, substeps,
@@ -139,14 +146,16 @@ def operating_point(sim: Simulator, scenario: ex.Scenario | str, overrides: dict
         run_over = overrides if b_run is None else {**overrides, "b_wall": b_run}
         try:
             res = scenario_run(sim, sc, run_over, hand, ideal, duration, q0, plant_theta, None, substeps, q_contact)
-        except RuntimeError:
+        except RuntimeError as exc:
+            why = str(exc)
             continue
         settled, sat = _at_rest(sim, res, contact)
         if settled:
             break
+        why = _why(sim, res, sat, contact)
     if not settled:
         raise RuntimeError(f"operating point of {sc.name!r}: no settled run (with ideal sensing, even with more "
-                           "wall damping)")
+                           f"wall damping; the last: {why})")
     if b_req is not None:
         c.params.b_wall = b_req
     T = float(c.params.T)
