@@ -10,7 +10,7 @@ import sympy as sp
 from test_ring import ARGS, Q1, Q2, D, L, random_poly
 
 from hapticgen.model.dynamics import Quantity
-from hapticgen.model.numeric import stacked_evaluator, weighted_evaluator
+from hapticgen.model.evaluators import stacked_evaluator, weighted_evaluator
 from hapticgen.model.symbolic import TrigRing
 
 
@@ -64,7 +64,7 @@ def test_a_zero_weighting_and_a_missing_parameter_give_zeros(ring):
 def test_row_classes_groups_equal_rows(high):
     """Both paths (rows packed into one integer key; rows too wide for 62 bits compared as bytes) against
     Python's own set of tuples."""
-    from hapticgen.model.numeric import row_classes
+    from hapticgen.model.evaluators import row_classes
 
     rng = np.random.default_rng(4)
     base = rng.integers(0, high, size=(7, 5))

@@ -20,7 +20,8 @@ import numpy as np
 import sympy as sp
 
 from ..model.dynamics import Dynamics
-from ..model.numeric import JointNumeric, stacked_evaluator
+from ..model.evaluators import stacked_evaluator
+from ..model.numeric import JointNumeric
 from ..model.symbolic import christoffel_C
 
 if TYPE_CHECKING:

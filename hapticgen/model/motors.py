@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .numeric import PolyEvaluator
+from .evaluators import PolyEvaluator
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike

@@ -1,190 +1,24 @@
 """Numeric views of a :class:`~hapticgen.model.dynamics.Dynamics`: fast evaluation at the nominal (or given) parameters.
 
-:class:`PolyEvaluator` evaluates many ring polynomials at once (monomial table, one matrix product);
 :class:`JointNumeric` gives ``M``, ``C``, ``G``, ``F``, the task map and the loop closure's passive
 coordinates as numpy callables for tests, bounds and simulation; :class:`TaskNumeric` the task-space
-dynamics ``M_x = J^{-T} M J^{-1}`` etc.
+dynamics ``M_x = J^{-T} M J^{-1}`` etc.  The ring polynomials are evaluated by
+:class:`~hapticgen.model.evaluators.PolyEvaluator` (:mod:`.evaluators`).
 """
 
 from __future__ import annotations
 
-import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..device.numeric import TreeFK
+from .evaluators import PolyEvaluator, weighted_evaluator
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
-    from .dynamics import Dynamics, Quantity
-
-
-def row_classes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Equal rows of a non-negative integer matrix ``X`` (T, m): ``(first, inverse)`` with ``X[first]`` the
-    distinct rows (in a fixed order) and ``X[first][inverse] == X``.
-
-    Rows are packed into one integer key per row (column ``j`` in ``bit_length(max X[:, j])`` bits) when the
-    widths fit in 62 bits, else compared as raw bytes; either way one 1-D sort instead of ``np.unique``'s
-    row-wise lexicographic one.
-    """
-    if not X.size:
-        return np.zeros(0, dtype=np.int64), np.zeros(X.shape[0], dtype=np.int64)
-    widths = [max(1, int(m).bit_length()) for m in X.max(axis=0)]
-    if sum(widths) <= 62 and X.min() >= 0:
-        shifts = np.concatenate(([0], np.cumsum(widths[:-1]))).astype(np.int64)
-        key = (X.astype(np.int64) << shifts).sum(axis=1)
-    else:
-        Xc = np.ascontiguousarray(X, dtype=np.int64)
-        key = Xc.view(np.dtype((np.void, Xc.dtype.itemsize * Xc.shape[1]))).ravel()
-    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    return first.astype(np.int64), inverse.reshape(-1).astype(np.int64)
-
-
-class _TermTable:
-    """Every term of a :class:`Quantity` as arrays, built once and shared by all weightings.
-
-    Rows ``t`` hold the monomial exponents ``E[t]`` (over the ring generators), the float
-    coefficient ``coef[t]``, the flat entry ``entry[t]`` and the position ``param[t]`` of the
-    term's parameter in ``symbols``.  ``merged`` maps each row to its (entry, monomial) class, so
-    that ``sum_k w_k X_k`` is one ``bincount``.
-    """
-
-    def __init__(self, quantity: Quantity, ngens: int) -> None:
-        E, coef, entry, param = [], [], [], []
-        self.symbols = list(quantity.terms)
-        self.shape = ()
-        for k, X in enumerate(quantity.terms.values()):
-            flat, self.shape = flatten(X)
-            for e, p in enumerate(flat):
-                for mono, c in p.terms():
-                    E.append(mono)
-                    coef.append(int(c.numerator) / int(c.denominator))
-                    entry.append(e)
-                    param.append(k)
-        self.size = int(np.prod(self.shape)) if self.shape else 1
-        self.E = np.array(E, dtype=np.int64).reshape(-1, ngens)
-        self.coef = np.array(coef, dtype=float)
-        self.entry = np.array(entry, dtype=np.int64)
-        self.param = np.array(param, dtype=np.int64)
-        keys = np.column_stack([self.entry, self.E])
-        first, self.merged = row_classes(keys)
-        self.keys_entry, self.keys_E = keys[first, 0], keys[first, 1:]
-
-    def weighted(self, weights: dict, ngens: int) -> PolyEvaluator:
-        """Evaluator of ``sum_k w_k X_k`` (the term without a parameter, if any, has weight 1)."""
-        w = np.array([1.0 if s is None else float(weights.get(s, 0.0)) for s in self.symbols])
-        c = np.bincount(self.merged, weights=self.coef * w[self.param] if self.coef.size else None,
-                        minlength=len(self.keys_entry))
-        keep = c != 0
-        return PolyEvaluator.from_arrays(self.keys_E[keep], c[keep], self.keys_entry[keep], self.size,
-                                         self.shape, ngens)
-
-
-_TABLES: dict = {}
-
-
-def term_table(quantity: Quantity, ngens: int) -> _TermTable:
-    """The (cached) :class:`_TermTable` of ``quantity``; dropped with the quantity."""
-    key = id(quantity)
-    hit = _TABLES.get(key)
-    if hit is not None and hit[0]() is quantity:
-        return hit[1]
-    table = _TermTable(quantity, ngens)
-    _TABLES[key] = (weakref.ref(quantity, lambda _ref, key=key: _TABLES.pop(key, None)), table)
-    return table
-
-
-def weighted_evaluator(dyn: Dynamics, quantity: Quantity, weights: dict) -> PolyEvaluator:
-    """Evaluator of ``sum_k w_k X_k`` over a Quantity's terms (shape of the quantity)."""
-    ngens = len(dyn.ring.symbols)
-    return term_table(quantity, ngens).weighted(weights, ngens)
-
-
-def stacked_evaluator(dyn: Dynamics, quantities: list, symbols: list, shape: tuple) -> PolyEvaluator:
-    """Evaluator of the terms ``X_k`` of ``symbols`` (rows) for each quantity (next axis), unweighted.
-
-    The output has ``shape = (len(symbols), len(quantities)) + entry shape`` flattened in that order
-    (``len(quantities)`` may be omitted from ``shape`` when it is 1).
-    """
-    ngens = len(dyn.ring.symbols)
-    E, c, idx = [np.zeros((0, ngens), dtype=np.int64)], [np.zeros(0)], [np.zeros(0, dtype=np.int64)]
-    nq = len(quantities)
-    for qi, quantity in enumerate(quantities):
-        t = term_table(quantity, ngens)
-        pos = {s: i for i, s in enumerate(t.symbols)}
-        for si, s in enumerate(symbols):
-            if s in pos:
-                rows = t.param == pos[s]
-                E.append(t.E[rows])
-                c.append(t.coef[rows])
-                idx.append(t.entry[rows] + (si * nq + qi) * t.size)
-    return PolyEvaluator.from_arrays(np.concatenate(E), np.concatenate(c), np.concatenate(idx),
-                                     int(np.prod(shape)), shape, ngens)
-
-
-class PolyEvaluator:
-    """Evaluate many ring polynomials at once with numpy (no code generation).
-
-    ``value_e = sum_t c_t prod_g x_g ** E_tg`` for every entry e; all
-    monomials are stacked so one call does one vectorized product and one
-    ``bincount``.
-    """
-
-    def __init__(self, polys: list, ngens: int, shape: tuple) -> None:
-        E, c, idx = [], [], []
-        for e, p in enumerate(polys):
-            for mono, coef in p.terms():
-                E.append(mono)
-                c.append(int(coef.numerator) / int(coef.denominator))
-                idx.append(e)
-        self._setup(np.array(E, dtype=np.int64).reshape(-1, ngens), np.array(c, dtype=float),
-                    np.array(idx, dtype=np.int64), len(polys), shape)
-
-    @classmethod
-    def from_arrays(cls, E: np.ndarray, c: np.ndarray, idx: np.ndarray, size: int, shape: tuple,
-                    ngens: int) -> PolyEvaluator:
-        """An evaluator from exponent rows ``E`` (T, ngens), coefficients ``c`` and flat entries ``idx``."""
-        self = cls.__new__(cls)
-        self._setup(np.asarray(E, dtype=np.int64).reshape(-1, ngens), np.asarray(c, dtype=float),
-                    np.asarray(idx, dtype=np.int64), size, shape)
-        return self
-
-    def _setup(self, E, c, idx, size, shape):
-        self.c, self.idx, self.size, self.shape = c, idx, size, shape
-        # each distinct monomial is evaluated once (the delta's dM/dq: 70,551 terms, 8,343 monomials)
-        first, self._mono = row_classes(E)
-        monos = E[first]
-        self._cols = [g for g in range(E.shape[1]) if monos.size and monos[:, g].any()]
-        self._colarr = np.array(self._cols, dtype=np.int64)
-        self._kmax = int(monos.max()) if monos.size else 0
-        # flat indices into the power table of every used generator: row j of the table is x_g ** k
-        self._Ecols = [np.ascontiguousarray(monos[:, g]) + j * (self._kmax + 1) for j, g in enumerate(self._cols)]
-        self._nmono = len(first)
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        if not self.c.size:
-            return np.zeros(self.shape)
-        # one table of x_g ** k for all used generators (cheaper than a float power per term)
-        table = np.empty((len(self._cols), self._kmax + 1))
-        table[:, 0] = 1.0
-        table[:, 1:] = np.asarray(x, dtype=float)[self._colarr, None]
-        table = np.cumprod(table, axis=1).ravel()
-        values = np.ones(self._nmono)
-        for e in self._Ecols:
-            values *= table[e]
-        terms = self.c * values[self._mono]
-        return np.bincount(self.idx, weights=terms, minlength=self.size).reshape(self.shape)
-
-
-
-def flatten(X: list) -> tuple[list, tuple]:
-    """A matrix (list of rows) or vector of ring elements -> ``(flat list, shape)``."""
-    if isinstance(X[0], list):
-        return [x for row in X for x in row], (len(X), len(X[0]))
-    return list(X), (len(X),)
-
+    from .dynamics import Dynamics
 
 
 class JointNumeric:

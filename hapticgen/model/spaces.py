@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING
 
 import sympy as sp
 
-from .numeric import JointNumeric, PolyEvaluator, TaskNumeric, flatten
+from .evaluators import PolyEvaluator, flatten
+from .numeric import JointNumeric, TaskNumeric
 from .symbolic import christoffel_C
 
 if TYPE_CHECKING:
