@@ -123,9 +123,9 @@ def stacked_evaluator(dyn: Dynamics, quantities: list, symbols: list, shape: tup
 class PolyEvaluator:
     """Evaluate many ring polynomials at once with numpy (no code generation).
 
-    ``value_e = sum_t c_t prod_g x_g ** E_tg`` for every entry e; all
-    monomials are stacked so one call does one vectorized product and one
-    ``bincount``.
+    ``value_e = sum_t c_t prod_g x_g ** E_tg`` for every entry e: each distinct monomial is evaluated once
+    (one power table of the generators, one product per used generator), then every term is its coefficient
+    times its monomial, summed per entry by one ``bincount``.
     """
 
     def __init__(self, polys: list, ngens: int, shape: tuple) -> None:
@@ -172,7 +172,6 @@ class PolyEvaluator:
             values *= table[e]
         terms = self.c * values[self._mono]
         return np.bincount(self.idx, weights=terms, minlength=self.size).reshape(self.shape)
-
 
 
 def flatten(X: list) -> tuple[list, tuple]:
