@@ -27,8 +27,9 @@ def cmd_devices(args: argparse.Namespace) -> int:
 
 def cmd_verify(args: argparse.Namespace) -> int:
     """``hapticgen verify``: the property report; exit 1 if a property fails."""
+    from .cli_derive import derive
     from .device import load_device
-    from .pipeline import derive, property_iii_sections
+    from .pipeline import property_iii_sections
     from .properties import verify
 
     t0 = time.perf_counter()
@@ -53,8 +54,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_generate(args: argparse.Namespace) -> int:
     """``hapticgen generate``: the C files (compiled first with ``--compile``, so a failure writes nothing)."""
     from .build import compile_shared, write_files
+    from .cli_derive import derive
     from .control.options import options_for, parse_assignments
-    from .pipeline import derive, generate
+    from .pipeline import generate
 
     t0 = time.perf_counter()
     options = options_for(args.controller, **parse_assignments(args.set, args.controller))

@@ -19,6 +19,7 @@ from .device import load_device
 from .errors import SingularWorkspaceError
 from .identification.parameterization import parameterize
 from .identification.verify import format_property_iii, property_iii_residual
+from .model.coordinates import choose_coordinates
 from .model.dynamics import Dynamics, derive_dynamics
 from .progress import GENERATE, DerivationLimits, Progress, reporter
 
@@ -50,13 +51,15 @@ def derive(device: Device | str | os.PathLike, progress: Callable[[str, float], 
     Returns
     -------
     Dynamics
+        Of the device as derived: a closed chain without ``coordinates:`` may be derived in the joints to its
+        task link, its actuated joints its motors (:func:`~hapticgen.model.coordinates.choose_coordinates`).
 
     Raises
     ------
     DerivationLimitError
         If the device exceeds ``limits``; nothing is derived further or cached.
     """
-    device = load_device(device)
+    device = choose_coordinates(load_device(device))   # a closed chain without coordinates: (model.coordinates)
     limits = DerivationLimits() if limits is None else limits
     limits.check_device(device)
     progress = reporter(progress)

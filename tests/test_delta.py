@@ -26,6 +26,8 @@ closed form and against Pinocchio's kinematics.
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,7 @@ pin = pytest.importorskip("pinocchio")
 from oracle import pin_model_from_device  # noqa: E402
 
 DEVICE = "delta3"   # the built-in (hapticgen/devices/delta3.yaml)
+DELTA3_FILE = pathlib.Path(__file__).resolve().parent.parent / "hapticgen" / "devices" / "delta3.yaml"
 
 #: libnifalcon's FalconGeometry.h [m, rad]
 A, B, C_U, D, E, F_V = 0.060, 0.1025, 0.014, 0.01125, 0.01125, -0.025
@@ -347,3 +350,27 @@ def test_the_step_drives_the_hips_by_virtual_work(derived_delta, rng):
         want = np.linalg.solve(Ja.T, f)
         worst, peak = max(worst, float(np.max(np.abs(tau_a - want)))), max(peak, float(np.max(np.abs(want))))
     assert peak > 1e-3 and worst <= 1e-7 * peak   # the finite differences of the closed form limit it
+
+
+def test_without_coordinates_the_delta_is_derived_in_its_platform_position(tmp_path, device):
+    """The file without ``coordinates:`` (the hips, actuated, would be the coordinates: one 9 x 9 closure block,
+    and a derivation that ran 13 minutes in issue 18): the platform's joints are chosen, the hips become the
+    motors, and the device is the built-in's to its fingerprint (the same derivation, the same cache entry)."""
+    from hapticgen.model.coordinates import choose_coordinates, coordinates_note, passive_components
+    from hapticgen.model.kinematics import derive_kinematics
+
+    text = "\n".join(line for line in open(DELTA3_FILE).read().splitlines() if not line.startswith("coordinates:"))
+    path = tmp_path / "delta3.yaml"
+    path.write_text(text)
+    natural = load_device(str(path))
+    assert natural.independent == ("hip0", "hip1", "hip2") and not natural.motors
+    chosen = choose_coordinates(natural)
+    assert chosen.independent == ("px", "py", "pz") and chosen.motors == ("hip0", "hip1", "hip2")
+    assert chosen.fingerprint() == device.fingerprint()
+    assert [len(passive_components(derive_kinematics(d))) for d in (natural, chosen)] == [1, 3]
+    note = coordinates_note(natural, chosen)
+    assert "derived in px, py, pz" in note and "3 independent blocks, in the actuated joints 1" in note
+    assert "hip0, hip1, hip2" in note and coordinates_note(device, device) == ""
+    for name in ("pantograph", "planar2r"):        # one loop; a serial chain: unchanged
+        dev = load_device(name)
+        assert choose_coordinates(dev) is dev

@@ -24,6 +24,7 @@ from ..control.options import (
 )
 from ..control.validity import NEWTON_ITER_MAX, RANGES
 from ..device.coupled import actuator_matrix
+from ..model.coordinates import passive_components
 from ..model.motors import MotorMap
 from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
@@ -193,31 +194,11 @@ def _blocks_context(blocks: list) -> dict | None:
 
 
 def closure_blocks(dyn: Dynamics) -> list:
-    """Independent blocks of ``Phi_p = d Phi / d q_passive``: ``[(rows, columns), ...]``, or ``[]`` for one block.
-
-    Equation ``i`` and passive joint ``j`` are linked where ``d Phi_i / d q_j`` is not identically zero; the
-    connected components of that graph are the blocks (a delta's three legs).  Kept only if there are at least
-    two and every one is square with at most 3 rows, so that the generated code inverts each by its adjugate
-    (``Phi_p^-1`` block-diagonal) instead of factoring the whole ``Phi_p``.  Columns index ``dep_index``.
-    """
-    kin, ring = dyn.kinematics, dyn.ring
-    nc, nd = len(kin.closure), len(kin.dependent)
-    parent = list(range(nc + nd))   # union-find over equations 0..nc-1 and passive joints nc..nc+nd-1
-
-    def root(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for i, f in enumerate(kin.closure):
-        for j, q in enumerate(kin.dependent):
-            if ring.diff(f, q) != 0:
-                parent[root(i)] = root(nc + j)
-    groups: dict = {}
-    for a in range(nc + nd):
-        groups.setdefault(root(a), []).append(a)
-    blocks = sorted(([a for a in g if a < nc], [a - nc for a in g if a >= nc]) for g in groups.values())
+    """Independent blocks of ``Phi_p`` (:func:`~hapticgen.model.coordinates.passive_components`: a delta's three
+    legs), or ``[]``: kept only if there are at least two and every one is square with at most 3 rows, so that
+    the generated code inverts each by its adjugate (``Phi_p^-1`` block-diagonal) instead of factoring the whole
+    ``Phi_p``.  Columns index ``dep_index``."""
+    blocks = passive_components(dyn.kinematics)
     if len(blocks) < 2 or any(len(r) != len(c) or not 1 <= len(r) <= 3 for r, c in blocks):
         return []
     return blocks
