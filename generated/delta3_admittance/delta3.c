@@ -2499,7 +2499,8 @@ typedef struct {
 #if CLOSED && !NDYAD
     hg_real qp[ND1], qpd[ND1];
 #endif
-    hg_real qfk[ND1], Jainv[NQ * NQ], qdc[NQ];   /* the motors' loop closure; J_a^-1; the coordinates' velocities */
+    hg_real qfk[ND1], qfkd[ND1], Jainv[NQ * NQ], qdc[NQ];   /* the motors' loop closure and its unknowns' velocities;
+                                                              * J_a^-1; the coordinates' velocities */
 } step_out;
 
 /* theta_j <- clamp(th_j - step Gamma_j grad_j - leak (th_j - theta0_j), theta_min_j, theta_max_j) for j in
@@ -3067,7 +3068,10 @@ static int begin_kinematics(const delta3_params *p, const delta3_state *s, const
      * are then Newton's solution at once), their velocities through J_a^-1 */
     {
         hg_real qt[NT], qc[NQ];
-        for (int i = 0; i < ND; ++i) o->qfk[i] = s->qfk[i];
+        for (int i = 0; i < ND; ++i) {   /* first-order predictor of the warm start, as for qp above */
+            const hg_real d = p->T * s->qfkd[i];
+            o->qfk[i] = s->qfk[i] + (s->initialized && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
+        }
         if (motor_coordinates(q, o->qfk, p->newton_tol, p->newton_iter, qc)) return 3;
         for (int i = 0; i < NQ; ++i) qt[motor_index[i]] = q[i];
         for (int i = 0; i < ND; ++i) qt[fk_index[i]] = o->qfk[i];
@@ -3076,6 +3080,11 @@ static int begin_kinematics(const delta3_params *p, const delta3_state *s, const
         if (motor_jacobian(k, p->det_min, o->Jainv)) return 3;
         motor_velocities(o->Jainv, qd, o->qdc);
         qd = o->qdc;
+        for (int i = 0; i < ND; ++i) {   /* the unknowns' velocities S qd, for the next predictor */
+            hg_real acc = HG_R(0.0);
+            for (int j = 0; j < NQ; ++j) acc += k->S[fk_index[i] * NQ + j] * qd[j];
+            o->qfkd[i] = acc;
+        }
     }
 #if CLOSED && !NDYAD
     for (int i = 0; i < ND; ++i) {
@@ -3141,7 +3150,7 @@ static int finish_step(const delta3_params *p, delta3_state *restrict s, const s
 #if CLOSED && !NDYAD
     for (int i = 0; i < ND; ++i) { s->qp[i] = o->qp[i]; s->qpd[i] = o->qpd[i]; }
 #endif
-    for (int i = 0; i < ND; ++i) s->qfk[i] = o->qfk[i];
+    for (int i = 0; i < ND; ++i) { s->qfk[i] = o->qfk[i]; s->qfkd[i] = o->qfkd[i]; }
     s->initialized = 1;
     return 0;
 }
@@ -3400,7 +3409,7 @@ int delta3_init(delta3_state *s, const delta3_params *p)
 #if CLOSED && !NDYAD
     for (int i = 0; i < ND; ++i) s->qp[i] = assembly[dep_index[i]];
 #endif
-    for (int i = 0; i < ND; ++i) s->qfk[i] = assembly[fk_index[i]];
+    for (int i = 0; i < ND; ++i) { s->qfk[i] = assembly[fk_index[i]]; s->qfkd[i] = HG_R(0.0); }
     return delta3_check_params(p);
 }
 

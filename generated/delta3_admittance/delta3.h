@@ -151,6 +151,7 @@ typedef struct {
     hg_real qp[9];  /* [rad] passive joint angles (warm start of Newton's method) */
     hg_real qpd[9];  /* [rad/s] passive joint velocities (predictor of the warm start) */
     hg_real qfk[9];  /* [rad] the tree coordinates that are not motors (warm start of the motors' loop closure) */
+    hg_real qfkd[9];  /* [rad/s] velocities of qfk (predictor of that warm start) */
     hg_real theta_hat[54];  /* [-] adapted parameters */
     hg_real xe[3];  /* [m] VE tool position */
     hg_real xde[3];  /* [m/s] VE tool velocity */

@@ -341,6 +341,7 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) 
         F("po_dissipated", "real", 0, "J", "passivity controller: energy it dissipated since init", None),
     ]
     if nd and dyn.device.motors:
+        out.insert(0, F("qfkd", "real", nd, "rad/s", "velocities of qfk (predictor of that warm start)", None))
         out.insert(0, F("qfk", "real", nd, "rad", "the tree coordinates that are not motors (warm start of the "
                         "motors' loop closure)", None))
     if nd and warm_start:   # closed-form loops need none

@@ -25,8 +25,8 @@ if TYPE_CHECKING:
     from ..build import Controller
 
 _RC = {1: "non-finite input", 2: "outside the workspace box", 3: "singular", 4: "non-finite result", 5: "bad params"}
-#: Controller state fields that are not dynamics of the loop: frozen estimates and Newton warm starts.
-_NOT_STATE = ("theta_hat", "qp", "qpd")
+#: State fields that are not dynamics of the loop: frozen estimates, Newton warm starts and their predictors.
+_NOT_STATE = ("theta_hat", "qp", "qpd", "qfk", "qfkd")
 
 
 def _at_rest(sim: Simulator, res: SimResult, contact: bool, window: float = 1.0) -> tuple[bool, float]:
