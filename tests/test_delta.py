@@ -374,3 +374,7 @@ def test_without_coordinates_the_delta_is_derived_in_its_platform_position(tmp_p
     for name in ("pantograph", "planar2r"):        # one loop; a serial chain: unchanged
         dev = load_device(name)
         assert choose_coordinates(dev) is dev
+    # without assembly values for the platform's joints (the loop solver's start) the file's coordinates stay
+    path.write_text(text.replace("assembly: {px: 0.0, py: 0.0, pz: 0.11, ", "assembly: {"))
+    bare = load_device(str(path))
+    assert "px" not in dict(bare.assembly) and choose_coordinates(bare) is bare

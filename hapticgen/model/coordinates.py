@@ -71,13 +71,15 @@ def choose_coordinates(device: Device) -> Device:
 
     Only for a closed chain that declares neither ``coordinates:`` nor a ``transmission:``, with a task and a
     task-space workspace (a joint-space one names the old coordinates), when the path's joints are as many as
-    the actuated ones, none actuated or driven, and split ``Phi_p`` into more blocks.
+    the actuated ones, none actuated or driven, all with an ``assembly:`` value (the loop solver's start), and
+    split ``Phi_p`` into more blocks.
     """
     if (device.motors or not device.is_closed_chain or device.transmission is not None or device.task is None
             or device.workspace is None or device.workspace.space != "task"):
         return device
-    path = _task_path(device)
-    if len(path) != device.n or any(j.name in device.independent or j.drive is not None for j in path):
+    path, assembly = _task_path(device), dict(device.assembly)
+    if len(path) != device.n or any(j.name in device.independent or j.drive is not None or j.name not in assembly
+                                    for j in path):   # the loop solver starts from their assembly values
         return device
     candidate = replace(device, independent=tuple(j.name for j in path), motors=device.independent)
     try:
