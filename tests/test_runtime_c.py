@@ -659,6 +659,10 @@ KIN_WRAPPERS = r"""
 #define NKIN (3 * NT + NT * NQ + NX * NT + 2 * NX * NQ + NX + ND1 * ND1 + 1)
 int t_sizes(int *o) { o[0] = NT; o[1] = NQ; o[2] = NX; o[3] = ND1; o[4] = NKIN; return 0; }
 double t_solve(int n, hg_real *A, hg_real *B, int m) { return (double)solve(n, A, B, m); }
+#if CLOSED && !NDYAD
+void t_predict_start(int n, const hg_real *last, const hg_real *rate, hg_real T, int on, hg_real *out)
+{ predict_start(n, last, rate, T, on, out); }
+#endif
 /* kin_eval, then what it computed: qt, s, c, S, Jt, J, x, Jinv, Pinv, detJ, qp (NT: ND1 used) */
 int t_kin_eval(const hg_real *q, hg_real *qp, hg_real tol, int iter, hg_real det_min, hg_real *o)
 {
@@ -1007,6 +1011,17 @@ def test_closed_chain_newton(kin, name):
         np.testing.assert_allclose(qdr_t, S * xdr[0] / J, rtol=1e-10, atol=1e-10)
         np.testing.assert_allclose(qddr_t, S * qddr + sd_r, rtol=1e-6, atol=1e-7)
     assert k.eval(np.array([np.inf]))[0] == 3                            # infinite residual
+
+
+@needs_cc
+def test_the_warm_start_predictor(kin):
+    """out = last + T rate where on and |T rate| < 0.02 (element by element), else last; off: last."""
+    k = kin("newton_2")
+    last, rate, out = _arr([0.5, -0.2]), _arr([3.0, 100.0]), np.zeros(2)
+    k.lib.t_predict_start(I(2), _p(last), _p(rate), D(1e-3), I(1), _p(out))
+    np.testing.assert_array_equal(out, [0.5 + 3e-3, -0.2])     # 0.1 rad in one sample: not followed
+    k.lib.t_predict_start(I(2), _p(last), _p(rate), D(1e-3), I(0), _p(out))
+    np.testing.assert_array_equal(out, [0.5, -0.2])
 
 
 @needs_cc

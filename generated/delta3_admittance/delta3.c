@@ -2202,6 +2202,17 @@ static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
 }
 #endif
 
+#if CLOSED && !NDYAD
+/* out = last + T rate where on and |T rate| < 0.02, else last (the warm start of the next Newton solve) */
+static void predict_start(int n, const hg_real *last, const hg_real *rate, hg_real T, int on, hg_real *out)
+{
+    for (int i = 0; i < n; ++i) {
+        const hg_real d = T * rate[i];
+        out[i] = last[i] + (on && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
+    }
+}
+#endif
+
 /* Tree coordinates, S, x, J at q.  qp: passive warm start (in/out, may be NULL if ND == 0). */
 static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int newton_iter,
                     hg_real det_min, kin_t *k)
@@ -3054,12 +3065,7 @@ static int begin_kinematics(const delta3_params *p, const delta3_state *s, const
 {
 #if CLOSED && !NDYAD
     hg_real *qp = o->qp;
-    /* first-order predictor of the passive angles (one Newton iteration fewer); skipped for steps
-     * above 0.02 rad, so that a velocity spike cannot throw Newton's method onto another branch */
-    for (int i = 0; i < ND; ++i) {
-        const hg_real d = p->T * s->qpd[i];
-        qp[i] = s->qp[i] + (s->initialized && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
-    }
+    predict_start(ND, s->qp, s->qpd, p->T, s->initialized, qp);   /* one Newton iteration fewer */
 #else
     hg_real *qp = (hg_real *)0;
     (void)s; (void)o;
@@ -3068,10 +3074,7 @@ static int begin_kinematics(const delta3_params *p, const delta3_state *s, const
      * are then Newton's solution at once), their velocities through J_a^-1 */
     {
         hg_real qt[NT], qc[NQ];
-        for (int i = 0; i < ND; ++i) {   /* first-order predictor of the warm start, as for qp above */
-            const hg_real d = p->T * s->qfkd[i];
-            o->qfk[i] = s->qfk[i] + (s->initialized && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
-        }
+        predict_start(ND, s->qfk, s->qfkd, p->T, s->initialized, o->qfk);
         if (motor_coordinates(q, o->qfk, p->newton_tol, p->newton_iter, qc)) return 3;
         for (int i = 0; i < NQ; ++i) qt[motor_index[i]] = q[i];
         for (int i = 0; i < ND; ++i) qt[fk_index[i]] = o->qfk[i];

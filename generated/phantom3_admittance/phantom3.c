@@ -761,6 +761,17 @@ static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
 }
 #endif
 
+#if CLOSED && !NDYAD
+/* out = last + T rate where on and |T rate| < 0.02, else last (the warm start of the next Newton solve) */
+static void predict_start(int n, const hg_real *last, const hg_real *rate, hg_real T, int on, hg_real *out)
+{
+    for (int i = 0; i < n; ++i) {
+        const hg_real d = T * rate[i];
+        out[i] = last[i] + (on && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
+    }
+}
+#endif
+
 /* Tree coordinates, S, x, J at q.  qp: passive warm start (in/out, may be NULL if ND == 0). */
 static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int newton_iter,
                     hg_real det_min, kin_t *k)
@@ -1443,12 +1454,7 @@ static int begin_kinematics(const phantom3_params *p, const phantom3_state *s, c
 {
 #if CLOSED && !NDYAD
     hg_real *qp = o->qp;
-    /* first-order predictor of the passive angles (one Newton iteration fewer); skipped for steps
-     * above 0.02 rad, so that a velocity spike cannot throw Newton's method onto another branch */
-    for (int i = 0; i < ND; ++i) {
-        const hg_real d = p->T * s->qpd[i];
-        qp[i] = s->qp[i] + (s->initialized && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
-    }
+    predict_start(ND, s->qp, s->qpd, p->T, s->initialized, qp);   /* one Newton iteration fewer */
 #else
     hg_real *qp = (hg_real *)0;
     (void)s; (void)o;

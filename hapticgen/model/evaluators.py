@@ -38,6 +38,18 @@ def row_classes(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first.astype(np.int64), inverse.reshape(-1).astype(np.int64)
 
 
+def _term_arrays(polys: list, ngens: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every term of ``polys``: exponent rows (T, ngens), float coefficients (T,), and the index of its polynomial."""
+    E, c, idx = [], [], []
+    for e, p in enumerate(polys):
+        for mono, coef in p.terms():
+            E.append(mono)
+            c.append(int(coef.numerator) / int(coef.denominator))
+            idx.append(e)
+    return (np.array(E, dtype=np.int64).reshape(-1, ngens), np.array(c, dtype=float),
+            np.array(idx, dtype=np.int64))
+
+
 class _TermTable:
     """Every term of a :class:`Quantity` as arrays, built once and shared by all weightings.
 
@@ -48,22 +60,17 @@ class _TermTable:
     """
 
     def __init__(self, quantity: Quantity, ngens: int) -> None:
-        E, coef, entry, param = [], [], [], []
         self.symbols = list(quantity.terms)
         self.shape = ()
-        for k, X in enumerate(quantity.terms.values()):
+        parts = []
+        for X in quantity.terms.values():
             flat, self.shape = flatten(X)
-            for e, p in enumerate(flat):
-                for mono, c in p.terms():
-                    E.append(mono)
-                    coef.append(int(c.numerator) / int(c.denominator))
-                    entry.append(e)
-                    param.append(k)
+            parts.append(_term_arrays(flat, ngens))
         self.size = int(np.prod(self.shape)) if self.shape else 1
-        self.E = np.array(E, dtype=np.int64).reshape(-1, ngens)
-        self.coef = np.array(coef, dtype=float)
-        self.entry = np.array(entry, dtype=np.int64)
-        self.param = np.array(param, dtype=np.int64)
+        self.E = np.concatenate([E for E, _, _ in parts]) if parts else np.zeros((0, ngens), dtype=np.int64)
+        self.coef = np.concatenate([c for _, c, _ in parts]) if parts else np.zeros(0)
+        self.entry = np.concatenate([e for _, _, e in parts]) if parts else np.zeros(0, dtype=np.int64)
+        self.param = np.repeat(np.arange(len(parts), dtype=np.int64), [len(c) for _, c, _ in parts])
         keys = np.column_stack([self.entry, self.E])
         first, self.merged = row_classes(keys)
         self.keys_entry, self.keys_E = keys[first, 0], keys[first, 1:]
@@ -129,14 +136,7 @@ class PolyEvaluator:
     """
 
     def __init__(self, polys: list, ngens: int, shape: tuple) -> None:
-        E, c, idx = [], [], []
-        for e, p in enumerate(polys):
-            for mono, coef in p.terms():
-                E.append(mono)
-                c.append(int(coef.numerator) / int(coef.denominator))
-                idx.append(e)
-        self._setup(np.array(E, dtype=np.int64).reshape(-1, ngens), np.array(c, dtype=float),
-                    np.array(idx, dtype=np.int64), len(polys), shape)
+        self._setup(*_term_arrays(polys, ngens), len(polys), shape)
 
     @classmethod
     def from_arrays(cls, E: np.ndarray, c: np.ndarray, idx: np.ndarray, size: int, shape: tuple,

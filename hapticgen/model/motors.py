@@ -52,7 +52,6 @@ class MotorMap:
         self.unknown_index = [index[q.name] for q in unknown]
         self.ind_index = [index[q.name] for q in kin.independent]
         ng, nc = len(ring.symbols), len(kin.closure)
-        self._phi = PolyEvaluator(list(kin.closure), ng, (nc,))
         self._phi_u = PolyEvaluator([ring.diff(c, q) for c in kin.closure for q in unknown], ng, (nc, len(unknown)))
         self._phi_q = PolyEvaluator([ring.diff(c, q) for c in kin.closure for q in kin.tree], ng, (nc, len(kin.tree)))
         self.dep_index = [index[q.name] for q in kin.dependent]
@@ -70,18 +69,7 @@ class MotorMap:
         qa = np.asarray(qa, dtype=float).reshape(self.n)
         full = self._last.copy()
         full[self.motor_index] = qa
-        res = np.inf
-        for _ in range(30):
-            g = self.f._gens_tree(full)
-            r = self._phi(g)
-            res = float(np.max(np.abs(r))) if r.size else 0.0
-            if res < 1e-15 or not np.isfinite(res):
-                break
-            try:
-                full[self.unknown_index] -= np.linalg.solve(self._phi_u(g), r)
-            except np.linalg.LinAlgError:
-                res = np.inf
-                break
+        full, res = self.f.close_loops(full, self.unknown_index, self._phi_u)
         q = full[self.ind_index]
         if not res < 1e-11:
             raise ValueError(f"the loop closure cannot be solved at the motor angles {qa.tolist()} "

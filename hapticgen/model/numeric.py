@@ -93,17 +93,23 @@ class JointNumeric:
     def _newton(self, q, full):
         """Newton's method on the passive joints with the exact closure Jacobian."""
         full[self._ind_index] = q
+        return self.close_loops(full, self._dep_index, self._closure_jac)
+
+    def close_loops(self, full: np.ndarray, unknown: list, jac: PolyEvaluator) -> tuple[np.ndarray, float]:
+        """Newton's method on the loop closure over the tree coordinates ``unknown`` (indices into ``full``,
+        changed in place), ``jac`` the closure's Jacobian in those columns; returns ``(full, max |Phi|)``
+        (``inf`` if the Newton matrix is singular).  Also the motors' solver (:mod:`hapticgen.model.motors`)."""
         res = prev = np.inf
         for _ in range(30):
             g = self._gens_tree(full)
             r = self._closure(g)
-            res = float(np.max(np.abs(r)))
+            res = float(np.max(np.abs(r))) if r.size else 0.0
             # converged, diverged, or at the rounding floor (quadratic convergence stalled)
             if res < 2e-16 or not np.isfinite(res) or (res < 1e-13 and res > 0.25 * prev):
                 break
             prev = res
             try:
-                full[self._dep_index] -= np.linalg.solve(self._closure_jac(g), r)
+                full[unknown] -= np.linalg.solve(jac(g), r)
             except np.linalg.LinAlgError:
                 return full, np.inf
         return full, res

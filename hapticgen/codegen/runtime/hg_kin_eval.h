@@ -4,6 +4,10 @@
  *   passive_factor(phi_q, det_min, k)  Phi_p (the passive columns of phi_q) inverted (ND <= 3, or block by
  *                                      block where NBLK > 1) or LU-factored into k; 3 if its |det| <= det_min;
  *                                      compiled if CLOSED;
+ *   predict_start(n, last, rate, T, on, out)  out = last + T rate, a first-order predictor of a Newton warm
+ *                                      start, element by element where on and |T rate| < 0.02 (a velocity
+ *                                      spike must not throw Newton's method onto another branch), else last;
+ *                                      compiled if CLOSED && !NDYAD;
  *   kin_eval(q, qp, tol, iter, det_min, k)  tree coordinates, s, c, S, x, J_t, J and the inverse or factors of
  *                                      J at the independent coordinates q: the loop closure in closed form
  *                                      (NDYAD) or by Newton's method from the warm start qp, iterated until
@@ -61,6 +65,17 @@ static int passive_factor(const hg_real *phi_q, hg_real det_min, kin_t *k)
     return !(lu_factor(ND, k->phip, k->phip_piv) > det_min) ? 3 : 0;
 #endif
 #endif
+}
+#endif
+
+#if CLOSED && !NDYAD
+/* out = last + T rate where on and |T rate| < 0.02, else last (the warm start of the next Newton solve) */
+static void predict_start(int n, const hg_real *last, const hg_real *rate, hg_real T, int on, hg_real *out)
+{
+    for (int i = 0; i < n; ++i) {
+        const hg_real d = T * rate[i];
+        out[i] = last[i] + (on && HG_FABS(d) < HG_R(0.02) ? d : HG_R(0.0));
+    }
 }
 #endif
 
