@@ -23,6 +23,7 @@ VARIANTS = (
     ("hapkit_admittance", "hapkit", "admittance", "full", "double"),
     ("puma560_admittance", "puma560", "admittance", "full", "double"),
     ("delta3_admittance", "delta3", "admittance", "full", "double"),
+    ("phantom_premium_admittance", "phantom_premium", "admittance", "full", "double"),
 )
 
 

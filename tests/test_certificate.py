@@ -58,8 +58,8 @@ def test_certify_cli_writes_the_table_and_exits_with_the_verdict(tmp_path):
                "-o", str(tmp_path)])
     stem = tmp_path / "certificate_pantograph_admittance_full"
     data = np.loadtxt(f"{stem}.csv", delimiter=",", skiprows=1)
-    assert data.shape == (2 * 2 * 2, 2 + 5) and (tmp_path / f"{stem.name}.png").exists()
-    assert rc == (0 if data[:, -1].all() else 1)
+    assert data.shape == (2 * 2 * 2, 2 + 6) and (tmp_path / f"{stem.name}.png").exists()
+    assert rc == (0 if data[:, -2].all() else 1) and np.all(data[:, -1] == 5.0)   # stable; the push [N]
     assert main(["certify", "pantograph", "--hand-mass", "0.5:0.1", "-o", str(tmp_path)]) == 2   # LO > HI
 
 
@@ -98,6 +98,26 @@ def test_the_continuation_settles_where_the_run_from_the_start_does(panto):
     assert abs(ops[0]["x"][0] - ops[1]["x"][0]) < 1e-8 and np.abs(ops[0]["qd"]).max() < 1e-3   # the normal is x
     rho = [linearize(panto, sc, over, hand, sensors, op=op).spectral_radius for op in ops]
     assert abs(rho[0] - rho[1]) < 1e-5
+
+
+def test_the_push_is_sized_to_what_the_drives_hold():
+    """planar2r (tau_max 5 N m): at its stretched workspace corners the drives hold less than twice the 5 N push,
+    and the certificate pushes half of what they hold.  The held force is recomputed from the compiled plant:
+    G from its accelerations at rest (``qdd = M^-1 (tau - G)``: M from unit torques), J from the compiled
+    kinematics, and it is the force at which one drive reaches tau_max holding weight and wall reaction."""
+    sim, dyn = ex.simulator("planar2r", "admittance", "full"), hapticgen.derive("planar2r")
+    c, qs = sim.controller, [(-1.5, 0.4), (1.5, 0.4), (0.0, 1.5)]
+    pushes = ce.push_forces(sim, dyn, qs)
+    assert pushes[2] is None   # elbow bent: the drives hold more than 10 N
+    tau_max = np.array(c.params.tau_max[:])
+    for q, push in zip(qs[:2], pushes[:2]):
+        z = np.zeros(2)
+        a0 = c.forward_dynamics(q, z, z, z)[1]
+        minv = np.column_stack([c.forward_dynamics(q, z, e, z)[1] - a0 for e in np.eye(2)])
+        g = -np.linalg.solve(minv, a0)
+        jn = c.kinematics(q)[2].T @ np.array([1.0, 0.0])
+        held = push / ce.PUSH_SHARE
+        assert 4.0 < push < 5.0 and np.max((np.abs(g) + held * np.abs(jn)) / tau_max) == pytest.approx(1.0, abs=1e-9)
 
 
 def test_an_operating_point_that_never_settles_says_why(panto):

@@ -187,7 +187,9 @@ def test_internal_names_cover_every_file_scope_identifier_of_the_rendered_code(d
     rendered = {}
     for path in sorted(glob.glob(os.path.join(ROOT, "generated", "*", "*.[ch]"))):
         with open(path, encoding="utf-8") as fh:
-            rendered[path] = (os.path.basename(os.path.dirname(path)).split("_")[0], fh.read())
+            # the prefix: the directory's header's name (phantom_premium_admittance/phantom_premium.h)
+            header = glob.glob(os.path.join(os.path.dirname(path), "*.h"))[0]
+            rendered[path] = (os.path.splitext(os.path.basename(header))[0], fh.read())
     _, ctx, _ = generate(derived("planar2r"), prefix="planar2r")
     for name, text in render_sim(ctx).items():
         rendered[name] = ("planar2r", text)

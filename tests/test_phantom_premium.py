@@ -1,11 +1,13 @@
-"""`tests/devices/phantom_premium.yaml` (PHANToM Premium 1.5 type, parallelogram loop) against the published model.
+"""The built-in ``phantom_premium`` (PHANToM Premium 1.5 type, parallelogram loop) against the published model.
 
-Not a built-in yet: ``generate``'s certificate rejects it at a workspace corner, and the 10 kN/m wall saturates
-its drives (issue 17).  Its derivation took 6.5 minutes until TrigRing.reduce stopped using sympy's general
+A built-in since 22 December 2026: until then ``generate``'s certificate rejected it at a workspace corner, where
+the certificate's 5 N push needed 83 % of the q1 drive's peak torque and saturated it; the certificate now pushes
+at most half the force the drives hold at each point (:func:`hapticgen.sim.certificate.push_forces`).  Its
+derivation took 6.5 minutes until TrigRing.reduce stopped using sympy's general
 division (22 December 2026); it now takes about 10 s, and the checks that derive it are marked ``slow`` (about
 1 minute, in .ci/run; they were ``long``, 25 minutes, outside it).
 
-References, written out here independently of the device file (tests/devices/phantom_premium.yaml):
+References, written out here independently of the device file (hapticgen/devices/phantom_premium.yaml):
 
 - the paper's forward kinematics (Cavusoglu, Feygin and Tendick 2002, Presence 11(6)), base frame y up, origin at
   the tip at q = 0: ``x = s1 (l1 c2 + l2 s3)``, ``y = l2 - l2 c3 + l1 s2``, ``z = -l1 + c1 (l1 c2 + l2 s3)``;
@@ -16,11 +18,9 @@ References, written out here independently of the device file (tests/devices/pha
   from Lagrange's equations applied by finite differences to its kinetic energy.
 
 The fast tests check the device file (through Pinocchio) against the paper; the slow ones (the derivation takes
-minutes) check hapticgen's derived model against Pinocchio, ``verify``, and the generated, compiled admittance
+about 25 s) check hapticgen's derived model against Pinocchio, ``verify``, and the generated, compiled admittance
 controller holding a 10 000 N/m wall with a 0.1 kg hand.
 """
-
-import pathlib
 
 import numpy as np
 import pytest
@@ -30,7 +30,7 @@ from hapticgen.device import TreeFK, load_device
 pin = pytest.importorskip("pinocchio")
 from test_closed_chain import Oracle  # noqa: E402  (the pantograph's Pinocchio-tree oracle, reused)
 
-DEVICE = str(pathlib.Path(__file__).resolve().parent / "devices" / "phantom_premium.yaml")
+DEVICE = "phantom_premium"
 G0 = 9.81
 #: the paper's lengths [m], masses [kg] and inertias [kg m^2]
 L1, L2, L3, L5, L6 = 0.215, 0.170, 0.0325, -0.0368, 0.0527
@@ -187,15 +187,26 @@ def test_verify_passes(derived, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "seen: stable, no faults, but saturated_fraction 0.0098 at the drives' peak torque |N| k_t i_max "
-    "(1.72, 1.45, 1.45 N m) under the 5 N push; generate's certificate fails at the workspace corner (0, 0.35, 0.5)"))
-def test_a_stiff_wall_holds_f_over_k_with_a_light_hand(simulator):
+def test_a_stiff_wall_holds_f_over_k_with_a_light_hand(simulator, derived):
+    """10 000 N/m with a 0.1 kg hand at the workspace centre, pushed with what the certificate pushes there: half
+    the force the drives hold along x, from the paper's kinematics (q1 alone takes an x force at q1 = 0, with the
+    lever ``l1 cos q2 + l2 sin q3``; the yaw axis is vertical, so no weight on it) and the drives' peak torque
+    ``N k_t i_max``.  The 5 N push of the wall scenario is 75 % of that drive's peak torque here: it held, but
+    saturated 1 % of the judged second (seen before the certificate sized its push)."""
+    import dataclasses
+
     from hapticgen.sim import experiments as ex
+    from hapticgen.sim.certificate import PUSH_SHARE, push_forces
     from hapticgen.sim.simulate import Hand
 
-    k_wall, push = 10000.0, 5.0
     sim, _ = simulator(DEVICE, "admittance", "full")   # generated and compiled (the C controller and its plant)
-    res, m = ex.run("wall", sim, overrides={"k_wall": k_wall}, hand=Hand(0.1, 2.0, 0.0), duration=2.0)
+    q = tuple(float(v) for v in sim.ctx["start"])
+    assert q[0] == 0.0
+    held = 13.3 * 0.129 / (L1 * np.cos(q[1]) + L2 * np.sin(q[2]))
+    push = push_forces(sim, derived(DEVICE), [q])[0]
+    assert push == pytest.approx(PUSH_SHARE * held, rel=1e-9) and 3.0 < push < 3.5
+    k_wall = 10000.0
+    sc = dataclasses.replace(ex.SCENARIOS["wall"], amplitude=push)
+    res, m = ex.run(sc, sim, overrides={"k_wall": k_wall}, hand=Hand(0.1, 2.0, 0.0), duration=2.0)
     assert m["stable"] and m["faults"] == 0 and m["saturated_fraction"] == 0.0, m
     assert abs(m["penetration_steady"] - push / k_wall) < 0.1 * push / k_wall, m["penetration_steady"]

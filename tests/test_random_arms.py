@@ -11,6 +11,8 @@ some certificate point buzzes or saturates.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from arms import haptic_arm
@@ -24,15 +26,18 @@ ARMS = (2, 2, 3, 2, 3)
 SEED = 15
 
 
-def _holds(sim, m_tool: float, mh: float, q=None) -> bool:
+def _holds(sim, m_tool: float, mh: float, q=None, push: float | None = None) -> bool:
+    """The wall scenario's push (or ``push`` [N], a certificate point's where the drives cannot hold 5 N) held."""
     nx = sim.ctx["nx"]
     kw = {} if q is None else {"q_contact": q}
+    sc = ex.SCENARIOS["wall"] if push is None else dataclasses.replace(ex.SCENARIOS["wall"], amplitude=push)
     try:
-        _, m = ex.run("wall", sim, overrides={"k_wall": 10000.0, "m_tool": m_tool},
+        _, m = ex.run(sc, sim, overrides={"k_wall": 10000.0, "m_tool": m_tool},
                       hand=Hand((mh,) * nx, (2.0,) * nx, (0.0,) * nx), **kw)
     except (RuntimeError, ValueError):
         return False
-    return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - 5e-4) <= 5e-5)
+    f_k = sc.amplitude / 10000.0
+    return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - f_k) <= 0.1 * f_k)
 
 
 @pytest.fixture(scope="module")
@@ -53,10 +58,10 @@ def test_the_certificate_is_confirmed_by_the_nonlinear_simulation(arms, index, m
     cert = choice.certificate
     if choice.chosen is not None:
         worst = cert.worst
-        assert _holds(sim, choice.chosen, worst.hand_mass, worst.q), (choice.format(), worst)
+        assert _holds(sim, choice.chosen, worst.hand_mass, worst.q, worst.push), (choice.format(), worst)
         assert _holds(sim, choice.chosen, 0.5), choice.format()
     else:   # a refusal must be justified by the simulation at some certificate point: a rejected one, or a
         # nonlinear confirmation that failed
         judged = [p for p in cert.points if not p.stable] + [p for p, ok in cert.confirmations if not ok]
-        held = [_holds(sim, choice.requested, p.hand_mass, p.q) for p in judged]
+        held = [_holds(sim, choice.requested, p.hand_mass, p.q, p.push) for p in judged]
         assert judged and not all(held), choice.format()

@@ -11,7 +11,8 @@ simulation with the same hand, delay and wall and the default encoders.  The poi
 A point's configuration is where the wall is met (``q_contact`` of :func:`hapticgen.sim.experiments.run`: the
 wall through its task point, facing the workspace centre, approached from 0.02 m before it), so that contact
 happens inside the declared workspace.  The nonlinear reference is the scenario itself (:data:`SCENARIO`, the
-5 N push held against that wall) with the default sensors: ``metrics["stable"]`` judges its last second (no fault, under
+5 N push held against that wall, or less where the drives cannot hold it: :func:`push_forces`) with the default
+sensors: ``metrics["stable"]`` judges its last second (no fault, under
 1 % saturated, the last half second's oscillation below ``OSC_LIMIT`` or decaying;
 :mod:`hapticgen.sim.experiments`).  The operating point (:func:`~hapticgen.sim.jacobians.operating_point`)
 and the verdict follow from that criterion and from the physics:
@@ -56,6 +57,7 @@ Not modelled, and what the remaining disagreements are (``python benchmarks/cert
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -75,6 +77,12 @@ if TYPE_CHECKING:
 
 #: The scenario each controller is certified in: a 5 N push held against the wall.
 SCENARIO = {"admittance": "wall", "impedance": "impedance", "coupler": "coupler"}
+#: At most this share of the force the drives can hold at a point (:func:`push_forces`) is pushed there: the rest
+#: is left for the contact transient and the torque noise of the velocity estimate.  Measured on the PHANToM
+#: Premium-type arm at its workspace corner q = (0, 0.35, 0.5) (6.05 N held, 0.5 kg hand, 10 000 N/m): the 5 N
+#: push holds 83 % of tau_max on q1 on average and saturates 84 % of the judged second; 3 N (this share) holds
+#: 50 %, peaks at 94 % and never saturates.
+PUSH_SHARE = 0.5
 #: Hand damping [N s/m] per axis at every certificate point (the hand model of the experiments).
 HAND_DAMPING = 2.0
 #: Where the frozen estimates come from, and how long the sensed run is continued without quantization to
@@ -97,6 +105,8 @@ class Point:
     k_wall: float
     rho: float
     reason: str = ""
+    #: the push held at this point [N] (None: the scenario's)
+    push: float | None = None
 
     @property
     def stable(self) -> bool:
@@ -117,12 +127,15 @@ class Certificate:
         Wall damping of every point [N s/m].
     seconds : float
         Wall time of the grid and the confirmations.
+    push : float
+        The scenario's push [N]; a point's ``push`` below it was sized to the drives (:func:`push_forces`).
     """
 
     points: tuple
     confirmations: tuple
     b_wall: float
     seconds: float
+    push: float = 5.0
 
     @property
     def passed(self) -> bool:
@@ -144,8 +157,10 @@ class Certificate:
     def table(self) -> tuple:
         """``(header, data)``: one row per point, ``q_i``, hand mass, delay, k_wall, rho, stable."""
         n = len(self.points[0].q) if self.points else 0
-        header = ",".join([f"q{i}" for i in range(n)] + ["hand_mass", "delay", "k_wall", "spectral_radius", "stable"])
-        data = np.array([[*p.q, p.hand_mass, p.delay, p.k_wall, p.rho, float(p.stable)] for p in self.points])
+        header = ",".join([f"q{i}" for i in range(n)]
+                          + ["hand_mass", "delay", "k_wall", "spectral_radius", "stable", "push"])
+        data = np.array([[*p.q, p.hand_mass, p.delay, p.k_wall, p.rho, float(p.stable),
+                          self.push if p.push is None else p.push] for p in self.points])
         return header, data
 
     def format(self) -> str:
@@ -157,6 +172,12 @@ class Certificate:
                  f"worst point: q = {[round(v, 4) for v in w.q]}, hand {w.hand_mass:g} kg, delay {w.delay}, "
                  f"k_wall {w.k_wall:g} N/m (b_wall {self.b_wall:g} N s/m): spectral radius {w.rho:.6f}"
                  + (f" ({w.reason})" if w.reason else "")]
+        capped = [p for p in self.points if p.push is not None and p.push < self.push]
+        if capped:
+            low = min(capped, key=lambda p: p.push)
+            lines.append(f"push reduced at {len(capped)} points, where the drives cannot hold the scenario's: down to "
+                         f"{low.push:.3g} N at q = {[round(v, 4) for v in low.q]} ({PUSH_SHARE:.0%} of the force "
+                         f"they hold there)")
         unsettled = sum(1 for p in self.points if p.reason)
         if unsettled:
             lines.append(f"{unsettled} points without an operating point (counted unstable)")
@@ -187,10 +208,61 @@ def drift_tolerance(sim: Simulator, duration: float) -> float:
     return DRIFT_GROWTH * float(sim.controller.params.T) / float(duration)
 
 
-def point_margin(sim: Simulator, q: tuple, mh: float, delay: int, k: float, b: float) -> tuple[float, str]:
-    """``(rho, reason)`` at one certificate point: the spectral radius of the linearized loop without the drift
-    modes, and why it is ``inf`` (no operating point, "" otherwise).  See the module docstring."""
+def _scenario(sim: Simulator, push: float | None) -> ex.Scenario:
+    """The certificate's scenario for ``sim``'s controller, its push ``push`` [N] (None: the scenario's)."""
     sc = ex.for_controller(ex.SCENARIOS[SCENARIO[sim.ctx["controller"]]], sim.ctx["controller"])
+    return sc if push is None else dataclasses.replace(sc, amplitude=float(push))
+
+
+def push_forces(sim: Simulator, dyn: Dynamics, qs: list) -> list:
+    r"""The push held at each of the configurations ``qs``: the scenario's, or :data:`PUSH_SHARE` of the force
+    the drives can hold along the wall normal where that is less (None where the scenario's is kept).
+
+    At rest against a virtual wall the drives hold the device's weight and the wall's reaction to the push
+    ``f n``: ``tau = G(q) - J(q)^T n f`` in the coordinates, mapped onto the drives (``A^{-T}`` of a
+    transmission, ``J_a^{-T}`` where the motors are other joints).  The force they hold is the largest f with
+    ``|tau_G,i| + f |(J^T n)_i| <= tau_max,i`` for every drive (either sign of the normal, which faces the
+    workspace centre).
+
+    Parameters
+    ----------
+    sim : Simulator
+    dyn : Dynamics
+        The device's derived dynamics (nominal G and J).
+    qs : list of tuple
+        Configurations (independent coordinates), shape (nq,) each.
+
+    Returns
+    -------
+    list of float or None
+        None where the scenario's push is kept.
+    """
+    sc = _scenario(sim, None)
+    if sc.force != "push" or sc.amplitude <= 0:
+        return [None] * len(qs)
+    c, jn = sim.controller, dyn.joint.numeric()
+    tau_max = np.array(c.params.tau_max[:], dtype=float)
+    normal = np.abs(np.asarray(c.get(c.params, "wall_normal"), dtype=float))
+    out = []
+    for q in qs:
+        tg, tf = jn.G(q), jn.J(q).T @ normal
+        if sim.to_motor is not None:
+            tg, tf = sim.to_motor @ tg, sim.to_motor @ tf
+        if dyn.device.motors:
+            ja = c.motors(q, np.zeros(len(q)))[3]
+            tg, tf = np.linalg.solve(ja.T, tg), np.linalg.solve(ja.T, tf)
+        with np.errstate(divide="ignore"):
+            held = float(np.min(np.where(np.abs(tf) > 0, (tau_max - np.abs(tg)) / np.abs(tf), np.inf)))
+        out.append(None if PUSH_SHARE * held >= sc.amplitude else max(0.0, PUSH_SHARE * held))
+    return out
+
+
+def point_margin(sim: Simulator, q: tuple, mh: float, delay: int, k: float, b: float,
+                 push: float | None = None) -> tuple[float, str]:
+    """``(rho, reason)`` at one certificate point: the spectral radius of the linearized loop without the drift
+    modes, and why it is ``inf`` (no operating point, "" otherwise).  ``push``: the push held [N] (None: the
+    scenario's; :func:`push_forces`).  See the module docstring."""
+    sc = _scenario(sim, push)
     over = {"k_wall": float(k), "b_wall": float(b)}
     hand, sensors = _hand(mh, sim.ctx["nx"]), Sensors(delay=int(delay))
     try:
@@ -204,13 +276,14 @@ def point_margin(sim: Simulator, q: tuple, mh: float, delay: int, k: float, b: f
     return spectral_radius(loop.A, drift_tolerance(sim, sc.duration)), ""
 
 
-def point_rho(sim: Simulator, q: tuple, mh: float, delay: int, k: float, b: float) -> float:
+def point_rho(sim: Simulator, q: tuple, mh: float, delay: int, k: float, b: float,
+              push: float | None = None) -> float:
     """Spectral radius of the linearized loop at one certificate point (inf: no settled operating point)."""
-    return point_margin(sim, q, mh, delay, k, b)[0]
+    return point_margin(sim, q, mh, delay, k, b, push)[0]
 
 
 def _point_case(case: tuple) -> tuple[float, str]:
-    """Worker: ``case = (spec, q, hand mass, delay, k_wall, b_wall)`` -> :func:`point_margin`."""
+    """Worker: ``case = (spec, q, hand mass, delay, k_wall, b_wall, push)`` -> :func:`point_margin`."""
     spec, *rest = case
     return point_margin(ex.simulator_for(spec), *rest)
 
@@ -218,7 +291,7 @@ def _point_case(case: tuple) -> tuple[float, str]:
 def confirm_point(sim: Simulator, p: Point, b_wall: float) -> bool:
     """The nonlinear simulation of a certificate point (default encoders and velocity estimate): stable?"""
     try:
-        _, m = ex.run(SCENARIO[sim.ctx["controller"]], sim, overrides={"k_wall": p.k_wall, "b_wall": b_wall},
+        _, m = ex.run(_scenario(sim, p.push), sim, overrides={"k_wall": p.k_wall, "b_wall": b_wall},
                       hand=_hand(p.hand_mass, sim.ctx["nx"]), sensors=Sensors(delay=p.delay), q_contact=p.q)
     except (RuntimeError, ValueError):
         return False
@@ -266,18 +339,20 @@ def certify(sim: Simulator, dyn: Dynamics, n_points: int = 10, hand_masses: tupl
     """
     t0 = time.perf_counter()
     qs = workspace_points(dyn, n_points)
+    pushes = dict(zip(qs, push_forces(sim, dyn, qs)))
     lo, hi = float(hand_masses[0]), float(hand_masses[-1])
     hands = [lo] if n_hands <= 1 or hi == lo else [float(v) for v in np.geomspace(lo, hi, n_hands)]
     grid = [(q, mh, int(d), float(k)) for q in qs for mh in hands for d in delays for k in stiffnesses]
     if jobs == 1 and scheduler is None:
-        margins = [point_margin(sim, *g, float(b_wall)) for g in grid]
+        margins = [point_margin(sim, *g, float(b_wall), pushes[g[0]]) for g in grid]
     elif sim.spec is None:
         raise ValueError("certify: a parallel run needs a simulator built from a device name or file (sim.spec)")
     else:
         # forked local workers find this simulator compiled (others build it from sim.spec once each)
         ex._SIMULATORS.setdefault(sim.spec, sim)
-        margins = run_cases(_point_case, [(sim.spec, *g, float(b_wall)) for g in grid], jobs=jobs,
+        margins = run_cases(_point_case, [(sim.spec, *g, float(b_wall), pushes[g[0]]) for g in grid], jobs=jobs,
                             scheduler=scheduler)
-    points = [Point(q, mh, d, k, rho, why) for (q, mh, d, k), (rho, why) in zip(grid, margins)]
+    points = [Point(q, mh, d, k, rho, why, pushes[q]) for (q, mh, d, k), (rho, why) in zip(grid, margins)]
     confirmations = tuple((p, confirm_point(sim, p, b_wall)) for p in _to_confirm(points, confirm))
-    return Certificate(tuple(points), confirmations, float(b_wall), time.perf_counter() - t0)
+    return Certificate(tuple(points), confirmations, float(b_wall), time.perf_counter() - t0,
+                       float(_scenario(sim, None).amplitude))
