@@ -378,3 +378,9 @@ def test_without_coordinates_the_delta_is_derived_in_its_platform_position(tmp_p
     path.write_text(text.replace("assembly: {px: 0.0, py: 0.0, pz: 0.11, ", "assembly: {"))
     bare = load_device(str(path))
     assert "px" not in dict(bare.assembly) and choose_coordinates(bare) is bare
+    # coordinates: equal to actuated: is a choice too (the note says "declare coordinates: to choose")
+    hips = "[hip0, hip1, hip2]"
+    path.write_text(text.replace(f"actuated: {hips}", f"coordinates: {hips}\nactuated: {hips}"))
+    kept = load_device(str(path))
+    assert kept.coordinates_declared and not kept.motors and choose_coordinates(kept) is kept
+    assert not natural.coordinates_declared and load_device("delta3").coordinates_declared

@@ -228,6 +228,7 @@ def assemble(
         description=description,
         transmission=transmission,
         motors=motors_or_none(tuple(motors), tuple(independent)) if motors is not None else (),
+        coordinates_declared=motors is not None,
     )
 
 

@@ -304,7 +304,8 @@ class Device:
     #: the motors (``actuated:``) where ``coordinates:`` declares other independent coordinates; empty: the
     #: coordinates are the actuated joints (:mod:`~hapticgen.device.actuation`); not in repr, like transmission
     motors: tuple = field(default=(), repr=False)
-    _extra: dict = field(default_factory=dict, compare=False, repr=False)
+    #: the file declared ``coordinates:`` (even equal to ``actuated:``): kept, not chosen (model.coordinates)
+    coordinates_declared: bool = field(default=False, compare=False, repr=False)
 
     # -- convenience -----------------------------------------------------------
     @property

@@ -69,13 +69,14 @@ def _task_path(device: Device) -> list:
 def choose_coordinates(device: Device) -> Device:
     """``device``, or the same device derived in the joints on the path to its task link (module docstring).
 
-    Only for a closed chain that declares neither ``coordinates:`` nor a ``transmission:``, with a task and a
+    Only for a closed chain that declares neither ``coordinates:`` (even equal to ``actuated:``: the way to keep
+    the actuated joints as the coordinates) nor a ``transmission:``, with a task and a
     task-space workspace (a joint-space one names the old coordinates), when the path's joints are as many as
     the actuated ones, none actuated or driven, all with an ``assembly:`` value (the loop solver's start), and
     split ``Phi_p`` into more blocks.
     """
-    if (device.motors or not device.is_closed_chain or device.transmission is not None or device.task is None
-            or device.workspace is None or device.workspace.space != "task"):
+    if (device.motors or device.coordinates_declared or not device.is_closed_chain or device.transmission is not None
+            or device.task is None or device.workspace is None or device.workspace.space != "task"):
         return device
     path, assembly = _task_path(device), dict(device.assembly)
     if len(path) != device.n or any(j.name in device.independent or j.drive is not None or j.name not in assembly
