@@ -5,7 +5,8 @@ Usage: python benchmarks/hand_sweep.py [--json results_hand_sweep.json] [--contr
                                       [--hand-mass-max KG] [--jobs N]
 
 For each built-in task-space device and model (full, lumped), the wall scenario (case 1: 5 N ramp-and-hold
-push, default sensing: 20 000 counts/rev, velocity estimate, one sample of delay; the plant integrated
+push, or half the force the drives hold at the centre where that is less, as the certificate pushes; default
+sensing: 20 000 counts/rev, velocity estimate, one sample of delay; the plant integrated
 separately with RK4) at 10 000 and 16 000 N/m (300 N s/m), for hand masses 0.05 to 0.5 kg per axis
 (2 N s/m): a point passes when the run is stable, never saturates, and its steady penetration is within
 10 % of f / k.  ``plain`` is the paper's loop (the VE of eq. 12 without hand-inertia compensation,
@@ -22,12 +23,15 @@ is (A C)^-1 = 0.25 kg); the coupler renders no free-motion mass.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import time
 
 from hapticgen.control.gains import paper_overrides
+from hapticgen.pipeline import derive
 from hapticgen.sim import experiments as ex
+from hapticgen.sim.certificate import push_forces
 from hapticgen.sim.executor import SimSpec, run_cases
 from hapticgen.sim.simulate import Hand
 
@@ -47,15 +51,20 @@ def walls(controller: str) -> tuple:
     return out if own.get("k_wall", WALLS[0]) in WALLS else out + ((own["k_wall"], own["b_wall"]),)
 
 
-def passes(sim, scenario: str, mh: float, k: float, b: float, overrides: dict, q_contact=None) -> bool:
-    """The sweep's criterion at one point (``q_contact``: where the wall is met; None: the workspace centre)."""
+def passes(sim, scenario: str, mh: float, k: float, b: float, overrides: dict, q_contact=None,
+           push: float | None = None) -> bool:
+    """The sweep's criterion at one point (``q_contact``: where the wall is met; None: the workspace centre;
+    ``push``: the push [N], None: the scenario's 5 N)."""
     nx = sim.ctx["nx"]
+    sc = ex.SCENARIOS[scenario]
+    sc = sc if push is None else dataclasses.replace(sc, amplitude=float(push))
     try:
-        _, m = ex.run(scenario, sim, overrides={**overrides, "k_wall": k, "b_wall": b}, q_contact=q_contact,
+        _, m = ex.run(sc, sim, overrides={**overrides, "k_wall": k, "b_wall": b}, q_contact=q_contact,
                       hand=Hand((mh,) * nx, (2.0,) * nx, (0.0,) * nx))
     except (RuntimeError, ValueError):   # the plant left its assembly, or the start is outside it
         return False
-    return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - 5.0 / k) <= 0.5 / k)
+    f = sc.amplitude
+    return bool(m["stable"] and m["saturated_fraction"] == 0.0 and abs(m["penetration_steady"] - f / k) <= 0.1 * f / k)
 
 
 def perceived(sim, scenario: str | None, mh: float, overrides: dict) -> float | None:
@@ -82,9 +91,11 @@ def row(case: tuple) -> dict:
         over = {}
     contact, free = SCENARIOS[controller]
     ws = walls(controller)
-    grid = {str(mh): [passes(sim, contact, mh, k, b, over) for k, b in ws] for mh in HANDS}
+    # the certificate's push at the centre: 5 N, or half of what the drives hold there where that is less
+    push = push_forces(sim, derive(device), [tuple(float(v) for v in sim.ctx["start"])])[0]
+    grid = {str(mh): [passes(sim, contact, mh, k, b, over, push=push) for k, b in ws] for mh in HANDS}
     comp_value = (list(c.params.hand_comp) if value is None else value) if controller != "coupler" else None
-    return {"controller": controller, "device": device, "model": model, "hand_comp": comp_value,
+    return {"controller": controller, "device": device, "model": model, "hand_comp": comp_value, "push": push,
             "walls": [list(w) for w in ws], "passes": grid, "perceived_mass_0.1": perceived(sim, free, 0.1, over),
             "perceived_mass_0.5": perceived(sim, free, 0.5, over), "seconds": time.perf_counter() - t0}
 

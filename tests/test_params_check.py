@@ -22,8 +22,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hapticgen.control.options import params_fields, parse_assignments
-from hapticgen.control.validity import RANGES, field_problems
+from hapticgen.control.options import options_for, params_fields, parse_assignments
+from hapticgen.control.validity import OPTIONAL_RANGES, RANGES, field_problems
+from hapticgen.pipeline import generate
 
 pytestmark = pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is None,
                                 reason="no C compiler")
@@ -72,13 +73,16 @@ def _run_until_refused(c, q, nmax: int) -> list:
     return rcs
 
 
-def test_every_field_has_a_range_and_the_defaults_hold(built):
-    """Every params field of every controller has a documented range; the generated defaults satisfy it."""
+def test_every_field_has_a_range_and_the_defaults_hold(built, derived):
+    """Every params field of every controller has a documented range; the generated defaults satisfy it.  The
+    composite adaptation's fields exist only where it is generated (adapt_composite > 0 at generation)."""
     for controller in ("admittance", "impedance", "coupler"):
         c, _ = built("pantograph", controller)
         names = [f["name"] for f in c.ctx["params"]]
-        assert set(names) == set(RANGES), set(names) ^ set(RANGES)
+        assert names == list(RANGES), set(names) ^ set(RANGES)   # RANGES' order is the codes'
         assert c.check_params() == 0 and c.init() == 0
+    _, ctx, _ = generate(derived("pantograph"), options=options_for("admittance", adapt_composite=0.3))
+    assert {f["name"] for f in ctx["params"]} == set(RANGES) | set(OPTIONAL_RANGES)
 
 
 VARIANTS = sorted(d for d in os.listdir(GENERATED) if os.path.isdir(os.path.join(GENERATED, d)))

@@ -966,6 +966,25 @@ static inline void project(const hg_real *restrict th, const hg_real *restrict g
     }
 }
 
+/* Y(q, qd, xd_r, xdd_r) in task space (NX x NP, row-major) at the kinematics k: the device columns J^-T Y_q and
+ * the hand columns; 3 if the reference's joint velocities cannot be formed */
+static int task_regressor(const kin_t *k, const hg_real *qd, const hg_real *xdr, const hg_real *xddr, hg_real *Y)
+{
+    hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], yh[NH1], col[NQ];
+    if (joint_reference(k, qd, xdr, xddr, qd_t, qdr_t, qddr_t, qdr)) return 3;
+    device_regressor(k, qd_t, qdr_t, qddr_t, Yq);
+    hand_columns(k, xdr, xddr, yh);
+    for (int i = 0; i < NX * NP; ++i) Y[i] = HG_R(0.0);
+    /* J^-T Y_q, column by column */
+    for (int b = 0; b < NPD; ++b) {
+        for (int i = 0; i < NQ; ++i) col[i] = Yq[i * NPD1 + b];
+        j_solve_T(k, col);
+        for (int a = 0; a < NX; ++a) Y[a * NP + dev_index[b]] = col[a];
+    }
+    for (int h = 0; h < NH; ++h) Y[hand_axis[h] * NP + hand_index[h]] = yh[h];
+    return 0;
+}
+
 
 /* ---- the rendered-mass bound (params mass_bound, mass_tol) ---------------------------------------------- */
 
@@ -1048,10 +1067,12 @@ static void mass_bound(const kin_t *k, const pantograph_params *p, hg_real *th)
     }
 }
 
+
 /* The adaptive law (eqs. 8, 9, 19) given the task reference: tau, and in o the updated theta_hat and the
  * logged signals (the state s is only read). */
 static int adaptive_law(const pantograph_state *restrict s, const pantograph_params *restrict p, const kin_t *k,
-                        const hg_real *qd, const hg_real *xdr, const hg_real *xddr, hg_real *tau, step_out *restrict o)
+                        const hg_real *qd, const hg_real *xd, const hg_real *xdr, const hg_real *xddr, hg_real *tau,
+                        step_out *restrict o)
 {
     hg_real grad[NP];
     dev_law(k->qt, k->s, k->c, qd, xdr, xddr, s->theta_hat, p->Kd, k->J, k->Jinv, k->x, k->Jt, k->S, k->Pinv, tau,
@@ -1064,6 +1085,7 @@ static int adaptive_law(const pantograph_state *restrict s, const pantograph_par
         for (int a = 0; a < NX; ++a) sn += o->s[a] * o->s[a];
         sn = HG_SQRT(sn);
     }
+    (void)xd;
     const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
                                                                                : HG_R(0.0)) : HG_R(1.0);
     /* in contact (an environment force this sample) the physical parameters' step is scaled by adapt_contact */
@@ -1639,20 +1661,8 @@ int pantograph_regressor(const hg_real q[NQ], const hg_real qd[NQ], const hg_rea
                            hg_real *qp_guess, hg_real Y[NX * NP])
 {
     kin_t k;
-    hg_real qd_t[NT], qdr_t[NT], qddr_t[NT], qdr[NQ], Yq[NQ * NPD1], yh[NH1], col[NQ];
     if (kin_eval(q, qp_guess, HG_NEWTON_TOL, 20, HG_R(0.0), &k)) return 3;
-    if (joint_reference(&k, qd, xdr, xddr, qd_t, qdr_t, qddr_t, qdr)) return 3;
-    device_regressor(&k, qd_t, qdr_t, qddr_t, Yq);
-    hand_columns(&k, xdr, xddr, yh);
-    for (int i = 0; i < NX * NP; ++i) Y[i] = HG_R(0.0);
-    /* J^-T Y_q, column by column */
-    for (int b = 0; b < NPD; ++b) {
-        for (int i = 0; i < NQ; ++i) col[i] = Yq[i * NPD1 + b];
-        j_solve_T(&k, col);
-        for (int a = 0; a < NX; ++a) Y[a * NP + dev_index[b]] = col[a];
-    }
-    for (int h = 0; h < NH; ++h) Y[hand_axis[h] * NP + hand_index[h]] = yh[h];
-    return 0;
+    return task_regressor(&k, qd, xdr, xddr, Y);
 }
 
 int pantograph_forward_dynamics(const hg_real q[NQ], const hg_real qd[NQ], const hg_real tau[NQ],

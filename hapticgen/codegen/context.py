@@ -19,10 +19,12 @@ from ..control.options import (
     NEWTON_TOL,
     SCALARS,
     ControllerOptions,
+    composite_on,
+    options_for,
     params_fields,
     state_fields,
 )
-from ..control.validity import NEWTON_ITER_MAX, RANGES
+from ..control.validity import FIELD_RANGES, NEWTON_ITER_MAX
 from ..device.coupled import actuator_matrix
 from ..model.coordinates import passive_components
 from ..model.motors import MotorMap
@@ -105,7 +107,7 @@ def _hand_columns(par) -> list:
 
 def _params_context(fields: list, prefix: str, lit) -> dict:
     """The params struct rows (with each field's valid range), the check's parts and the fields' codes."""
-    rows = [{**row, "range": RANGES[row["name"]].text()} for row in struct_context(fields, lit)]
+    rows = [{**row, "range": FIELD_RANGES[row["name"]].text()} for row in struct_context(fields, lit)]
     checks, always = check_rows(fields, prefix, lit)
     return {"params": rows, "param_rows": checks, "param_always": always, "n_param_rows": len(checks),
             "param_stride": STRIDE, "n_param_parts": len(checks) + 1,
@@ -263,6 +265,7 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
     base_kinds = list(par.base_kinds)
     hand_cols = _hand_columns(par)
     ops = gen.ops
+    composite = composite_on(options_for(controller) if options is None else options)
     fingerprint = hashlib.sha256(repr((dev.fingerprint(), controller, par.model, scalar, prefix,
                                        [s.name for s in par.theta])).encode()).hexdigest()[:16]
     return {
@@ -293,7 +296,8 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "projection_runs": projection_runs(base_kinds),
         **_params_context(params_fields(dyn, par, options or controller, scalar, task_box(dyn, f, start_q)),
                           prefix, lit),
-        "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads), lit),
+        "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads, composite=composite), lit),
+        "composite": composite,
         **dict(zip(("det_j_ref", "det_phi_ref"), (repr(v) for v in determinant_scales(dyn, f)))),
         "newton_tol": c_exponent_literal(NEWTON_TOL[scalar]),
         "newton_iter_cold": NEWTON_ITER_COLD,

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from ..control.validity import RANGES, UNIT_TOLERANCE
+from ..control.validity import FIELD_RANGES, UNIT_TOLERANCE
 
 __all__ = ["STRIDE", "LO_CLOSED", "HI_CLOSED", "FLO_CLOSED", "FHI_CLOSED", "check_rows", "param_codes"]
 
@@ -47,7 +47,7 @@ def _bound(v, lit: Callable[[float], str], side: int) -> str:
 
 def _always(f, code: int, lit: Callable[[float], str]) -> list:
     """C conditions of an int field or a unit vector, which the step checks every sample (few and cheap)."""
-    r = RANGES[f.name]
+    r = FIELD_RANGES[f.name]
     what = f"{f.name} in {r.text()}"
     if r.unit:
         terms = " + ".join(f"p->{f.name}[{i}] * p->{f.name}[{i}]" for i in range(f.length))
@@ -58,7 +58,7 @@ def _always(f, code: int, lit: Callable[[float], str]) -> list:
 
 def _rows(f, code: int, prefix: str, lit: Callable[[float], str]) -> list:
     """The table rows of one real field (:class:`~hapticgen.control.options.Field`), one per element."""
-    r = RANGES[f.name]
+    r = FIELD_RANGES[f.name]
     what = f"{f.name} in {r.text()}"
     P = f"{prefix}_params"
     rows = []
@@ -101,7 +101,7 @@ def check_rows(fields: list, prefix: str, lit: Callable[[float], str]) -> tuple:
     """
     rows, always = [], []
     for k, f in enumerate(fields):
-        if f.ctype == "int" or RANGES[f.name].unit:
+        if f.ctype == "int" or FIELD_RANGES[f.name].unit:
             always += _always(f, k + 1, lit)
         else:
             rows += _rows(f, k + 1, prefix, lit)
@@ -111,4 +111,4 @@ def check_rows(fields: list, prefix: str, lit: Callable[[float], str]) -> tuple:
 def param_codes(fields: list, prefix: str) -> list:
     """Rows ``{"name", "macro", "code", "range"}`` of the header's list of check codes (1 + index)."""
     return [{"name": f.name, "macro": f"{prefix.upper()}_PARAM_{f.name.upper()}", "code": k + 1,
-             "range": RANGES[f.name].text()} for k, f in enumerate(fields)]
+             "range": FIELD_RANGES[f.name].text()} for k, f in enumerate(fields)]

@@ -18,7 +18,7 @@ import numpy as np
 from ..identification.columns import MODELS
 from ..model import workspace
 from .gains import loop_gains
-from .validity import RANGES, check_value, field_problems
+from .validity import FIELD_RANGES, check_value, field_problems
 
 if TYPE_CHECKING:
     from ..identification.regressor import Parameterization
@@ -111,6 +111,14 @@ class ControllerOptions:
     ref_bandwidth: float = _option(0.0, "rad/s", "admittance: bandwidth w_r of the filtered position error e_f "
                                    "in the reference, xd_r = xd_e - Lambda e_f, xdd_r = xdd_e - Lambda w_r (e - e_f) "
                                    "(0: eq. 11 as the paper)")
+    # Composite adaptation (issue 15), measured by benchmarks/composite_adaptation.py; generated only if > 0.
+    adapt_composite: float = _option(0.0, "-", "composite adaptation (Slotine and Li 1989): weight kappa of the "
+                                     "prediction-error term kappa W_f^T (e / K_d) in the physical parameters' "
+                                     "gradient, e = W_f theta_hat - f_f, W_f and f_f the regressor Y(x, xd, xd, "
+                                     "xdd) and the commanded task force low-passed at composite_bandwidth (0: off; "
+                                     "generated only when set > 0 at generation)")
+    composite_bandwidth: float = _option(125.0, "rad/s", "composite adaptation: bandwidth w_c of the filters of "
+                                         "W_f and f_f (forward Euler, w_c T at most 1)")
     m_tool: float = _option(0.35, "kg", "virtual tool mass (admittance VE)")
     # Hand-inertia compensation of the admittance VE, chosen by measurement (docs/controllers.md): the
     # sampled loop through the hand's mass M_H behind the force sensor has the gain (M_H - m_c) / (m_tool + m_c)
@@ -200,6 +208,11 @@ class CouplerOptions(ControllerOptions):
 OPTIONS = {"admittance": AdmittanceOptions, "impedance": ImpedanceOptions, "coupler": CouplerOptions}
 
 
+def composite_on(options: ControllerOptions) -> bool:
+    """Whether the composite adaptation is generated: an adaptive controller whose ``adapt_composite`` is > 0."""
+    return options.VE != "coupler" and float(options.adapt_composite) > 0
+
+
 def options_for(controller: str, **changes) -> ControllerOptions:
     """The default options of ``controller``, with ``changes`` applied (unknown names raise TypeError)."""
     if controller not in OPTIONS:
@@ -280,7 +293,8 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
         F("theta_max", "real", par.p, "-", "upper projection bounds of theta_hat", list(par.theta_max)),
         F("theta0", "real", par.p, "-", "initial theta_hat (nominal base parameters)", list(par.theta_nominal)),
         o("adapt_deadzone"), o("adapt_sigma"), o("adapt_e"), o("adapt_contact"),
-        o("mass_bound"), o("mass_tol"), o("ref_bandwidth"), o("m_tool"),
+        o("mass_bound"), o("mass_tol"), o("ref_bandwidth"),
+        *([o("adapt_composite"), o("composite_bandwidth")] if composite_on(options) else []), o("m_tool"),
         o("hand_comp", list(gains.hand_comp)), o("b_tool"),
         o("A"), o("C"), o("beta"),
         o("imp_velocity"), o("k_wall"), o("b_wall"),
@@ -302,8 +316,9 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
     return fields
 
 
-def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) -> list:
-    """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm start (``qp``, ``qpd``)."""
+def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True, composite: bool = False) -> list:
+    """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm start (``qp``, ``qpd``);
+    ``composite``: the composite adaptation's filters (:func:`composite_on`)."""
     nx, nd = dyn.n, len(dyn.kinematics.dependent)
     F = Field
     out = [
@@ -320,6 +335,10 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True) 
         F("x", "real", nx, "m", "last task position", None),
         F("s", "real", nx, "m/s", "last sliding variable s = xd - xd_r", None),
         F("ef", "real", nx, "m", "admittance: filtered position error e_f of the reference (ref_bandwidth)", None),
+        *([F("cf_xd", "real", nx, "m/s", "composite adaptation: the task velocity of the last sample", None),
+           F("cf_f", "real", nx, "N", "composite adaptation: the filtered commanded task force f_f", None),
+           F("cf_W", "real", nx * par.p, "-", "composite adaptation: the filtered regressor W_f (row-major NX x NP)",
+             None)] if composite else []),
         F("f_ff", "real", nx, "N", "last feedforward force Y_r theta_hat (task space)", None),
         F("f_fb", "real", nx, "N", "last feedback force -K_d s", None),
         F("f_e", "real", nx, "N", "last environment force", None),
@@ -374,7 +393,7 @@ def parse_assignments(items: Sequence[str], controller: str = "admittance") -> d
         if not all(np.isfinite(values)) or (len(values) > 1 and not f.metadata.get("per")):
             raise ValueError(f"--set {item!r}: expected one finite value"
                              f"{' (or one per ' + f.metadata['per'] + ')' if f.metadata.get('per') else ''}")
-        problem = check_value(name, values) if not RANGES[name].unit else None
+        problem = check_value(name, values) if not FIELD_RANGES[name].unit else None
         if problem:
             raise ValueError(f"--set {item!r}: {problem}")
         out[name] = values if len(values) > 1 else values[0]

@@ -25,7 +25,10 @@ as the generated code (see the generated header):
   ``theta_hat <- clamp(theta_hat - T (w Gamma Y_r^T s + (sigma + e |s|)(theta_hat - theta0)))``
   with the dead-zone weight ``w = max(0, 1 - dz / |s|)`` (``w = 1`` without dead zone), times
   ``adapt_contact`` in contact (``f_e`` of the sample nonzero), for the physical parameters; the exogenous
-  force f_h* keeps ``w = 1`` and no leak.
+  force f_h* keeps ``w = 1`` and no leak;
+* composite adaptation (``adapt_composite = kappa > 0``): ``W_f <- W_f + g (Y(q, xd, xd, (xd - xd_prev) / T) - W_f)``,
+  ``f_f <- f_f + g (f_ff + f_fb of the previous sample - f_f)``, ``g = min(w_c T, 1)``, and the physical parameters'
+  gradient ``w Y_r^T s + kappa W_f^T ((W_f theta_hat - f_f) / K_d)`` stepped without the dead zone.
 """
 
 from __future__ import annotations
@@ -83,7 +86,8 @@ class ReferenceController:
                   "fh_bar": z.copy(), "fe_bar": z.copy(), "xd_bar": z.copy(), "xddh": z.copy(), "f_ff": z.copy(),
                   "f_fb": z.copy(), "f_e": z.copy(), "s": z.copy(), "ef": z.copy(), "m1x": 0.0, "m1v": 0.0,
                   "m2x": 0.0, "m2v": 0.0, "vc": 0.0, "contact": 0, "stop_left": 0, "initialized": 0, "faults": 0,
-                  "po_energy": 0.0, "po_beta": 0.0, "po_dissipated": 0.0}
+                  "po_energy": 0.0, "po_beta": 0.0, "po_dissipated": 0.0, "cf_xd": z.copy(), "cf_f": z.copy(),
+                  "cf_W": np.zeros((n, self.par.p))}
 
     # -- helpers ---------------------------------------------------------------
     def _kin(self, q):
@@ -108,6 +112,7 @@ class ReferenceController:
             Y = self.reg.Y(q, qd, xdr, xddr)
         sv = xd - xdr
         th = w["theta_hat"]
+        f_prev = w["f_ff"] + w["f_fb"]   # the previous sample's commanded task force (composite adaptation)
         w["f_ff"] = Y @ th
         w["f_fb"] = -p["Kd"] * sv
         w["s"] = sv
@@ -115,15 +120,33 @@ class ReferenceController:
         sn = float(np.sqrt(sv @ sv))
         dz = p["adapt_deadzone"]
         scale = (max(0.0, 1.0 - dz / sn) if sn > 0 else 0.0) if dz > 0 else 1.0
+        leak = (p["adapt_sigma"] + p["adapt_e"] * sn) * (th - p["theta0"])
+        grad = Y.T @ sv
+        if p.get("adapt_composite", 0.0) > 0:   # the prediction term beside the dead-zoned tracking term
+            grad = np.where(self.robust, scale * grad + self._composite(w, q, qd, xd, f_prev, th), grad)
+            scale = 1.0
         if np.any(w["f_e"] != 0.0):   # in contact: the physical parameters' step scaled by adapt_contact
             scale *= p["adapt_contact"]
-        leak = (p["adapt_sigma"] + p["adapt_e"] * sn) * (th - p["theta0"])
-        step = np.where(self.robust, p["Gamma"] * scale * (Y.T @ sv) + leak, p["Gamma"] * (Y.T @ sv))
+        step = np.where(self.robust, p["Gamma"] * scale * grad + leak, p["Gamma"] * grad)
         w["theta_hat"] = np.clip(th - p["T"] * step, p["theta_min"], p["theta_max"])
         if p.get("mass_bound", 0) == 1 and self.device.any():
             w["theta_hat"] = self._mass_bound(q, w["theta_hat"])
         w["x"] = x
         return tau
+
+    def _composite(self, w, q, qd, xd, f_prev, th):
+        """The composite prediction term ``kappa W_f^T (e / K_d)`` (C: ``composite_grad``); updates the filters in w."""
+        p = self.p
+        T = float(p["T"])
+        g = min(float(p["composite_bandwidth"]) * T, 1.0)
+        acc = (xd - w["cf_xd"]) / T if self.s["initialized"] else np.zeros(self.n)
+        W = self.reg.Y(q, xd if self.task else qd, xd, acc)   # joint space: xd = qd
+        w["cf_W"] = w["cf_W"] + g * (W - w["cf_W"])
+        w["cf_f"] = w["cf_f"] + g * (f_prev - w["cf_f"])
+        w["cf_xd"] = np.array(xd, dtype=float)
+        kd = np.asarray(p["Kd"], dtype=float)
+        e = np.where(kd > 0, p["adapt_composite"] * (w["cf_W"] @ th - w["cf_f"]) / np.where(kd > 0, kd, 1.0), 0.0)
+        return w["cf_W"].T @ e
 
     def _mass_bound(self, q, th):
         """``theta0 + alpha (th - theta0)`` on the device parameters, ``alpha`` the largest of the bisection's grid

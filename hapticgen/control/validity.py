@@ -1,9 +1,10 @@
 """The valid range of every field of the generated ``params`` struct, checked in Python and in C.
 
-One definition: :data:`RANGES` maps each field of :func:`~hapticgen.control.options.params_fields` to a
-:class:`Range`.  The generator checks the defaults and every ``--set`` value against it
-(:func:`check_value`, :func:`field_problems`); the generated ``PREFIX_check_params`` checks the same
-ranges in C (printed by :mod:`hapticgen.codegen.params_check`), and the header lists them.
+One definition: :data:`RANGES` (and :data:`OPTIONAL_RANGES`) maps each field of
+:func:`~hapticgen.control.options.params_fields` to a :class:`Range`.  The generator checks the defaults and
+every ``--set`` value against it (:func:`check_value`, :func:`field_problems`); the generated
+``PREFIX_check_params`` checks the same ranges in C (printed by :mod:`hapticgen.codegen.params_check`), and the
+header lists them.
 
 A range is closed or open at each end; an infinite end that is open means "finite" (``[0, +Inf)``: a
 finite non-negative number), an infinite end that is closed admits that infinity (``[0, +Inf]``).  NaN
@@ -17,7 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-__all__ = ["Range", "RANGES", "UNIT_TOLERANCE", "NEWTON_ITER_MAX", "check_value", "field_problems"]
+__all__ = ["Range", "RANGES", "OPTIONAL_RANGES", "FIELD_RANGES", "UNIT_TOLERANCE", "NEWTON_ITER_MAX", "check_value",
+           "field_problems"]
 
 #: |wall_normal|^2 must lie within this of 1 (four-digit components of a unit vector pass).
 UNIT_TOLERANCE = 1e-3
@@ -105,17 +107,25 @@ RANGES = {
 }
 
 
+#: The ranges of the fields that exist only where they are generated (the composite adaptation:
+#: :func:`~hapticgen.control.options.composite_on`), outside :data:`RANGES`, whose order is the codes' of every
+#: other controller.
+OPTIONAL_RANGES = {"adapt_composite": _NONNEG, "composite_bandwidth": _POS}
+#: Every field's range: :data:`RANGES` and :data:`OPTIONAL_RANGES`.
+FIELD_RANGES = {**RANGES, **OPTIONAL_RANGES}
+
+
 def check_value(name: str, values: list) -> str | None:
     """A problem with the values of field ``name`` against its numeric bounds (field bounds not checked), or None.
 
     Parameters
     ----------
     name : str
-        A key of :data:`RANGES`.
+        A key of :data:`FIELD_RANGES`.
     values : list of float
         The field's value(s).
     """
-    r = RANGES[name]
+    r = FIELD_RANGES[name]
     if r.unit:
         if not all(math.isfinite(v) for v in values):
             return f"{name}: expected finite values, found {values}"
@@ -143,7 +153,7 @@ def field_problems(fields: list) -> list:
     values = {f.name: (list(f.default) if f.length else [f.default]) for f in fields}
     out = []
     for f in fields:
-        r = RANGES[f.name]
+        r = FIELD_RANGES[f.name]
         msg = check_value(f.name, values[f.name])
         if msg is None and not r.unit:
             for i, v in enumerate(values[f.name]):

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 _RC = {1: "non-finite input", 2: "outside the workspace box", 3: "singular", 4: "non-finite result", 5: "bad params"}
 #: State fields that are not dynamics of the loop: frozen estimates, Newton warm starts and their predictors.
-_NOT_STATE = ("theta_hat", "qp", "qpd", "qfk", "qfkd")
+_NOT_STATE = ("theta_hat", "qp", "qpd", "qfk", "qfkd", "cf_xd", "cf_f", "cf_W")   # cf_: feed frozen estimates only
 
 
 def _at_rest(sim: Simulator, res: SimResult, contact: bool, window: float = 1.0) -> tuple[bool, float]:
