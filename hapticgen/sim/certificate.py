@@ -242,7 +242,7 @@ def push_forces(sim: Simulator, dyn: Dynamics, qs: list) -> list:
         return [None] * len(qs)
     c, jn = sim.controller, dyn.joint.numeric()
     tau_max = np.array(c.params.tau_max[:], dtype=float)
-    normal = np.abs(np.asarray(c.get(c.params, "wall_normal"), dtype=float))
+    normal = np.asarray(c.get(c.params, "wall_normal"), dtype=float)   # its sign does not matter: |J^T n|
     out = []
     for q in qs:
         tg, tf = jn.G(q), jn.J(q).T @ normal
