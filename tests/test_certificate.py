@@ -101,23 +101,28 @@ def test_the_continuation_settles_where_the_run_from_the_start_does(panto):
 
 
 def test_the_push_is_sized_to_what_the_drives_hold():
-    """planar2r (tau_max 5 N m): at its stretched workspace corners the drives hold less than twice the 5 N push,
-    and the certificate pushes half of what they hold.  The held force is recomputed from the compiled plant:
-    G from its accelerations at rest (``qdd = M^-1 (tau - G)``: M from unit torques), J from the compiled
-    kinematics, and it is the force at which one drive reaches tau_max holding weight and wall reaction."""
+    """planar2r with its drives limited to 3.5 N m: where the 5 N push needs more than PUSH_LIMIT of the force the
+    drives hold (the stretched corners), the certificate pushes PUSH_SHARE of it; elsewhere 5 N.  The held force is
+    recomputed from the compiled plant: G from its accelerations at rest (``qdd = M^-1 (tau - G)``: M from unit
+    torques), J from the compiled kinematics; the force at which one drive reaches tau_max holding both."""
     sim, dyn = ex.simulator("planar2r", "admittance", "full"), hapticgen.derive("planar2r")
-    c, qs = sim.controller, [(-1.5, 0.4), (1.5, 0.4), (0.0, 1.5)]
-    pushes = ce.push_forces(sim, dyn, qs)
-    assert pushes[2] is None   # elbow bent: the drives hold more than 10 N
-    tau_max = np.array(c.params.tau_max[:])
-    for q, push in zip(qs[:2], pushes[:2]):
-        z = np.zeros(2)
-        a0 = c.forward_dynamics(q, z, z, z)[1]
-        minv = np.column_stack([c.forward_dynamics(q, z, e, z)[1] - a0 for e in np.eye(2)])
-        g = -np.linalg.solve(minv, a0)
-        jn = c.kinematics(q)[2].T @ np.array([1.0, 0.0])
-        held = push / ce.PUSH_SHARE
-        assert 4.0 < push < 5.0 and np.max((np.abs(g) + held * np.abs(jn)) / tau_max) == pytest.approx(1.0, abs=1e-9)
+    c, qs = sim.controller, [(-1.5, 0.4), (1.5, 0.4), (0.0, 1.5), (0.5, 1.0)]
+    c.params.tau_max[:] = [3.5, 3.5]
+    try:
+        pushes = ce.push_forces(sim, dyn, qs)
+        tau_max = np.array(c.params.tau_max[:])
+        for q, push in zip(qs, pushes):
+            z = np.zeros(2)
+            a0 = c.forward_dynamics(q, z, z, z)[1]
+            minv = np.column_stack([c.forward_dynamics(q, z, e, z)[1] - a0 for e in np.eye(2)])
+            g = -np.linalg.solve(minv, a0)
+            jn = np.abs(c.kinematics(q)[2].T @ np.array([1.0, 0.0]))
+            held = np.min((tau_max - np.abs(g)) / jn)
+            expected = None if ce.PUSH_LIMIT * held >= 5.0 else ce.PUSH_SHARE * held
+            assert (push is None) == (expected is None) and (push is None or push == pytest.approx(expected, 1e-9))
+        assert pushes[0] is not None and pushes[1] is not None and pushes[2] is None
+    finally:
+        c.default_params()
 
 
 def test_an_operating_point_that_never_settles_says_why(panto):

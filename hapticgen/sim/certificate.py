@@ -83,6 +83,12 @@ SCENARIO = {"admittance": "wall", "impedance": "impedance", "coupler": "coupler"
 #: push holds 83 % of tau_max on q1 on average and saturates 84 % of the judged second; 3 N (this share) holds
 #: 50 %, peaks at 94 % and never saturates.
 PUSH_SHARE = 0.5
+#: ... and only where the scenario's push needs more than this share of it.  Measured on both sides: the
+#: planar2r's stretched corners hold 5 N with 54 % of what their drives hold, unsaturated (a push reduced there to
+#: 4.2-4.3 N moved which marginal points the certificate confirms, and its quantization hunting at a 0.05 kg hand
+#: was judged unstable); the PHANToM Premium-type arm's centre needs 76 %, and its hold saturated 1 % of the
+#: judged second with a 0.1 kg hand.
+PUSH_LIMIT = 2.0 / 3.0
 #: Hand damping [N s/m] per axis at every certificate point (the hand model of the experiments).
 HAND_DAMPING = 2.0
 #: Where the frozen estimates come from, and how long the sensed run is continued without quantization to
@@ -216,7 +222,8 @@ def _scenario(sim: Simulator, push: float | None) -> ex.Scenario:
 
 def push_forces(sim: Simulator, dyn: Dynamics, qs: list) -> list:
     r"""The push held at each of the configurations ``qs``: the scenario's, or :data:`PUSH_SHARE` of the force
-    the drives can hold along the wall normal where that is less (None where the scenario's is kept).
+    the drives can hold along the wall normal where the scenario's needs more than :data:`PUSH_LIMIT` of it (None
+    where the scenario's is kept).
 
     At rest against a virtual wall the drives hold the device's weight and the wall's reaction to the push
     ``f n``: ``tau = G(q) - J(q)^T n f`` in the coordinates, mapped onto the drives (``A^{-T}`` of a
@@ -253,7 +260,7 @@ def push_forces(sim: Simulator, dyn: Dynamics, qs: list) -> list:
             tg, tf = np.linalg.solve(ja.T, tg), np.linalg.solve(ja.T, tf)
         with np.errstate(divide="ignore"):
             held = float(np.min(np.where(np.abs(tf) > 0, (tau_max - np.abs(tg)) / np.abs(tf), np.inf)))
-        out.append(None if PUSH_SHARE * held >= sc.amplitude else max(0.0, PUSH_SHARE * held))
+        out.append(None if PUSH_LIMIT * held >= sc.amplitude else max(0.0, PUSH_SHARE * held))
     return out
 
 
