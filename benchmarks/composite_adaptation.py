@@ -92,9 +92,8 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     if args.random_arms:
         sys.path.insert(0, os.path.join(HERE, "..", "tests"))
-        from arms import haptic_arm  # the tests' generator (plain URDF text, no hapticgen)
-        rng = np.random.default_rng(15)
-        devices = [str(haptic_arm(rng, n, pathlib.Path(tmp.name), f"arm{i}")) for i, n in enumerate((2, 2, 3, 2, 3))]
+        from arms import random_arms  # the tests' generator (plain URDF text, no hapticgen)
+        devices = [str(p) for p in random_arms(pathlib.Path(tmp.name))]
     cases = [(d, m, float(k), args.bandwidth) for d in devices for m in args.models.split(",")
              for k in args.kappas.split(",")]
     rows = run_cases(row, cases, jobs=args.jobs or None)

@@ -27,7 +27,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 from hand_sweep import HANDS, WALLS, passes, perceived  # the sweep's criterion (benchmarks/ is on the path)
 
 from hapticgen.control.gains import paper_overrides
@@ -76,9 +75,8 @@ def main() -> None:
     tmp = tempfile.TemporaryDirectory()
     if args.random_arms:
         sys.path.insert(0, os.path.join(HERE, "..", "tests"))
-        from arms import haptic_arm  # the tests' generator (plain URDF text, no hapticgen)
-        rng = np.random.default_rng(15)
-        devices = [str(haptic_arm(rng, n, pathlib.Path(tmp.name), f"arm{i}")) for i, n in enumerate((2, 2, 3, 2, 3))]
+        from arms import random_arms  # the tests' generator (plain URDF text, no hapticgen)
+        devices = [str(p) for p in random_arms(pathlib.Path(tmp.name))]
     rows = run_cases(row, [(d, t) for d in devices for t in args.tols.split(",")], jobs=args.jobs or None)
     for r in rows:
         r["device"] = os.path.basename(r["device"])

@@ -60,3 +60,14 @@ def haptic_arm(rng: np.random.Generator, n: int, directory: pathlib.Path, name: 
                     f"task: {{link: l{n}, point: [{task[0]:.6f}, 0, 0], axes: {axes_task}}}\n"
                     f"workspace: {ws}\nhand: {hand}\n")
     return yaml
+
+
+#: The five arms of tests/test_random_arms.py and of the benchmarks' ``--random-arms``: their sizes and seed.
+ARMS, SEED = (2, 2, 3, 2, 3), 15
+
+
+def random_arms(directory: pathlib.Path) -> list:
+    """Write the five arms (:data:`ARMS`, seeded with :data:`SEED`) as ``arm0`` .. ``arm4`` into ``directory``;
+    returns their YAML paths."""
+    rng = np.random.default_rng(SEED)
+    return [haptic_arm(rng, n, directory, f"arm{i}") for i, n in enumerate(ARMS)]

@@ -54,21 +54,22 @@ def joint_numeric():
 
 @pytest.fixture(scope="session")
 def built(derived):
-    """built(device, controller, model, scalar, closed_form) -> (Controller, Parameterization).
+    """built(device, controller, model, scalar, closed_form, options) -> (Controller, Parameterization).
 
     Generated and compiled once per session; every call returns the controller with its default
-    parameters and a freshly initialized state.
+    parameters and a freshly initialized state.  ``options``: a ControllerOptions (frozen, hashable) to
+    generate with, None for the controller's defaults.
     """
     from hapticgen.build import build
     from hapticgen.pipeline import generate
 
     memo = {}
 
-    def get(device, controller="admittance", model="full", scalar="double", closed_form=True):
-        key = (device, controller, model, scalar, closed_form)
+    def get(device, controller="admittance", model="full", scalar="double", closed_form=True, options=None):
+        key = (device, controller, model, scalar, closed_form, options)
         if key not in memo:
             files, ctx, par = generate(derived(device), controller=controller, model=model, scalar=scalar,
-                                       closed_form=closed_form)
+                                       closed_form=closed_form, options=options)
             memo[key] = (build(files, ctx), par)
         c, par = memo[key]
         c.default_params()

@@ -11,26 +11,17 @@ import numpy as np
 import pytest
 from test_codegen import path_through_wall, rel
 
-from hapticgen.build import build
 from hapticgen.control.options import options_for
 from hapticgen.control.reference import ReferenceController, params_dict
 from hapticgen.pipeline import generate
 
 
-@pytest.fixture(scope="module")
-def composite(derived):
+@pytest.fixture
+def composite(built):
     """composite(device, controller) -> (Controller, Parameterization), generated with adapt_composite = 1."""
-    memo = {}
-
     def get(device, controller="admittance"):
-        if (device, controller) not in memo:
-            opts = options_for(controller, adapt_composite=1.0)
-            files, ctx, par = generate(derived(device), controller=controller, options=opts)
-            assert ctx["composite"]
-            memo[device, controller] = (build(files, ctx), par)
-        c, par = memo[device, controller]
-        c.default_params()
-        c.init()
+        c, par = built(device, controller, options=options_for(controller, adapt_composite=1.0))
+        assert c.ctx["composite"]
         return c, par
 
     return get

@@ -13,17 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 import pytest
-from arms import haptic_arm
+from arms import ARMS, random_arms
 
 from hapticgen.pipeline import derive
 from hapticgen.sim import experiments as ex
 from hapticgen.sim.simulate import Hand
 from hapticgen.sim.tool_mass import choose_tool_mass
-
-ARMS = (2, 2, 3, 2, 3)
-SEED = 15
 
 
 def _holds(sim, m_tool: float, mh: float, q=None, push: float | None = None) -> bool:
@@ -42,9 +38,7 @@ def _holds(sim, m_tool: float, mh: float, q=None, push: float | None = None) -> 
 
 @pytest.fixture(scope="module")
 def arms(tmp_path_factory):
-    rng = np.random.default_rng(SEED)
-    d = tmp_path_factory.mktemp("arms")
-    return [haptic_arm(rng, n, d, f"arm{i}") for i, n in enumerate(ARMS)]
+    return random_arms(tmp_path_factory.mktemp("arms"))
 
 
 @pytest.mark.slow

@@ -14,14 +14,13 @@ import numpy as np
 import pytest
 
 from hapticgen.cli import main
-from hapticgen.device import TreeFK
+from hapticgen.device import TreeFK, load_device
 from hapticgen.show import compute_maps, setup
 from hapticgen.show.mechanism import Scene
 from hapticgen.show.reach import LoopSolver, reach
 
 BUILTINS = ["pantograph", "planar2r", "hapkit", "phantom3", "puma560", "delta3", "phantom_premium"]
 FAST = {"pantograph"}
-CLOSED = {"pantograph", "delta3", "phantom_premium"}   # closed chains: their assembly branch too
 
 
 def _nontrivial(path):
@@ -38,7 +37,7 @@ def _nontrivial(path):
 def test_show_writes_the_pictures_of_every_builtin(tmp_path, capsys, name):
     out = tmp_path / "show"
     assert main(["show", name, "-o", str(out), "--grid", "7", "-q"]) == 0
-    expected = {"mechanism.png", "maps.png"} | ({"branch.png"} if name in CLOSED else set())
+    expected = {"mechanism.png", "maps.png"} | ({"branch.png"} if load_device(name).is_closed_chain else set())
     assert set(os.listdir(out)) == expected
     printed = capsys.readouterr().out
     for f in expected:

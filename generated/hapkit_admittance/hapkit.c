@@ -764,9 +764,9 @@ static int adaptive_law(const hapkit_state *restrict s, const hapkit_params *res
         for (int a = 0; a < NX; ++a) sn += o->s[a] * o->s[a];
         sn = HG_SQRT(sn);
     }
+    hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
+                                                                         : HG_R(0.0)) : HG_R(1.0);
     (void)xd;
-    const hg_real dz = p->adapt_deadzone > HG_R(0.0) ? (sn > p->adapt_deadzone ? HG_R(1.0) - p->adapt_deadzone / sn
-                                                                               : HG_R(0.0)) : HG_R(1.0);
     /* in contact (an environment force this sample) the physical parameters' step is scaled by adapt_contact */
     hg_real fe2 = HG_R(0.0);
     for (int a = 0; a < NX; ++a) fe2 += o->f_e[a] * o->f_e[a];

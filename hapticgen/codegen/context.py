@@ -265,7 +265,8 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
     base_kinds = list(par.base_kinds)
     hand_cols = _hand_columns(par)
     ops = gen.ops
-    composite = composite_on(options_for(controller) if options is None else options)
+    options = options_for(controller) if options is None else options
+    composite = composite_on(options)
     fingerprint = hashlib.sha256(repr((dev.fingerprint(), controller, par.model, scalar, prefix,
                                        [s.name for s in par.theta])).encode()).hexdigest()[:16]
     return {
@@ -294,7 +295,7 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "theta_names": [s.name for s in par.theta],
         "theta_kinds": base_kinds,
         "projection_runs": projection_runs(base_kinds),
-        **_params_context(params_fields(dyn, par, options or controller, scalar, task_box(dyn, f, start_q)),
+        **_params_context(params_fields(dyn, par, options, scalar, task_box(dyn, f, start_q)),
                           prefix, lit),
         "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads, composite=composite), lit),
         "composite": composite,
