@@ -85,7 +85,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     print(f"parameters  p = {ctx['np']} ({', '.join(ctx['theta_names'])})")
     print(f"operations  {ctx['ops_total']} after CSE (" + ", ".join(f"{k} {v}" for k, v in ctx["ops"].items()) + ")")
     if ctx["closed"]:
-        print("loops       " + ("closed form (planar dyads)" if ctx["dyads"] else "Newton's method, warm-started"))
+        print(f"loops       {ctx['loop_solver']}")
     for w in written:
         print(f"wrote       {w}")
     if args.compile:

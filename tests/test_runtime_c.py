@@ -1164,6 +1164,151 @@ def test_motors_closure_jacobian_and_virtual_work(tmp_path_factory):
 
 
 # ---------------------------------------------------------------------------------------------------------------
+# hg_legs.h: the coefficients of every closed form are set from Python (the generated dev_leg_* of a device are
+# tested with the delta, tests/test_delta.py); here solve_cs against the unit circle and its branch, leg_solve's
+# order of the three stages, and leg_forward against a point built to lie on three spheres
+
+LEG_MACROS = dict(NT=9, NQ=3, NX=3, ND=6, ND1=6, NDYAD=2, NLEG=2, LEG_FORWARD=1)
+LEG_DEVICE = r"""
+static const int ind_index[NQ] = { 0, 1, 2 };
+static const int is_revolute[NT] = { 0, 0, 0, 1, 1, 1, 1, 1, 1 };
+static const int motor_index[NQ] = { 3, 4, 5 };
+static const int leg_hip[NLEG] = { 3, 4 }, leg_kc[NLEG] = { 5, 6 }, leg_kb[NLEG] = { 7, 8 };
+static hg_real leg_sigma_h[NLEG] = { HG_R(1.0), HG_R(-1.0) }, leg_sigma_c[NLEG] = { HG_R(-1.0), HG_R(1.0) };
+static hg_real leg_rod2[3], leg_sigma_f, leg_binv[9], centre0[9], coef[18];
+void t_set(const hg_real *rod2, hg_real sigma, const hg_real *binv, const hg_real *z0, const hg_real *h)
+{
+    for (int i = 0; i < 3; ++i) leg_rod2[i] = rod2[i];
+    leg_sigma_f = sigma;
+    for (int i = 0; i < 9; ++i) { leg_binv[i] = binv[i]; centre0[i] = z0[i]; }
+    for (int i = 0; i < 18; ++i) coef[i] = h[i];
+}
+/* hip stage: constants; kc stage: C shifted by the hip's cosine; kb stage: (g0, g1, rho2) scaled by kc's sine */
+static void dev_leg_hip(const hg_real *qt, const hg_real *s, const hg_real *c, hg_real *h)
+{
+    (void)s; (void)c;
+    for (int i = 0; i < 6; ++i) h[i] = coef[i] + HG_R(0.0) * qt[0];
+}
+static void dev_leg_kc(const hg_real *qt, const hg_real *s, const hg_real *c, hg_real *h)
+{
+    (void)qt; (void)s;
+    for (int l = 0; l < NLEG; ++l)
+        for (int k = 0; k < 3; ++k)
+            h[3 * l + k] = coef[6 + 3 * l + k] + (k == 2 ? HG_R(0.1) * c[leg_hip[l]] : HG_R(0.0));
+}
+static void dev_leg_kb(const hg_real *qt, const hg_real *s, const hg_real *c, hg_real *h)
+{
+    (void)qt; (void)c;
+    for (int l = 0; l < NLEG; ++l)
+        for (int k = 0; k < 3; ++k) h[3 * l + k] = coef[12 + 3 * l + k] * (HG_R(2.0) + s[leg_kc[l]]);
+}
+/* sphere centres: z0 + 0.01 (c, s, 0) of motor l */
+static void dev_leg_centre(const hg_real *s, const hg_real *c, hg_real *z)
+{
+    for (int l = 0; l < 3; ++l) {
+        z[3 * l] = centre0[3 * l] + HG_R(0.01) * c[motor_index[l]];
+        z[3 * l + 1] = centre0[3 * l + 1] + HG_R(0.01) * s[motor_index[l]];
+        z[3 * l + 2] = centre0[3 * l + 2];
+    }
+}
+"""
+LEG_WRAPPERS = r"""
+int t_solve_cs(hg_real A, hg_real B, hg_real C, hg_real sigma, hg_real *cs)
+{ return solve_cs(A, B, C, sigma, &cs[0], &cs[1]); }
+int t_leg_solve(const hg_real *qt, hg_real *s, hg_real *c)
+{
+    kin_t k;
+    for (int i = 0; i < NT; ++i) { k.qt[i] = qt[i]; k.s[i] = HG_R(9.0); k.c[i] = HG_R(9.0); }
+    const int rc = leg_solve(&k);
+    for (int i = 0; i < NT; ++i) { s[i] = k.s[i]; c[i] = k.c[i]; }
+    return rc;
+}
+int t_leg_forward(const hg_real *qa, hg_real *q) { return leg_forward(qa, q); }
+"""
+
+
+def _legs_source(real="double"):
+    return _prelude(real, LEG_MACROS) + _includes("hg_kin.h") + LEG_DEVICE + _includes("hg_legs.h") + LEG_WRAPPERS
+
+
+def _cs_of(A, B, C, sigma):
+    """The textbook solution of A cos t + B sin t = C: t = atan2(B, A) + sigma acos(C / |(A, B)|)."""
+    t = np.arctan2(B, A) + sigma * np.arccos(C / np.hypot(A, B))
+    return np.cos(t), np.sin(t)
+
+
+@needs_cc
+def test_solve_cs_is_the_circle_point_on_its_branch(tmp_path_factory):
+    lib = _compile(tmp_path_factory, "legs", _legs_source())
+    rng = np.random.default_rng(31)
+    for _ in range(200):
+        A, B = rng.normal(size=2)
+        C = rng.uniform(-0.99, 0.99) * np.hypot(A, B)
+        for sigma in (1.0, -1.0):
+            cs = np.zeros(2)
+            assert lib.t_solve_cs(D(A), D(B), D(C), D(sigma), _p(cs)) == 0
+            assert cs == pytest.approx(_cs_of(A, B, C, sigma), abs=1e-12)
+            assert A * cs[0] + B * cs[1] == pytest.approx(C, abs=1e-13) and np.hypot(*cs) == pytest.approx(1.0)
+            assert np.sign(A * cs[1] - B * cs[0]) == sigma
+    for bad in ((1.0, 0.0, 1.0), (1.0, 1.0, 2.0), (0.0, 0.0, 0.0), (np.nan, 1.0, 0.0), (1.0, 1.0, np.inf)):
+        assert lib.t_solve_cs(D(bad[0]), D(bad[1]), D(bad[2]), D(1.0), _p(np.zeros(2))) == 3, bad
+
+
+@needs_cc
+def test_leg_solve_runs_the_stages_in_order(tmp_path_factory):
+    """Each stage reads the joints the stage before it solved (the kc coefficients shift with the hip's cosine,
+    kb's scale with kc's sine), as the generated dev_leg_* do."""
+    lib = _compile(tmp_path_factory, "legs", _legs_source())
+    h = np.array([1.0, 0.5, 0.3, -0.7, 0.9, 0.2,        # hips (A, B, C) per leg
+                  0.4, -1.1, 0.25, 0.8, 0.6, -0.1,      # kc (A, B, C0): C = C0 + 0.1 c_hip
+                  0.6, 0.8, 1.0, -0.28, 0.96, 1.0])     # kb (g0, g1, rho2) * (2 + s_kc)
+    lib.t_set(_p(_arr([1.0, 1.0, 1.0])), D(1.0), _p(_arr(np.eye(3).ravel())), _p(np.zeros(9)), _p(_arr(h)))
+    s, c = np.zeros(9), np.zeros(9)
+    qt = _arr([0.01, -0.02, 0.1, 0, 0, 0, 0, 0, 0])
+    assert lib.t_leg_solve(_p(qt), _p(s), _p(c)) == 0
+    assert (s[:3], c[:3]) == (pytest.approx(0.0), pytest.approx(1.0))    # prismatic coordinates
+    for l_, (sh, sc) in enumerate(((1.0, -1.0), (-1.0, 1.0))):
+        hip, kc, kb = 3 + l_, 5 + l_, 7 + l_
+        assert (c[hip], s[hip]) == pytest.approx(_cs_of(*h[3 * l_:3 * l_ + 3], sh), abs=1e-14)
+        A, B, C0 = h[6 + 3 * l_:9 + 3 * l_]
+        assert (c[kc], s[kc]) == pytest.approx(_cs_of(A, B, C0 + 0.1 * c[hip], sc), abs=1e-14)
+        g0, g1, rho2 = h[12 + 3 * l_:15 + 3 * l_] * (2.0 + s[kc])
+        assert (c[kb], s[kb]) == pytest.approx((g0 / rho2, g1 / rho2), abs=1e-14)
+    for bad, where in ((1.5, 2), (1.5, 8), (np.nan, 0), (0.0, 14)):   # no hip, no kc, NaN, rho2 = 0
+        hb = h.copy()
+        hb[where] = bad
+        lib.t_set(_p(_arr([1.0, 1.0, 1.0])), D(1.0), _p(_arr(np.eye(3).ravel())), _p(np.zeros(9)), _p(_arr(hb)))
+        assert lib.t_leg_solve(_p(qt), _p(s), _p(c)) == 3, (bad, where)
+
+
+@needs_cc
+@pytest.mark.parametrize("sigma", [1.0, -1.0])
+def test_leg_forward_is_the_three_sphere_intersection(tmp_path_factory, sigma):
+    """A point y is put on three spheres about the centres (radii from it); leg_forward returns B^-1 y on the
+    side sigma, and 3 where the spheres do not meet or the centres are on a line."""
+    lib = _compile(tmp_path_factory, "legs", _legs_source())
+    rng = np.random.default_rng(32)
+    z0 = np.array([[0.1, 0.0, 0.0], [-0.05, 0.087, 0.0], [-0.05, -0.087, 0.0]])
+    Binv = _well_conditioned(rng, 3)
+    for _ in range(50):
+        qa = rng.uniform(-1.0, 1.0, 3)
+        z = z0 + 0.01 * np.column_stack([np.cos(qa), np.sin(qa), np.zeros(3)])
+        n = np.cross(z[1] - z[0], z[2] - z[0])
+        y = z.mean(axis=0) + rng.normal(size=3) * 0.02 + sigma * rng.uniform(0.05, 0.15) * n / np.linalg.norm(n)
+        rod2 = ((y - z) ** 2).sum(axis=1)
+        lib.t_set(_p(_arr(rod2)), D(sigma), _p(_arr(Binv.ravel())), _p(_arr(z0.ravel())), _p(np.zeros(18)))
+        q = np.zeros(3)
+        assert lib.t_leg_forward(_p(_arr(qa)), _p(q)) == 0
+        np.testing.assert_allclose(q, Binv @ y, atol=1e-12)
+    lib.t_set(_p(_arr([1e-4] * 3)), D(sigma), _p(_arr(Binv.ravel())), _p(_arr(z0.ravel())), _p(np.zeros(18)))
+    assert lib.t_leg_forward(_p(_arr(qa)), _p(q)) == 3                      # radii too short to meet
+    line = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    lib.t_set(_p(_arr([1.0] * 3)), D(sigma), _p(_arr(Binv.ravel())), _p(_arr(line.ravel())), _p(np.zeros(18)))
+    assert lib.t_leg_forward(_p(_arr([np.pi / 2, np.pi / 2, np.pi / 2])), _p(q)) == 3   # centres on a line
+    assert lib.t_leg_forward(_p(_arr([np.nan, 0.0, 0.0])), _p(q)) == 3
+
+
+# ---------------------------------------------------------------------------------------------------------------
 # every runtime file: compiles as float too, documents what it provides, and is what the generated source holds
 
 SOURCES = {
@@ -1175,6 +1320,7 @@ SOURCES = {
     "hg_kin_eval.h": [lambda r, n=n: _kin_stack_source(n, r) for n in KIN_DEVICES],
     "hg_reference.h": [lambda r: _kin_stack_source("arm", r)],
     "hg_motors.h": [_motors_source],
+    "hg_legs.h": [_legs_source],
 }
 
 
@@ -1205,18 +1351,20 @@ def test_header_comment(name):
 
 def test_generated_source_holds_the_runtime_bodies():
     """The checked-in generated sources contain the runtime bodies verbatim (hg_dyad.h only for devices with
-    closed-form loops; hg_motors.h, inserted only where the motors are not the coordinates, in none of them), in
-    the order of the runtime files in source.c.j2."""
+    planar closed-form loops, hg_legs.h only for the delta's legs, hg_motors.h only where the motors are not the
+    coordinates), in the order of the runtime files in source.c.j2."""
     gen = os.path.join(os.path.dirname(__file__), "..", "generated")
-    order = ["hg_linalg.h", "hg_rotate.h", "hg_finite.h", "hg_kin.h", "hg_dyad.h", "hg_kin_eval.h", "hg_reference.h"]
+    order = ["hg_linalg.h", "hg_rotate.h", "hg_finite.h", "hg_kin.h", "hg_dyad.h", "hg_legs.h", "hg_kin_eval.h",
+             "hg_motors.h", "hg_reference.h"]
     bodies = runtime_sources()
-    assert sorted(order + ["hg_motors.h"]) == sorted(bodies)
-    for d in ("pantograph_admittance", "puma560_admittance", "hapkit_admittance"):
+    assert sorted(order) == sorted(bodies)
+    for d in ("pantograph_admittance", "puma560_admittance", "hapkit_admittance", "delta3_admittance"):
         c_file = [f for f in os.listdir(os.path.join(gen, d)) if f.endswith(".c") and f != "example_main.c"][0]
         with open(os.path.join(gen, d, c_file), encoding="utf-8") as fh:
             src = fh.read()
         at = [src.find(bodies[n]) for n in order]
         present = [a >= 0 for a in at]
-        assert present == [True] * 4 + [d.startswith("pantograph")] + [True] * 2, d
+        pantograph, delta = d.startswith("pantograph"), d.startswith("delta3")
+        assert present == [True] * 4 + [pantograph, delta, True, delta, True], d
         positions = [a for a in at if a >= 0]
         assert positions == sorted(positions)

@@ -32,8 +32,11 @@
  *     the hand force's with C_h = C / (1 + A C hand_comp) on f_h + hand_comp xddh (hand-inertia compensation);
  *   - velocities: the caller supplies qd, e.g. from delta3_velocity_update (backward difference
  *     of positions + exact first-order low-pass);
- *   - closed chains: passive joints by Newton's method warm-started from the previous sample
- *     (plus T times the previous passive velocity), iterated to newton_tol.
+ *   - closed chains: every loop is a delta leg (hip, a knee of two joints whose axes meet, a rod),
+ *     solved in closed form: the hip from the knee's circle against the rod's sphere, the knee's
+ *     joints from the rod's direction (no sin/cos of passive angles, no iteration);
+ *     the platform from the motors (hips) by the intersection of the three rods' spheres, on
+ *     the assembly branch; newton_tol and newton_iter are not used.
  */
 #ifndef DELTA3_H
 #define DELTA3_H
@@ -148,10 +151,6 @@ enum {
 };
 
 typedef struct {
-    hg_real qp[9];  /* [rad] passive joint angles (warm start of Newton's method) */
-    hg_real qpd[9];  /* [rad/s] passive joint velocities (predictor of the warm start) */
-    hg_real qfk[9];  /* [rad] the tree coordinates that are not motors (warm start of the motors' loop closure) */
-    hg_real qfkd[9];  /* [rad/s] velocities of qfk (predictor of that warm start) */
     hg_real theta_hat[54];  /* [-] adapted parameters */
     hg_real xe[3];  /* [m] VE tool position */
     hg_real xde[3];  /* [m/s] VE tool velocity */
@@ -205,7 +204,7 @@ int delta3_init(delta3_state *s, const delta3_params *p);
  * Jacobian or loop closure, 4 = non-finite result, 5 = invalid parameter (delta3_check_params
  * names it).  On non-zero, tau = 0 and *s is unchanged but for the fault counter.
  * Motors other than the coordinates: q, qd are the motors' angles and velocities, in the order below; the step
- * solves the loop closure for the coordinates (px, py, pz), takes their
+ * solves the loop closure for the coordinates (px, py, pz, in closed form), takes their
  * velocities through J_a^-1 (J_a = d q_motors / d q, a singular J_a faults with 3) and outputs the motors'
  * torques tau_a = J_a^-T tau (virtual work), saturated at tau_max.  The functions below that take q (kinematics,
  * regressor, forward dynamics, plant) take the coordinates.  Inputs and outputs, in order:

@@ -38,7 +38,8 @@
 #define NH 7
 #define NH1 (NH > 0 ? NH : 1)
 #define CLOSED 1
-#define NDYAD 1   /* loops solved in closed form (circle intersection); 0: Newton from a warm start */
+#define NDYAD 1   /* loops solved in closed form (planar dyads, or delta legs: NLEG); 0: Newton from a warm start */
+#define NLEG 0   /* delta legs solved in closed form (hg_legs.h) */
 #define HAS_TASK 1   /* 0: task coordinates are the joints, J = I */
 #define NPCHECK 111   /* parts of the parameter check (one every PC_STRIDE steps) */
 #define NEWTON_ITER_MAX 100   /* newton_iter's upper bound: a step's time stays bounded */
@@ -547,7 +548,7 @@ static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
 
 #endif
 
-#if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1))
+#if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1)) || (MOTORS && NQ <= 3)
 /* Ainv = A^-1 for n <= 3 (J and Phi_p) by the adjugate (one division); returns |det A| (0: singular, Ainv unset) */
 static hg_real inverse_n(int n, const hg_real *A, hg_real *Ainv)
 {
@@ -735,7 +736,11 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         /* closed form, exact (the dyads' geometry was verified in exact arithmetic when this code was
          * generated): no residual to check, no Newton update */
         (void)newton_tol; (void)newton_iter;
+#if NLEG
+        if (leg_solve(k)) return 3;
+#else
         if (dyad_solve(k)) return 3;
+#endif
         for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = HG_R(0.0);   /* the angles only for qp (atan2 below) */
         dev_closure_q(k->qt, k->s, k->c, phi_q);
         if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;

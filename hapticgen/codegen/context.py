@@ -27,10 +27,12 @@ from ..control.options import (
 from ..control.validity import FIELD_RANGES, NEWTON_ITER_MAX
 from ..device.coupled import actuator_matrix
 from ..model.coordinates import passive_components
+from ..model.kinematics import task_is_coordinates
 from ..model.motors import MotorMap
 from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
 from .device_functions import device_functions, dyad_context
+from .leg_functions import leg_context
 from .params_check import STRIDE, check_rows, param_codes
 
 if TYPE_CHECKING:
@@ -44,7 +46,7 @@ if TYPE_CHECKING:
 _HAND_KIND_CODE = {"hand_mass": 0, "hand_damping": 1, "hand_stiffness": 2, "exogenous": 3, "lumped_mass": 0,
                    "lumped_damping": 1}
 #: The device functions the step evaluates (the exported regressor and the plant are not part of it).
-_STEP_FUNCTIONS = ("kinmat", "closure", "closure_q", "dyad", "law")
+_STEP_FUNCTIONS = ("kinmat", "closure", "closure_q", "dyad", "leg_hip", "leg_kc", "leg_kb", "leg_centre", "law")
 
 
 def literal(scalar: str) -> Callable[[float], str]:
@@ -219,10 +221,13 @@ def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
         "revolute": revolute,
         "revolute_independent": [revolute[t] for t in ind],
         "assembly": [lit(assembly.get(q.name, 0.0)) for q in kin.tree],
-        "has_task": kin.task is not None,
+        "has_task": kin.task is not None and not task_is_coordinates(kin),   # else J = I exactly
         "closed": bool(dep),
         "gravity": any(e != 0 for column in dyn.G.terms.values() for e in column),
         "dyads": dyad_context(dyn, gen.dyads, gen.outputs["dyad"], q_tree, lit) if gen.dyads else [],
+        "legs": leg_context(dyn, gen.legs, gen.platform, gen.outputs, q_tree, lit) if gen.legs else None,
+        "loop_solver": ("closed form (planar dyads)" if gen.dyads else "closed form (delta legs)" if gen.legs
+                        else "Newton's method, warm-started"),
         "blocks": [] if gen.dyads or not dep else _blocks_context(closure_blocks(dyn)),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": (["xyz"[a] for a in dyn.device.task.axes] if dyn.device.task is not None
@@ -258,7 +263,7 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
     origin = "prefix" if prefix else f"the device name of {dev.source}; choose another with --prefix"
     prefix = prefix or dev.name
     _check_choices(controller, scalar, prefix, origin)
-    gen = device_functions(dyn, par, closed_form and not dev.motors)   # the motors' closure needs Newton's
+    gen = device_functions(dyn, par, closed_form)
     f = dyn.joint.numeric()
     start_q, start_passive = start_configuration(dyn, f)
     lit = literal(scalar)
@@ -297,7 +302,8 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "projection_runs": projection_runs(base_kinds),
         **_params_context(params_fields(dyn, par, options, scalar, task_box(dyn, f, start_q)),
                           prefix, lit),
-        "state": struct_context(state_fields(dyn, par, warm_start=not gen.dyads, composite=composite), lit),
+        "state": struct_context(state_fields(dyn, par, warm_start=not (gen.dyads or gen.legs), composite=composite),
+                                lit),
         "composite": composite,
         **dict(zip(("det_j_ref", "det_phi_ref"), (repr(v) for v in determinant_scales(dyn, f)))),
         "newton_tol": c_exponent_literal(NEWTON_TOL[scalar]),

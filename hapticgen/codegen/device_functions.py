@@ -55,7 +55,9 @@ from ..control.regressor import regressor_expanded, regressor_recursive
 from ..model.armature import viscous_matrices
 from ..model.expressions import Slot, by_array, geometry_values, ring_expr, second_derivative_terms, slots
 from ..model.kinematics import planar_dyads
+from ..model.legs import platform_translation, spatial_legs
 from ..model.newton_euler import tree_torques
+from .leg_functions import leg_outputs
 from .printer import PrintedBlock, print_block
 
 if TYPE_CHECKING:
@@ -87,6 +89,10 @@ class DeviceFunctions:
         ``"newton-euler"``, ``"expanded"`` (or ``"none"`` without device columns): the form printed.
     dyads : tuple
         The closed-form loops printed as ``dyad`` (empty if none).
+    legs : tuple
+        The closed-form legs printed as ``leg_*`` (:mod:`hapticgen.codegen.leg_functions`; empty if none).
+    platform : Platform or None
+        The platform translation of the motors' closed-form forward kinematics (``leg_centre``), if printed.
     """
 
     blocks: dict
@@ -96,6 +102,8 @@ class DeviceFunctions:
     regressor_form: str
     plant_form: str
     dyads: tuple
+    legs: tuple = ()
+    platform: object = None
 
     @property
     def funcs(self) -> dict:
@@ -156,7 +164,8 @@ def device_functions(dyn: Dynamics, par: Parameterization, closed_form: bool = T
     dyn : Dynamics
     par : Parameterization
     closed_form : bool
-        Solve planar-dyad loops in closed form (``dyad``); ``False`` prints the Newton path's ``closure``.
+        Solve planar-dyad loops (``dyad``, not where the motors are other joints) and delta legs (``leg_*``) in
+        closed form; ``False`` prints the Newton path's ``closure``.
 
     Returns
     -------
@@ -166,7 +175,7 @@ def device_functions(dyn: Dynamics, par: Parameterization, closed_form: bool = T
     geo = geometry_values(dyn)
     pr = _Printer(tree_symbol_map(dyn))
     qd, v, qdr, qddr = _velocity_inputs(pr.smap, nt)
-    task_outs, closure_outs, dyads = _kinematic_blocks(pr, dyn, qd, v, geo, closed_form)
+    task_outs, closure_outs, dyads, legs, platform = _kinematic_blocks(pr, dyn, qd, v, geo, closed_form)
     outs, kin_smap = kinmat_outputs(dyn, task_outs, closure_outs)
     pr.smap.update(kin_smap)
     pr.block("kinmat", outs, "km")
@@ -185,14 +194,14 @@ def device_functions(dyn: Dynamics, par: Parameterization, closed_form: bool = T
     pr.block("law", outs, "lw", None)   # "basic" is slower to run and prints more operations here
     plant_form = pr.smallest("plant", [(f, o, None) for f, o in _plant_candidates(dyn, pr.smap, qd, geo)], "p")
     return DeviceFunctions(blocks=pr.blocks, outputs=pr.outputs, symbols=pr.smap, dev_cols=dev_cols,
-                           regressor_form=form, plant_form=plant_form, dyads=dyads)
+                           regressor_form=form, plant_form=plant_form, dyads=dyads, legs=legs, platform=platform)
 
 
 def _kinematic_blocks(pr: _Printer, dyn, qd, v, geo, closed_form: bool) -> tuple:
-    """Print ``task_dot``, ``closure_dot`` and ``dyad`` + ``closure_q`` or ``closure``.
+    """Print ``task_dot``, ``closure_dot`` and ``dyad`` or ``leg_*`` + ``closure_q``, or ``closure``.
 
-    Returns the (unprinted) task outputs ``x``, ``Jt``, the closure outputs ``phi``, ``phi_q`` and the
-    closed-form dyads.  ``x`` and ``J_t`` are printed inside ``kinmat``.
+    Returns the (unprinted) task outputs ``x``, ``Jt``, the closure outputs ``phi``, ``phi_q``, the
+    closed-form dyads, legs and platform map.  ``x`` and ``J_t`` are printed inside ``kinmat``.
     """
     ring, kin = dyn.ring, dyn.kinematics
     task_outs = []
@@ -202,20 +211,27 @@ def _kinematic_blocks(pr: _Printer, dyn, qd, v, geo, closed_form: bool) -> tuple
         task_outs += slots("Jt", [ring_expr(ring, ring.reduce(ring.diff(xa, q)), geo) for xa in x for q in kin.tree])
         pr.outputs["task"] = task_outs
         pr.block("task_dot", slots("out", [second_derivative_terms(dyn, xa, qd, v) for xa in x]), "td")
-    closure_outs, dyads = [], ()
+    closure_outs, dyads, legs, platform = [], (), (), None
     if kin.dependent:
         closure_outs = slots("phi", [ring_expr(ring, f, geo) for f in kin.closure])
         closure_outs += slots("phi_q", [ring_expr(ring, ring.reduce(ring.diff(f, q)), geo)
                                         for f in kin.closure for q in kin.tree])
         pr.block("closure_dot", slots("out", [second_derivative_terms(dyn, f, qd, v) for f in kin.closure]), "cd")
-        dyads = planar_dyads(kin) if closed_form else ()
-        if dyads:   # closed form: Phi_q alone, no residual (the printed closure stays for the baselines)
+        dyads = planar_dyads(kin) if closed_form and not dyn.device.motors else ()
+        legs = spatial_legs(kin) if closed_form and not dyads else ()
+        platform = platform_translation(kin, legs) if legs and dyn.device.motors else None
+        if dyn.device.motors and platform is None:
+            legs = ()   # the motors' forward kinematics needs Newton's method, and so the rest
+        if dyads:
             pr.block("dyad", _dyad_outputs(ring, dyads, geo), "dy")
+        for name, outs in (leg_outputs(ring, legs, platform, geo) if legs else {}).items():
+            pr.block(name, outs, "lg")
+        if dyads or legs:   # closed form: Phi_q alone, no residual (the printed closure stays for the baselines)
             pr.block("closure_q", [o for o in closure_outs if o[0].array == "phi_q"], "cl")
             pr.outputs["closure"] = closure_outs
         else:
             pr.block("closure", closure_outs, "cl")
-    return task_outs, closure_outs, dyads
+    return task_outs, closure_outs, dyads, legs, platform
 
 
 def _plant_candidates(dyn, smap: dict, qd, geo) -> list:

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import sympy as sp
 
 from ..model.expressions import Slot, second_derivative_terms, slots
+from ..model.kinematics import task_is_coordinates
 from .regressor import regressor_expanded, regressor_recursive
 
 if TYPE_CHECKING:
@@ -64,6 +65,8 @@ def _tree_reference(dyn, inp: _Inputs, qd, xdr, xddr, J, Jinv) -> tuple:
     nd = len(dep)
     if dep:
         Sdep, Pinv, Jt = inp.mat("S", nt, n), inp.mat("Pinv", nd, nd), inp.mat("Jt", n, nt)
+        if task_is_coordinates(kin):   # J_t selects the coordinates: constants
+            Jt = [[sp.Integer(int(t == ind[a])) for t in range(nt)] for a in range(n)]
         S = [[sp.Integer(int(ind.index(t) == j)) for j in range(n)] if t in ind else Sdep[t] for t in range(nt)]
     else:
         S = _eye(nt)
@@ -136,7 +139,8 @@ def law_outputs(dyn: Dynamics, par: Parameterization, dev_cols: list, form: str,
     inp = _Inputs()
     qd, xdr, xddr = inp.vec("qd", n), inp.vec("xdr", n), inp.vec("xddr", n)
     th, Kd, x = inp.vec("th", par.p), inp.vec("Kd", n), inp.vec("x", n)
-    J, Jinv = (inp.mat("J", n, n), inp.mat("Jinv", n, n)) if kin.task is not None else (_eye(n), _eye(n))
+    identity = kin.task is None or task_is_coordinates(kin)   # J = I exactly: constants, not inputs
+    J, Jinv = (_eye(n), _eye(n)) if identity else (inp.mat("J", n, n), inp.mat("Jinv", n, n))
     S, qd_t, qdr_t, qddr_t = _tree_reference(dyn, inp, qd, xdr, xddr, J, Jinv)
     sv = [a - b for a, b in zip(_mv(J, qd), xdr)]
     npd = len(dev_cols)

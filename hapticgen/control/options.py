@@ -317,8 +317,8 @@ def params_fields(dyn: Dynamics, par: Parameterization, options: ControllerOptio
 
 
 def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True, composite: bool = False) -> list:
-    """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm start (``qp``, ``qpd``);
-    ``composite``: the composite adaptation's filters (:func:`composite_on`)."""
+    """Fields of the state struct; ``warm_start``: closed chains keep Newton's warm starts (``qp``, ``qpd``; ``qfk``,
+    ``qfkd`` where the motors are other joints); ``composite``: the composite adaptation's filters."""
     nx, nd = dyn.n, len(dyn.kinematics.dependent)
     F = Field
     out = [
@@ -359,7 +359,7 @@ def state_fields(dyn: Dynamics, par: Parameterization, warm_start: bool = True, 
           None),
         F("po_dissipated", "real", 0, "J", "passivity controller: energy it dissipated since init", None),
     ]
-    if nd and dyn.device.motors:
+    if nd and dyn.device.motors and warm_start:
         out.insert(0, F("qfkd", "real", nd, "rad/s", "velocities of qfk (predictor of that warm start)", None))
         out.insert(0, F("qfk", "real", nd, "rad", "the tree coordinates that are not motors (warm start of the "
                         "motors' loop closure)", None))

@@ -248,6 +248,14 @@ def derive_kinematics(device: Device) -> Kinematics:
     )
 
 
+def task_is_coordinates(kin: Kinematics) -> bool:
+    """True where the task coordinates are the independent coordinates themselves (``x_a = q_a`` exactly, every
+    ``q_a`` prismatic, as a delta derived in its platform position): then ``J = I`` and ``Jdot = 0`` exactly."""
+    if kin.task is None or len(kin.task) != len(kin.independent):
+        return False
+    return all(q in kin.ring.prismatic and x == kin.ring.gen(q) for x, q in zip(kin.task, kin.independent))
+
+
 @dataclass(frozen=True)
 class Dyad:
     """Closed-form solution of one planar loop closed by two passive revolute joints (an RRR dyad).

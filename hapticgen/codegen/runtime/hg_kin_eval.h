@@ -10,7 +10,7 @@
  *                                      compiled if CLOSED && !NDYAD;
  *   kin_eval(q, qp, tol, iter, det_min, k)  tree coordinates, s, c, S, x, J_t, J and the inverse or factors of
  *                                      J at the independent coordinates q: the loop closure in closed form
- *                                      (NDYAD) or by Newton's method from the warm start qp, iterated until
+ *                                      (NDYAD: dyad_solve, or leg_solve where NLEG) or by Newton's method from the warm start qp, iterated until
  *                                      max |Phi| <= tol, at most min(iter, NEWTON_ITER_MAX) updates; qp (may be NULL: start from the
  *                                      assembly configuration) receives the solved passive angles; returns
  *                                      0, or 3 (no closure, a non-finite residual, |det Phi_p| <=
@@ -27,7 +27,7 @@
  * |det J| and |det Phi_p| that det_min is relative to); static const hg_real assembly[NT] (the assembly configuration) and
  * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), blk_start[NBLK + 1], blk_rows[ND], blk_cols[ND] (if
  * NBLK > 1: the blocks of Phi_p, each at most 3 x 3), is_revolute[NT]; the runtime files before this
- * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h); and the generated device functions
+ * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h or, if NLEG, hg_legs.h); and the generated device functions
  * dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or dev_closure_q (if NDYAD).
  *
  * Never allocates (fixed-size arrays on the stack, sized by the macros).  Singular input: kin_eval returns 3
@@ -92,7 +92,11 @@ static int kin_eval(const hg_real *q, hg_real *qp, const hg_real newton_tol, int
         /* closed form, exact (the dyads' geometry was verified in exact arithmetic when this code was
          * generated): no residual to check, no Newton update */
         (void)newton_tol; (void)newton_iter;
+#if NLEG
+        if (leg_solve(k)) return 3;
+#else
         if (dyad_solve(k)) return 3;
+#endif
         for (int i = 0; i < ND; ++i) k->qt[dep_index[i]] = HG_R(0.0);   /* the angles only for qp (atan2 below) */
         dev_closure_q(k->qt, k->s, k->c, phi_q);
         if (passive_factor(phi_q, det_min * HG_DET_PHI_REF, k)) return 3;

@@ -8,11 +8,11 @@
  *                              both if (HAS_TASK && NX > 3) || (CLOSED && ND > 3 && NBLK == 1);
  *   lu_solve_T(n, LU, piv, b)  b <- A^-T b from the same factors; if HAS_TASK && NX > 3;
  *   inverse_n(n, A, Ainv)      Ainv = A^-1 for n = 1, 2, 3 by the adjugate (one division);
- *                              if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1)).
+ *                              if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1)) || (MOTORS && NQ <= 3).
  * lu_factor, lu_solve and lu_solve_T unroll n == 2 (n is a compile-time constant at every call).
  *
  * The including file defines: the type hg_real (float or double); HG_R(x), a cast to hg_real; HG_FABS, fabs or
- * fabsf of <math.h>; and the integer macros HAS_TASK, NX, CLOSED, ND, NBLK, which only select the functions compiled
+ * fabsf of <math.h>; and the integer macros HAS_TASK, NX, CLOSED, ND, NBLK (and MOTORS, NQ where motors are declared), which only select the functions compiled
  * (each is compiled exactly where the generated code calls it, so -Wunused-function stays quiet).
  *
  * Never allocates: the work is done in place in the caller's arrays.
@@ -138,7 +138,7 @@ static void lu_solve_T(int n, const hg_real *LU, const int *piv, hg_real *b)
 
 #endif
 
-#if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1))
+#if (HAS_TASK && NX <= 3) || (CLOSED && (ND <= 3 || NBLK > 1)) || (MOTORS && NQ <= 3)
 /* Ainv = A^-1 for n <= 3 (J and Phi_p) by the adjugate (one division); returns |det A| (0: singular, Ainv unset) */
 static hg_real inverse_n(int n, const hg_real *A, hg_real *Ainv)
 {
