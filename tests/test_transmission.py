@@ -304,12 +304,15 @@ def test_the_linearized_loop_through_the_transmission_agrees_with_the_simulation
 def test_the_coupler_through_the_transmission_renders_the_same_wall_as_the_rigid_arm(tmp_path):
     """The coupler (tau = J^T f_wall, no adaptation to hide a wrong torque map): the parallelogram-driven 2R
     renders the wall as the built-in planar2r does (its rotors only add inertia; without the simulator's motor ->
-    joint conversion the same run is unstable)."""
+    joint conversion the same run is unstable).  Both read joint-side encoders: on the motors the parallelogram's
+    counts would differ from the rigid arm's (0.5 % in the penetration)."""
     from hapticgen.sim import experiments as ex
+    from hapticgen.sim.simulate import Sensors
 
+    joint_encoders = Sensors(motor_encoders=False)
     path = planar2r_with_transmission(tmp_path, PARALLELOGRAM)
-    _, m = ex.run("coupler", _simulator(path, "coupler"))
-    _, m0 = ex.run("coupler", _simulator("planar2r", "coupler"))
+    _, m = ex.run("coupler", _simulator(path, "coupler"), sensors=joint_encoders)
+    _, m0 = ex.run("coupler", _simulator("planar2r", "coupler"), sensors=joint_encoders)
     assert m["stable"] and m0["stable"] and m["faults"] == 0, m
     assert m["penetration_steady"] == pytest.approx(m0["penetration_steady"], rel=1e-3)
 

@@ -66,3 +66,32 @@ def test_impedance_gains_keep_the_f_h_loop_damped_and_its_lag_small(device, deri
         assert zeta >= 0.15 * (1 - 1e-3) and rate <= 200.0 * (1 + 1e-5)
         assert loss <= 0.1 * mv * (1 + 1e-3) or rate == pytest.approx(200.0, rel=1e-4) \
             or kd == pytest.approx(40.0, rel=1e-4)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", list(TARGET))
+@pytest.mark.parametrize("device", ["delta3", "phantom_premium"])
+def test_the_spatial_built_ins_keep_it_too(simulator, device, scenario):
+    """The delta (motors other than its coordinates) and the PHANToM Premium-type arm (capstan drives, encoders
+    on the motors), full model: the same 15 % with the lightest and the heaviest hand."""
+    s, _ = simulator(device, ex.SCENARIOS[scenario].controller, "full")
+    nx = s.ctx["nx"]
+    for mh in (0.05, 0.5):
+        _, m = ex.run(scenario, s, hand=Hand((mh,) * nx, (2.0,) * nx, (100.0,) * nx))
+        assert m["stable"] and m["saturated_fraction"] == 0.0, (mh, m)
+        assert abs(m["perceived_mass"] - TARGET[scenario]) < 0.15 * TARGET[scenario], (mh, m["perceived_mass"])
+
+
+@pytest.mark.slow
+def test_joint_side_encoders_cost_the_phantom_premiums_impedance_ve_its_mass(simulator):
+    """The fifth session's finding kept visible: with its encoders on the joints (20 000 counts per joint turn:
+    one count of q1 moves the tip 0.08 mm) the impedance VE renders about 0.205 kg for 0.25 (18 % light); on
+    the motors, as on the device (13.3x and 11.2x finer), within 15 %."""
+    from hapticgen.sim.simulate import Sensors
+
+    s, _ = simulator("phantom_premium", "impedance", "full")
+    hand = Hand((0.1,) * 3, (2.0,) * 3, (100.0,) * 3)
+    _, joint = ex.run("impedance_free", s, hand=hand, sensors=Sensors(motor_encoders=False))
+    _, motor = ex.run("impedance_free", s, hand=hand)
+    assert joint["perceived_mass"] < 0.85 * 0.25 < motor["perceived_mass"] < 1.15 * 0.25, \
+        (joint["perceived_mass"], motor["perceived_mass"])

@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+import sympy as sp
 
 from .._version import __version__
 from ..control.options import (
@@ -134,6 +135,30 @@ def _plant_context(dyn, lit) -> dict:
         "plant_theta_names_flat": names,
         "nth": len(names),
     }
+
+
+def encoder_context(dev: Device) -> dict | None:
+    r"""Where the encoders of the step's inputs turn: ``E`` with ``theta_enc = E q`` (None: on the joints themselves).
+
+    A joint with a drive of ratio ``N`` has its encoder on the motor (``N q``); the motors of a coupled
+    transmission turn as ``A q`` (:func:`~hapticgen.device.coupled.actuator_matrix`); where the step reads motors
+    other than the coordinates, their drives' ratios.  The simulator quantizes ``E q`` and reads
+    ``q = E^-1 round(E q)`` (``from_encoder``).  Rows of C double literals, full precision.
+    """
+    names = list(dev.motors) if dev.motors else list(dev.independent)
+    joint = {j.name: j for j in dev.joints}
+    E = actuator_matrix(dev) if dev.transmission is not None and not dev.motors else sp.eye(len(names))
+    for i, q in enumerate(names):
+        d = joint[q].drive
+        if d is not None and all(E[i, k] == int(i == k) for k in range(len(names))):
+            E[i, i] = d.ratio
+    if E == sp.eye(len(names)):
+        return None
+
+    def rows(X):
+        return [[repr(float(X[i, j])) for j in range(X.cols)] for i in range(X.rows)]
+
+    return {"to_encoder": rows(E), "from_encoder": rows(E.inv())}
 
 
 def transmission_context(dev: Device, scalar: str) -> dict | None:
@@ -312,6 +337,6 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "version": __version__,
         "start": [float(f"{float(v):.9g}") for v in start_q],
         "start_passive": [float(f"{float(v):.9g}") for v in start_passive],
-        "transmission": transmission_context(dev, scalar),
+        "transmission": transmission_context(dev, scalar), "encoders": encoder_context(dev),
         "motors": motors_context(dyn, f, start_q),
     }

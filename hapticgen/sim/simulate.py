@@ -92,6 +92,11 @@ class Sensors:
         from sample k + delay on.
     seed : int
         Noise seed (results are reproducible).
+    motor_encoders : bool
+        The encoders turn with the motors where drives declare a ratio (or a transmission couples the joints):
+        the joint reads ``E^-1 round(E q)`` with ``E`` the motors' map, so a capstan of ratio 13.3 gives the
+        joint 13.3 times the counts (``counts_per_rev`` is per turn of the encoder's shaft); False: every
+        encoder on its joint.
     """
 
     counts_per_rev: float = 20000.0
@@ -101,6 +106,7 @@ class Sensors:
     force_resolution: float = 0.0
     delay: int = 1
     seed: int = 1
+    motor_encoders: bool = True
 
 
 @dataclass(frozen=True)
@@ -126,7 +132,8 @@ class PlantEffects:
 @dataclass(frozen=True)
 class SimResult:
     """Logged signals, one row per sample (task coordinates unless noted; ``theta_hat`` and ``s`` after
-    the sample's controller step, the rest at the sampling instant; ``q``, ``qd`` the plant's joints)."""
+    the sample's controller step, the rest at the sampling instant; ``q``, ``qd`` the plant's joints, ``qm``
+    the positions the step read: quantized, and the motors' where the motors are other joints)."""
 
     t: np.ndarray
     x: np.ndarray
@@ -141,6 +148,7 @@ class SimResult:
     qd: np.ndarray
     s: np.ndarray
     rc: np.ndarray
+    qm: np.ndarray
     info: dict = field(default_factory=dict, compare=False)
 
 
@@ -149,7 +157,8 @@ def _config_type(ctx: dict):
     d = ctypes.c_double
     return type("SimConfig", (ctypes.Structure,), {"_fields_": [
         ("n_samples", ctypes.c_int), ("substeps", ctypes.c_int), ("delay", ctypes.c_int),
-        ("exact_velocity", ctypes.c_int), ("counts_per_rev", d), ("vel_wc", d), ("force_noise", d),
+        ("exact_velocity", ctypes.c_int), ("motor_encoders", ctypes.c_int), ("counts_per_rev", d), ("vel_wc", d),
+        ("force_noise", d),
         ("force_resolution", d), ("seed", ctypes.c_ulonglong), ("hand_M", d * nx), ("hand_B", d * nx),
         ("hand_K", d * nx), ("hand_x0", d * nx), ("fstar", ctypes.POINTER(d)), ("theta", ctypes.POINTER(d)),
         ("q0", d * nq), ("qd0", d * nq), ("qp0", d * nd), ("amp_tau", d), ("handle_mass", d), ("handle_k", d),
@@ -160,7 +169,7 @@ def _log_type():
     p = ctypes.POINTER(ctypes.c_double)
     return type("SimLog", (ctypes.Structure,), {"_fields_": [
         ("x", p), ("xd", p), ("xe", p), ("fh", p), ("tau", p), ("f_ff", p), ("f_fb", p), ("theta_hat", p),
-        ("q", p), ("qd", p), ("s", p), ("rc", ctypes.POINTER(ctypes.c_int))]})
+        ("q", p), ("qd", p), ("s", p), ("rc", ctypes.POINTER(ctypes.c_int)), ("qm", p)]})
 
 
 def _literals(values) -> np.ndarray:
@@ -216,7 +225,7 @@ class Simulator:
             raise ValueError(f"plant_theta: expected {ctx['nth']} physical parameters, found {theta.shape}")
         cfg = self.Config()
         cfg.n_samples, cfg.substeps, cfg.delay = n, int(substeps), int(sensors.delay)
-        cfg.exact_velocity = int(sensors.exact_velocity)
+        cfg.exact_velocity, cfg.motor_encoders = int(sensors.exact_velocity), int(sensors.motor_encoders)
         cfg.counts_per_rev, cfg.vel_wc = sensors.counts_per_rev, sensors.velocity_bandwidth
         cfg.force_noise, cfg.force_resolution, cfg.seed = sensors.force_noise, sensors.force_resolution, sensors.seed
         cfg.amp_tau, cfg.handle_mass = effects.amplifier_tau, effects.handle_mass
@@ -242,7 +251,7 @@ class Simulator:
         cfg.theta = theta.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         out = {k: np.zeros((n, w)) for k, w in (("x", nx), ("xd", nx), ("xe", nx), ("fh", nx), ("tau", nq),
                                                 ("f_ff", nx), ("f_fb", nx), ("theta_hat", npar), ("q", nq), ("qd", nq),
-                                                ("s", nx))}
+                                                ("s", nx), ("qm", nq))}
         rcs = np.zeros(n, dtype=np.int32)
         log = self.Log(**{k: v.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for k, v in out.items()},
                        rc=rcs.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
