@@ -165,7 +165,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     hand = sc.hand if args.hand_mass is None else Hand((args.hand_mass,) * sim.ctx["nx"], sc.hand.damping,
                                                         sc.hand.stiffness)
     sensors = Sensors(counts_per_rev=args.counts, exact_velocity=args.exact_velocity, delay=args.delay,
-                      force_noise=args.force_noise)
+                      force_noise=args.force_noise, motor_encoders=not args.joint_encoders)
     theta = None
     if args.plant_mass_scale != 1.0:
         names = sim.ctx["plant_theta_names_flat"]
@@ -333,12 +333,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--k-wall", type=ca.nonnegative)
     s.add_argument("--b-wall", type=ca.nonnegative)
     s.add_argument("--hand-mass", type=ca.hand_mass, help="hand mass per axis [kg] (default: the scenario's, 0.1)")
-    s.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8",
-                   help="computation delay in samples")
+    s.add_argument("--delay", type=int, choices=range(9), default=1, metavar="0..8", help="computation delay [samples]")
     s.add_argument("--amplifier-tau", type=ca.nonnegative, default=0.0, help="first-order amplifier lag [s] (0: ideal)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     s.add_argument("--counts", type=ca.nonnegative, default=20000.0, help="encoder counts/rev (0: no quantization)")
     s.add_argument("--exact-velocity", action="store_true", help="controller gets the plant's exact velocity")
+    s.add_argument("--joint-encoders", action="store_true", help="encoders on the joints, not on the drives' motors")
     s.add_argument("--force-noise", type=ca.nonnegative, default=0.0, help="force-sensor noise std [N]")
     s.add_argument("--plant-mass-scale", type=ca.positive, default=1.0, help="plant inertial parameters x this factor")
     s.add_argument("-o", "--output", type=ca.output_dir, default="sim_out")

@@ -84,3 +84,11 @@ def test_a_direct_drive_device_is_unaffected(simulator):
     b = ex.scenario_run(sim, ex.SCENARIOS["free"], {}, None, Sensors(motor_encoders=False), 0.5)
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.qm, b.qm)
+
+
+def test_simulate_takes_the_encoders_to_the_joints_on_request():
+    from hapticgen.cli import build_parser
+
+    p = build_parser()
+    assert not p.parse_args(["simulate", "free"]).joint_encoders
+    assert p.parse_args(["simulate", "free", "--joint-encoders"]).joint_encoders
