@@ -111,6 +111,9 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1, help="local worker processes (0: one per core)")
     ap.add_argument("--scheduler", help="a Dask distributed scheduler's address")
     args = ap.parse_args()
+    joint_space = [d for d in args.devices.split(",") if derive(d).kinematics.task is None]
+    if joint_space:   # as generate's certificate: no task point, no wall to push against
+        ap.error(f"{', '.join(joint_space)}: joint-space devices (no task point) are not simulated against a wall")
     par_kwargs = {} if args.hand_mass_max is None else {"hand_mass_max": args.hand_mass_max}
     cases = []
     for controller in args.controllers.split(","):
