@@ -10,8 +10,9 @@
  *                                      compiled if CLOSED && !NDYAD;
  *   kin_eval(q, qp, tol, iter, det_min, k)  tree coordinates, s, c, S, x, J_t, J and the inverse or factors of
  *                                      J at the independent coordinates q: the loop closure in closed form
- *                                      (NDYAD: dyad_solve, or leg_solve where NLEG) or by Newton's method from the warm start qp, iterated until
- *                                      max |Phi| <= tol, at most min(iter, NEWTON_ITER_MAX) updates; qp (may be NULL: start from the
+ *                                      (NDYAD: dyad_solve, or leg_solve where NLEG) or by Newton's method
+ *                                      from the warm start qp, iterated until max |Phi| <= tol, at most
+ *                                      min(iter, NEWTON_ITER_MAX) updates; qp (may be NULL: start from the
  *                                      assembly configuration) receives the solved passive angles; returns
  *                                      0, or 3 (no closure, a non-finite residual, |det Phi_p| <=
  *                                      det_min HG_DET_PHI_REF or |det J| <= det_min HG_DET_J_REF, or det_min
@@ -27,8 +28,9 @@
  * |det J| and |det Phi_p| that det_min is relative to); static const hg_real assembly[NT] (the assembly configuration) and
  * static const int ind_index[NQ], dep_index[ND1] (if CLOSED), blk_start[NBLK + 1], blk_rows[ND], blk_cols[ND] (if
  * NBLK > 1: the blocks of Phi_p, each at most 3 x 3), is_revolute[NT]; the runtime files before this
- * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h or, if NLEG, hg_legs.h); and the generated device functions
- * dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or dev_closure_q (if NDYAD).
+ * one (hg_linalg.h, hg_rotate.h, hg_kin.h and, if NDYAD, hg_dyad.h or, if NLEG, hg_legs.h); and the generated
+ * device functions dev_kinmat, dev_closure_dot (if CLOSED) and dev_closure (if CLOSED && !NDYAD) or
+ * dev_closure_q (if NDYAD).
  *
  * Never allocates (fixed-size arrays on the stack, sized by the macros).  Singular input: kin_eval returns 3
  * when |det J| or |det Phi_p| is <= det_min (a NaN determinant counts as 0, see hg_linalg.h); the solves must

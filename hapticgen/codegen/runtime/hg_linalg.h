@@ -12,7 +12,8 @@
  * lu_factor, lu_solve and lu_solve_T unroll n == 2 (n is a compile-time constant at every call).
  *
  * The including file defines: the type hg_real (float or double); HG_R(x), a cast to hg_real; HG_FABS, fabs or
- * fabsf of <math.h>; and the integer macros HAS_TASK, NX, CLOSED, ND, NBLK (and MOTORS, NQ where motors are declared), which only select the functions compiled
+ * fabsf of <math.h>; and the integer macros HAS_TASK, NX, CLOSED, ND, NBLK (and MOTORS, NQ where motors are
+ * declared), which only select the functions compiled
  * (each is compiled exactly where the generated code calls it, so -Wunused-function stays quiet).
  *
  * Never allocates: the work is done in place in the caller's arrays.

@@ -19,9 +19,9 @@
  *
  * The including file defines: what hg_kin_eval.h needs, and the integer macro MOTORS, the real HG_DET_JA_REF
  * (|det J_a| at the start configuration), static const int motor_index[NQ] and fk_index[ND1] (tree indices of
- * the motors and of the other tree coordinates); the runtime files before this one (solve and inverse_n from hg_linalg.h,
- * rotate, trig, kin_t); and the generated dev_closure (if !NDYAD: MOTORS implies CLOSED, and closed-form loops
- * only as legs whose forward kinematics hg_legs.h solves).
+ * the motors and of the other tree coordinates); the runtime files before this one (solve and inverse_n from
+ * hg_linalg.h, rotate, trig, kin_t); and the generated dev_closure (if !NDYAD: MOTORS implies CLOSED, and
+ * closed-form loops only as legs whose forward kinematics hg_legs.h solves).
  *
  * Never allocates (fixed-size arrays on the stack).  NaN/Inf: qa is checked by the caller (all_finite); a
  * non-finite residual or Newton step returns 3; a NaN det_min returns 3.
