@@ -102,3 +102,42 @@ def test_generated_kinematics_is_stampers_closed_form(built, rng):
         c.init()
         assert c.step(hips, np.zeros(3), np.zeros(3))[0] == 0
         assert np.max(np.abs(np.array(c.state.x) - p)) < 1e-13
+
+
+@pytest.mark.slow
+def test_a_platform_on_oblique_axes_goes_through_b_inverse(tmp_path):
+    """The platform's third prismatic axis tilted to (0, 0.6, 0.8): the task is no longer the coordinates (J = B,
+    the law keeps J as an input), the platform map is P_l = B x + c_l with B != I, and the forward kinematics
+    ends with B^-1 (1, -0.75, 1.25 in its last column); the step matches the Newton path (measured 1.6e-12)."""
+    import hapticgen
+    from hapticgen.build import build
+    from hapticgen.pipeline import generate
+
+    text = DELTA3_FILE.read_text().replace("name: delta3", "name: delta_tilt")
+    text = text.replace("child: platform, xyz: [0, 0, 0], axis: [0, 0, 1]}",
+                        "child: platform, xyz: [0, 0, 0], axis: [0, 0.6, 0.8]}")
+    text = text.replace("assembly: {px: 0.0, py: 0.0, pz: 0.11,", "assembly: {px: 0.0, py: -0.0825, pz: 0.1375,")
+    assert "axis: [0, 0.6, 0.8]" in text and "pz: 0.1375" in text
+    path = tmp_path / "delta_tilt.yaml"
+    path.write_text(text)
+    dyn = hapticgen.derive(str(path), progress=False)
+    (fa, ca, _), (fb, cb, _) = generate(dyn), generate(dyn, closed_form=False)
+    assert ca["legs"]["forward"] and ca["has_task"] and not cb["legs"]
+    binv = np.array([float(v) for v in ca["legs"]["forward"]["binv"]]).reshape(3, 3)
+    np.testing.assert_allclose(binv, [[1, 0, 0], [0, 1, -0.75], [0, 0, 1.25]], atol=1e-15)
+    a, b = build(fa, ca), build(fb, cb)
+    for c in (a, b):
+        c.default_params()
+        assert c.init() == 0
+    rc, hips0, _, _ = a.motors(np.array(ca["start"], dtype=float), np.zeros(3))
+    assert rc == 0
+    worst, peak = 0.0, 0.0
+    for k in range(400):
+        t = k / 2048.0
+        q = hips0 + 0.1 * np.sin(2 * np.pi * t + np.arange(3))
+        qd = 0.2 * np.pi * np.cos(2 * np.pi * t + np.arange(3))
+        fh = 0.5 * np.sin(4 * np.pi * t + np.arange(3))
+        (ra, ta), (rb, tb) = a.step(q, qd, fh), b.step(q, qd, fh)
+        assert ra == rb == 0, k
+        worst, peak = max(worst, float(np.max(np.abs(ta - tb)))), max(peak, float(np.max(np.abs(tb))))
+    assert peak > 1e-3 and worst <= 1e-9 * peak
