@@ -62,6 +62,23 @@ def test_knee_axes_that_do_not_meet_are_not_a_leg(tmp_path):
     assert _legs(str(path))[1] == ()
 
 
+def test_the_report_says_why_delta_legs_stay_with_newton(tmp_path):
+    """Motors that are not the three hips (here two hips and the platform's pz): the legs are recognized but the
+    motors' forward kinematics is not a trilateration, so the step stays with Newton's method, and ``generate``'s
+    ``loops`` line says why; the built-in says closed form."""
+    from hapticgen.codegen.context import loop_solver
+
+    kin, legs, platform = _legs("delta3")
+    assert loop_solver(kin, (), legs) == "closed form (delta legs)"
+    path = tmp_path / "delta_pz.yaml"
+    path.write_text(DELTA3_FILE.read_text().replace("name: delta3", "name: delta_pz")
+                    .replace("actuated: [hip0, hip1, hip2]", "actuated: [hip0, hip1, pz]"))
+    kin, legs, platform = _legs(str(path))
+    assert len(legs) == 3 and platform is None
+    assert "not a trilateration" in loop_solver(kin, (), ())
+    assert loop_solver(kin, (), (), closed_form=False) == "Newton's method, warm-started"
+
+
 @pytest.mark.slow
 def test_generated_closed_form_matches_the_newton_path(built, rng):
     """The same controller with the legs in closed form and with Newton's method on every loop: the step's hip

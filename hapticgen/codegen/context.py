@@ -28,7 +28,8 @@ from ..control.options import (
 from ..control.validity import FIELD_RANGES, NEWTON_ITER_MAX
 from ..device.coupled import actuator_matrix
 from ..model.coordinates import passive_components
-from ..model.kinematics import task_is_coordinates
+from ..model.kinematics import Kinematics, task_is_coordinates
+from ..model.legs import spatial_legs
 from ..model.motors import MotorMap
 from ..model.workspace import determinant_scales, start_configuration, task_box
 from .ctext import check_prefix
@@ -233,7 +234,18 @@ def closure_blocks(dyn: Dynamics) -> list:
     return blocks
 
 
-def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
+def loop_solver(kin: Kinematics, dyads: tuple, legs: tuple, closed_form: bool = True) -> str:
+    """How the generated step solves the loops, for ``generate``'s report: and where delta legs were recognized
+    but the motors' forward kinematics is not a trilateration, why the closed form is not used."""
+    if dyads or legs:
+        return "closed form (planar dyads)" if dyads else "closed form (delta legs)"
+    if closed_form and kin.device.motors and spatial_legs(kin):
+        return ("Newton's method, warm-started (the loops are delta legs, but the motors are not the three hips of a "
+                "platform that only translates, so their forward kinematics is not a trilateration)")
+    return "Newton's method, warm-started"
+
+
+def _kinematics_context(dyn, gen, q_tree, lit, closed_form: bool = True) -> dict:
     kin = dyn.kinematics
     ind = [kin.tree.index(q) for q in kin.independent]
     dep = [kin.tree.index(q) for q in kin.dependent]
@@ -251,8 +263,7 @@ def _kinematics_context(dyn, gen, q_tree, lit) -> dict:
         "gravity": any(e != 0 for column in dyn.G.terms.values() for e in column),
         "dyads": dyad_context(dyn, gen.dyads, gen.outputs["dyad"], q_tree, lit) if gen.dyads else [],
         "legs": leg_context(dyn, gen.legs, gen.platform, gen.outputs, q_tree, lit) if gen.legs else None,
-        "loop_solver": ("closed form (planar dyads)" if gen.dyads else "closed form (delta legs)" if gen.legs
-                        else "Newton's method, warm-started"),
+        "loop_solver": loop_solver(kin, gen.dyads, gen.legs, closed_form),
         "blocks": [] if gen.dyads or not dep else _blocks_context(closure_blocks(dyn)),
         "joint_names": [q.name for q in kin.independent],
         "task_axes": (["xyz"[a] for a in dyn.device.task.axes] if dyn.device.task is not None
@@ -311,7 +322,7 @@ def context(dyn: Dynamics, par: Parameterization, controller: str = "admittance"
         "scalar": scalar,
         "np": par.p,
         "npd": len(gen.dev_cols),
-        **_kinematics_context(dyn, gen, f.tree(start_q), lit),
+        **_kinematics_context(dyn, gen, f.tree(start_q), lit, closed_form),
         "funcs": gen.funcs,
         "ops": ops,
         "ops_total": sum(ops.values()),
