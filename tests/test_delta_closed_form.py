@@ -27,6 +27,21 @@ def _legs(device):
     return kin, legs, platform_translation(kin, legs) if legs else None
 
 
+def _torque_gap(a, b, hips0: np.ndarray, n: int) -> tuple:
+    """Both controllers along the same n samples of a sine motion of the hips about hips0 (with a hand force):
+    ``(largest |tau_a - tau_b|, largest |tau_b|)``; every step must return 0."""
+    worst, peak = 0.0, 0.0
+    for k in range(n):
+        t = k / 2048.0
+        q = hips0 + 0.1 * np.sin(2 * np.pi * t + np.arange(3))
+        qd = 0.2 * np.pi * np.cos(2 * np.pi * t + np.arange(3))
+        fh = 0.5 * np.sin(4 * np.pi * t + np.arange(3))
+        (ra, ta), (rb, tb) = a.step(q, qd, fh), b.step(q, qd, fh)
+        assert ra == rb == 0, k
+        worst, peak = max(worst, float(np.max(np.abs(ta - tb)))), max(peak, float(np.max(np.abs(tb))))
+    return worst, peak
+
+
 def test_the_delta_legs_are_recognized_exactly():
     """Three legs, each the file's hip, knee pair and rod: the knee circle's radius is the thigh (0.06 m) and the
     rod's sphere radius the one-rod parallelogram (0.125 m), exactly; the platform map is the identity plus the
@@ -89,15 +104,7 @@ def test_generated_closed_form_matches_the_newton_path(built, rng):
     assert a.ctx["legs"] and not b.ctx["legs"] and "qfk" not in [f["name"] for f in a.ctx["state"]]
     q0 = np.array(a.ctx["start"], dtype=float)
     hips0 = np.array([closed_form_leg(q0, phi)[0] for phi in PHI])
-    worst, peak = 0.0, 0.0
-    for k in range(600):
-        t = k / 2048.0
-        q = hips0 + 0.1 * np.sin(2 * np.pi * t + np.arange(3))
-        qd = 0.2 * np.pi * np.cos(2 * np.pi * t + np.arange(3))
-        fh = 0.5 * np.sin(4 * np.pi * t + np.arange(3))
-        (ra, ta), (rb, tb) = a.step(q, qd, fh), b.step(q, qd, fh)
-        assert ra == rb == 0, k
-        worst, peak = max(worst, float(np.max(np.abs(ta - tb)))), max(peak, float(np.max(np.abs(tb))))
+    worst, peak = _torque_gap(a, b, hips0, 600)
     assert peak > 1e-3 and worst <= 1e-9 * peak
     for q in (np.array([1.4, 1.4, 1.4]), np.array([np.nan, 0.2, 0.2]), np.array([-1.2, 0.25, 0.25])):
         assert a.step(q, np.zeros(3), np.zeros(3))[0] == b.step(q, np.zeros(3), np.zeros(3))[0] != 0, q
@@ -148,13 +155,5 @@ def test_a_platform_on_oblique_axes_goes_through_b_inverse(tmp_path):
         assert c.init() == 0
     rc, hips0, _, _ = a.motors(np.array(ca["start"], dtype=float), np.zeros(3))
     assert rc == 0
-    worst, peak = 0.0, 0.0
-    for k in range(400):
-        t = k / 2048.0
-        q = hips0 + 0.1 * np.sin(2 * np.pi * t + np.arange(3))
-        qd = 0.2 * np.pi * np.cos(2 * np.pi * t + np.arange(3))
-        fh = 0.5 * np.sin(4 * np.pi * t + np.arange(3))
-        (ra, ta), (rb, tb) = a.step(q, qd, fh), b.step(q, qd, fh)
-        assert ra == rb == 0, k
-        worst, peak = max(worst, float(np.max(np.abs(ta - tb)))), max(peak, float(np.max(np.abs(tb))))
+    worst, peak = _torque_gap(a, b, hips0, 400)
     assert peak > 1e-3 and worst <= 1e-9 * peak

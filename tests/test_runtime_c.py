@@ -389,7 +389,7 @@ GEOMETRY = np.array([1.0, 1.0, 1.2, 1.5, 1.4, 1.0])
 
 
 def _dyad_source(real="double"):
-    return _prelude(real, DYAD_MACROS) + _includes("hg_kin.h") + DYAD_DEVICE + _includes("hg_dyad.h") + DYAD_WRAPPERS
+    return _prelude(real, DYAD_MACROS) + DYAD_DEVICE + _includes("hg_kin.h", "hg_dyad.h") + DYAD_WRAPPERS
 
 
 def _dyad_point(q, geo):
@@ -1228,7 +1228,7 @@ int t_leg_forward(const hg_real *qa, hg_real *q) { return leg_forward(qa, q); }
 
 
 def _legs_source(real="double"):
-    return _prelude(real, LEG_MACROS) + _includes("hg_kin.h") + LEG_DEVICE + _includes("hg_legs.h") + LEG_WRAPPERS
+    return _prelude(real, LEG_MACROS) + LEG_DEVICE + _includes("hg_kin.h", "hg_legs.h") + LEG_WRAPPERS
 
 
 def _cs_of(A, B, C, sigma):

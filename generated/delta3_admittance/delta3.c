@@ -2202,6 +2202,17 @@ static void trig(kin_t *k)
 }
 #endif
 
+#if NDYAD
+static void trig_independent(kin_t *k)
+{
+    for (int i = 0; i < NQ; ++i) {
+        const int t = ind_index[i];
+        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
+        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
+    }
+}
+#endif
+
 #if NLEG
 static int solve_cs(hg_real A, hg_real B, hg_real C, hg_real sigma, hg_real *c, hg_real *s)
 {
@@ -2216,11 +2227,7 @@ static int solve_cs(hg_real A, hg_real B, hg_real C, hg_real sigma, hg_real *c, 
 static int leg_solve(kin_t *k)
 {
     hg_real h[3 * NLEG];
-    for (int i = 0; i < NQ; ++i) {
-        const int t = ind_index[i];
-        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
-        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
-    }
+    trig_independent(k);
     dev_leg_hip(k->qt, k->s, k->c, h);
     for (int l = 0; l < NLEG; ++l)
         if (solve_cs(h[3 * l], h[3 * l + 1], h[3 * l + 2], leg_sigma_h[l], &k->c[leg_hip[l]], &k->s[leg_hip[l]]))

@@ -647,6 +647,17 @@ static void trig(kin_t *k)
 #endif
 
 #if NDYAD
+static void trig_independent(kin_t *k)
+{
+    for (int i = 0; i < NQ; ++i) {
+        const int t = ind_index[i];
+        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
+        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
+    }
+}
+#endif
+
+#if NDYAD
 /* The passive (s, c) of every loop in closed form, from the independent coordinates' (s, c): the loop
  * point is the intersection of the circles |P - O_a| = r_a and |P - O_b| = r_b on the assembly branch,
  * P - O_a = alpha d + sigma h perp(d) with d = O_b - O_a, and (c_p, s_p) = G (P - O).  No sin/cos, one
@@ -654,11 +665,7 @@ static void trig(kin_t *k)
 static int dyad_solve(kin_t *k)
 {
     hg_real g[12 * NDYAD];
-    for (int i = 0; i < NQ; ++i) {
-        const int t = ind_index[i];
-        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
-        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
-    }
+    trig_independent(k);
     dev_dyad(k->s, k->c, g);
     for (int l = 0; l < NDYAD; ++l) {
         const hg_real *o = g + 12 * l, *ga = o + 4, *gb = o + 8;

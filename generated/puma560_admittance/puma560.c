@@ -2143,6 +2143,17 @@ static void trig(kin_t *k)
 }
 #endif
 
+#if NDYAD
+static void trig_independent(kin_t *k)
+{
+    for (int i = 0; i < NQ; ++i) {
+        const int t = ind_index[i];
+        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
+        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
+    }
+}
+#endif
+
 
 #if CLOSED
 /* Phi_p^-1 kept explicitly (Phi_p small, or block-diagonal with small blocks): the solves are products */

@@ -59,27 +59,13 @@ def leg_outputs(ring: TrigRing, legs: tuple, platform: Platform | None, geo: dic
     return blocks
 
 
-def trilaterate(z: np.ndarray, r2: np.ndarray, sigma: float) -> tuple:
-    """The point ``y`` with ``|y - z_l|^2 = r2_l`` (three spheres) on the side ``sigma`` of their centres' plane.
-
-    The same formulas as ``leg_forward`` in ``hg_legs.h``.  Returns ``(y, e_z . (y - z_0) / |.|)``; ``y`` is
-    None where the spheres do not meet.
-    """
-    ex = z[1] - z[0]
-    dist = np.linalg.norm(ex)
-    ex = ex / dist
-    t = z[2] - z[0]
-    i = ex @ t
-    ey = t - i * ex
-    j = np.linalg.norm(ey)
-    ey = ey / j
-    ez = np.cross(ex, ey)
-    X = (r2[0] - r2[1] + dist ** 2) / (2 * dist)
-    Y = (r2[0] - r2[2] + i ** 2 + j ** 2) / (2 * j) - i / j * X
-    Z2 = r2[0] - X ** 2 - Y ** 2
-    if not Z2 > 0:
-        return None, ez
-    return z[0] + X * ex + Y * ey + sigma * np.sqrt(Z2) * ez, ez
+def centres_normal(z: np.ndarray) -> np.ndarray:
+    """The unit normal ``e_z`` of the plane of three sphere centres ``z`` (3 x 3), oriented as ``leg_forward`` in
+    ``hg_legs.h`` orients it (``e_x`` towards ``z_1``, ``e_y`` in the plane towards ``z_2``): the sign of
+    ``e_z . (y - z_0)`` is the branch of the trilateration."""
+    ex = (z[1] - z[0]) / np.linalg.norm(z[1] - z[0])
+    ey = z[2] - z[0] - (ex @ (z[2] - z[0])) * ex
+    return np.cross(ex, ey / np.linalg.norm(ey))
 
 
 def leg_context(dyn: Dynamics, legs: tuple, platform: Platform | None, printed: dict, q_tree: np.ndarray,
@@ -129,8 +115,7 @@ def leg_context(dyn: Dynamics, legs: tuple, platform: Platform | None, printed: 
         r2 = np.array([float(ring_expr(ring, lg.rod2, geo)) for lg in legs])
         z = ev["leg_centre"].reshape(3, 3)
         y = B @ np.array([q_tree[idx[q]] for q in kin.independent])
-        _, ez = trilaterate(z, r2, 1.0)
-        side = ez @ (y - z[0])
+        side = centres_normal(z) @ (y - z[0])
         if abs(side) <= 1e-9 * np.sqrt(r2[0]):
             raise ValueError("the start configuration puts the platform in the plane of the legs' sphere centres, "
                              "where the forward kinematics' branch is undefined")

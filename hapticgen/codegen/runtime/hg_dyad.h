@@ -8,7 +8,7 @@
  * like the generated dev_dyad and the dyad_* tables it reads.
  *
  * The including file defines: hg_real; HG_R(x), a cast to hg_real; HG_SIN, HG_COS, HG_SQRT; the integer macros
- * NQ and NDYAD; kin_t (hg_kin.h); static const int ind_index[NQ] (tree index of each independent joint),
+ * NQ and NDYAD; kin_t and trig_independent (hg_kin.h); static const int ind_index[NQ] (tree index of each independent joint),
  * is_revolute[NT], dyad_pa[NDYAD], dyad_pb[NDYAD] (tree indices of each loop's passive joints); static const
  * hg_real dyad_ra2[NDYAD], dyad_rb2[NDYAD] (squared radii), dyad_sigma[NDYAD] (assembly branch, +1 or -1); and
  * the generated static void dev_dyad(const hg_real *s, const hg_real *c, hg_real *g), which writes for loop l
@@ -27,11 +27,7 @@
 static int dyad_solve(kin_t *k)
 {
     hg_real g[12 * NDYAD];
-    for (int i = 0; i < NQ; ++i) {
-        const int t = ind_index[i];
-        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
-        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
-    }
+    trig_independent(k);
     dev_dyad(k->s, k->c, g);
     for (int l = 0; l < NDYAD; ++l) {
         const hg_real *o = g + 12 * l, *ga = o + 4, *gb = o + 8;

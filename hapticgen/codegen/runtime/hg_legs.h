@@ -16,7 +16,7 @@
  * No trigonometric call in leg_solve, and no iteration; leg_forward calls sin and cos once per motor.
  *
  * The including file defines: hg_real; HG_R(x), a cast to hg_real; HG_SIN, HG_COS, HG_SQRT; the integer macros
- * NQ, NT and NLEG (and LEG_FORWARD); kin_t (hg_kin.h); static const int ind_index[NQ], is_revolute[NT],
+ * NQ, NT and NLEG (and LEG_FORWARD); kin_t and trig_independent (hg_kin.h); static const int ind_index[NQ], is_revolute[NT],
  * leg_hip[NLEG], leg_kb[NLEG], leg_kc[NLEG] (tree indices of each leg's hip and knee joints); static const
  * hg_real leg_sigma_h[NLEG], leg_sigma_c[NLEG] (assembly branches, +1 or -1); the generated
  * static void dev_leg_hip, dev_leg_kc, dev_leg_kb (const hg_real *qt, const hg_real *s, const hg_real *c,
@@ -45,11 +45,7 @@ static int solve_cs(hg_real A, hg_real B, hg_real C, hg_real sigma, hg_real *c, 
 static int leg_solve(kin_t *k)
 {
     hg_real h[3 * NLEG];
-    for (int i = 0; i < NQ; ++i) {
-        const int t = ind_index[i];
-        k->s[t] = is_revolute[t] ? HG_SIN(k->qt[t]) : HG_R(0.0);
-        k->c[t] = is_revolute[t] ? HG_COS(k->qt[t]) : HG_R(1.0);
-    }
+    trig_independent(k);
     dev_leg_hip(k->qt, k->s, k->c, h);
     for (int l = 0; l < NLEG; ++l)
         if (solve_cs(h[3 * l], h[3 * l + 1], h[3 * l + 2], leg_sigma_h[l], &k->c[leg_hip[l]], &k->s[leg_hip[l]]))
